@@ -18,6 +18,13 @@ label_vocabulary:
   lefthand: &hands [CarryingWhileLocomoting, Reaching, TakingSomething, LoweringAnObject, ReleasingGraspOfSomething, OpeningADoor, ClosingADoor, OpeningADrawer, ClosingADrawer]
   righthand: *hands
   trunk: [StandingStill, HumanWalkingProcess]
+# Motion files without a BVH header ("BVH motion only"): one frame per line, the channel values
+# of the BVH file `hierarchy` in its channel order (BEC's 6, then Zrotation Xrotation Yrotation of
+# each joint in hierarchy order), nothing else. Forward kinematics takes the bone offsets of the
+# skeleton chosen by dataset.skeleton (default: `hierarchy` itself, the subject of episode 0-0).
+headerless_motion:
+  poses_train.bvh: {hierarchy: poses_0-0.bvh}
+  poses_test.bvh: {hierarchy: poses_0-0.bvh}
 files:
   - name: labels_train.csv
     url: https://raw.githubusercontent.com/smajida/ActionRecognition-1/685ec026e81561e9412cab5cd1a2ca7d973c0f42/TUMKitchenDataset/labels_train.csv
@@ -37,11 +44,11 @@ files:
   - name: poses_train.bvh
     url: https://raw.githubusercontent.com/smajida/ActionRecognition-1/685ec026e81561e9412cab5cd1a2ca7d973c0f42/TUMKitchenDataset/poses_train.bvh
     git_blob: d98c724bf5f71a487ea4217903533a6cb8295b51
-    note: 4 MiB or larger, not in the CI mirror; believed row-aligned with labels_train.csv
+    note: headerless motion, 26059 lines x 87 numbers (about 21 MB), rows in the order of labels_train.csv; not in the CI mirror
   - name: poses_test.bvh
     url: https://raw.githubusercontent.com/smajida/ActionRecognition-1/685ec026e81561e9412cab5cd1a2ca7d973c0f42/TUMKitchenDataset/poses_test.bvh
     git_blob: 1d1974f2ca930127a950f5ef6a165762daa6538e
-    note: 4 MiB or larger, not in the CI mirror; believed row-aligned with labels_test.csv (8557 rows)
+    note: headerless motion, 8557 lines x 87 numbers, rows in the order of labels_test.csv; not in the CI mirror
   - name: condensed/lefthand-0-0-condensed.csv
     url: https://raw.githubusercontent.com/mtenorth/action_alignment/86d9f2d6d95bd7f0f67ca63539c1ed44809cea5d/data/TumKitchenData/lefthand-0-0-condensed.csv
     size: 664
@@ -243,7 +250,9 @@ files:
     sha256: f96d9f5fc0ed9532a421c25cff27914d8e3dc25ee32a7f2429ca916f0afa6650
     git_blob: 7d14e6a3bf9cc443b78ec309e37365d1c6a599ce
 # One entry per labelled episode. labels: the file and its row range. poses: the sources of the
-# motion, tried in order; rows default to the whole file. paper_frames: the frame count the 2012
+# motion, tried in order (the first that can be had is used; every further one that can be had is
+# compared with it, value by value); rows default to the whole file. subject: set where the
+# performer is known to differ from the skeleton's (0-0's) subject. paper_frames: the frame count the 2012
 # paper gives, where it gives one. condensed: the collapsed label sequences that identify the block.
 episodes:
   - name: '0-0'
@@ -285,6 +294,7 @@ episodes:
       - {file: poses_train.bvh, rows: [7554, 8689]}
     condensed: [condensed/lefthand-0-12-condensed.csv, condensed/righthand-0-12-condensed.csv]
     paper_frames: 1136
+    subject: another person than the subject of 0-0 (no public file gives that person's bone offsets)
   - name: '1-0'
     frames: 2012
     labels: {file: labels_train.csv, rows: [8689, 10701]}
@@ -365,3 +375,4 @@ episodes:
       - {file: poses_test.bvh, rows: [6747, 8557]}
     condensed: [condensed/lefthand-0-11-condensed.csv, condensed/righthand-0-11-condensed.csv]
     paper_frames: 1811
+    subject: another person than the subject of 0-0 (no public file gives that person's bone offsets)

@@ -18,3 +18,18 @@ reference_streams: union
 max_length_mismatch: 1
 # Keep every n-th frame of motion and labels (the frame rate drops by as much); 1 keeps all.
 stride: 1
+# positions (the paper's): 28 joint positions by forward kinematics | angles: root position and
+# the 84 rotation channels, each unwrapped along the episode (no forward kinematics, no skeleton).
+representation: positions
+# Bone offsets for forward kinematics of the headerless motion files: a BVH file of the manifest,
+# or a path to a local BVH with the same joints and channels; null = the hierarchy the manifest
+# names (poses_0-0.bvh, the subject of 0-0). Recorded per episode in provenance and the report.
+skeleton: null
+# Compare an episode's further poses sources with the one used (0-0: poses_0-0.bvh against rows
+# [0, 1241) of poses_train.bvh) to print precision; a difference is an error naming where.
+cross_check: true
+# Your own copy of a manifest file, read in place: {<file name>: <local path>}, e.g.
+# dataset.local_files='{poses_train.bvh: /data/tum/poses_train.bvh}'. A copy whose checksum
+# differs from the manifest's is used with a warning and marked "unverified input" (its sha256)
+# in every record, report and MLflow run.
+local_files: null

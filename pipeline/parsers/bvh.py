@@ -390,3 +390,85 @@ def bvh_to_poses(
         )
     positions = forward_kinematics(motion, rows)[:, [by_name[joint] for joint in joints], :]
     return pd.DataFrame(positions.reshape(positions.shape[0], -1), columns=joint_columns(joints))
+
+
+def with_frames(skeleton: BvhMotion, frames, path=None) -> BvhMotion:
+    """A BVH made of ``skeleton``'s hierarchy (names, offsets, channels) and other frames.
+
+    This is how a headerless motion file gets a hierarchy: its columns follow ``skeleton``'s
+    channels, in order, and its bone offsets are ``skeleton``'s.
+
+    Parameters
+    ----------
+    skeleton : BvhMotion
+        The BVH whose HIERARCHY the frames follow.
+    frames : ndarray, shape (F, skeleton.n_channels)
+    path : path-like, optional
+        The file the frames came from (for messages).
+
+    Raises
+    ------
+    DataFormatError
+        If the frames do not have one column per channel of ``skeleton``.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim != 2 or frames.shape[1] != skeleton.n_channels:
+        raise DataFormatError(
+            path, f"the motion has {frames.shape[-1] if frames.ndim else 0} columns, but the hierarchy of "
+            f"{skeleton.path} has {skeleton.n_channels} channels: this skeleton does not fit this motion file",
+        )
+    from dataclasses import replace
+
+    return replace(skeleton, frames=frames, path=Path(path) if path is not None else skeleton.path)
+
+
+def angle_columns(motion: BvhMotion) -> list[tuple[int, str]]:
+    """(column, name) of the root's position channels and of every rotation channel, in file order.
+
+    Names are ``<joint>_<channel>`` with the poses.csv joint name (``BEC_Xposition``, ``SBR_Zrotation``).
+    """
+    out = []
+    for joint, name in enumerate(motion.names):
+        for channel, col in zip(motion.channels[joint], motion.channel_columns(joint)):
+            if channel.endswith("rotation") or motion.parents[joint] < 0:
+                out.append((col, f"{poses_name(name)}_{channel}"))
+    return out
+
+
+def bvh_to_angles(motion: BvhMotion, rows: tuple[int, int] | None = None, *, unwrap: bool = True) -> pd.DataFrame:
+    """Joint angles and root position, without forward kinematics (no bone offsets needed).
+
+    Parameters
+    ----------
+    motion : BvhMotion
+    rows : (int, int), optional
+        Frames ``[start, stop)`` (0-based), e.g. one episode of a concatenated file.
+    unwrap : bool
+        Unwrap every rotation channel along the frames (``numpy.unwrap`` with period 360 degrees):
+        an angle that crosses +-180 degrees continues past it instead of jumping by 360. The
+        unwrapping starts at the first frame of ``rows``, so an episode's values do not depend on
+        the episodes before it in the file.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The root's position channels (BVH units, TUM Kitchen: mm) and every rotation channel
+        (degrees), in file order; TUM Kitchen: 3 + 84 = 87 columns.
+
+    Notes
+    -----
+    Unwrapping rather than a continuous encoding (sin/cos of each angle, or a rotation matrix per
+    joint) keeps one column per channel, in degrees, so a frame has the same 87 numbers as the
+    file and a segmenter that projects onto principal components sees the same number of
+    variables as the positions give. Unwrapping removes exactly the jumps of the +-180 degree
+    wrap; it cannot remove the other discontinuity of Euler angles, the switch between the two
+    equivalent solutions near gimbal lock (middle angle near +-90 degrees), which a continuous
+    encoding would also remove.
+    """
+    start, stop = check_rows(motion.path, rows, motion.n_frames, what="frames")
+    columns = angle_columns(motion)
+    values = motion.frames[start:stop][:, [col for col, _ in columns]]
+    if unwrap and len(values):
+        rotation = np.array([name.endswith("rotation") for _, name in columns])
+        values[:, rotation] = np.unwrap(values[:, rotation], period=360.0, axis=0)
+    return pd.DataFrame(values, columns=[name for _, name in columns])

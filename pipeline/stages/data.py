@@ -19,32 +19,84 @@ def build_dataset(dataset_cfg) -> Dataset:
     return instantiate(dataset_cfg, _convert_="all")
 
 
+def motion_source(provenance: dict) -> str:
+    """Where an episode's motion came from: ``file[start:stop]`` (empty without motion)."""
+    src = provenance.get("motion_source") or provenance.get("rows", {}).get("motion")
+    if not src:
+        return ""
+    start, stop = src["rows"]
+    return f"{src['file']}[{start}:{stop}]"
+
+
+def skeleton_of(provenance: dict) -> str:
+    """Whose bone offsets gave the positions: a file and its checksum, or why none was needed."""
+    src = provenance.get("motion_source")
+    if not src:
+        return ""
+    if src.get("skeleton"):
+        return str(src["skeleton"])
+    return "none (angles)" if provenance.get("representation") == "angles" else "none (positions in file)"
+
+
+def describe_provenance(provenance: dict) -> str:
+    """One line for reports: motion source and rows, representation, skeleton, cross-checks and any
+    unverified input (with the file's actual sha256)."""
+    parts = []
+    if provenance.get("motion_source"):
+        parts.append(f"motion from {motion_source(provenance)} ({provenance['motion_source'].get('format')}), "
+                     f"{provenance.get('representation', 'positions')}, skeleton: {skeleton_of(provenance)}")
+        parts += provenance["motion_source"].get("cross_check", [])
+    for file_name, checksum in (provenance.get("unverified") or {}).items():
+        parts.append(f"UNVERIFIED INPUT: {file_name} is a local copy with {checksum}, not the pinned file")
+    return "; ".join(parts)
+
+
 def summarise(episode: Episode, *, streams: str, min_length: int) -> dict:
-    """One row of the data table: frames, motion or why not, reference segments and short ones."""
+    """One row of the data table: frames, motion or why not, where it came from, reference segments."""
     ref = reference_segments(episode.labels, streams, min_length)
+    prov = episode.provenance
     motion = (f"{episode.motion.shape[0]} x {episode.motion.shape[1]}" if episode.has_motion
               else "labels only")
+    cross = (prov.get("motion_source") or {}).get("cross_check", [])
+    unverified = [f"UNVERIFIED INPUT: {f} ({c})" for f, c in (prov.get("unverified") or {}).items()]
     return {
         "dataset": episode.dataset,
         "episode": episode.name,
         "frames": episode.n_frames,
-        "paper_frames": episode.provenance.get("paper_frames"),
+        "paper_frames": prov.get("paper_frames"),
         "motion": motion,
+        "source": motion_source(prov),
+        "skeleton": skeleton_of(prov).split(" (")[0],
         "reference_segments": len(ref.all),
         f"short_(<{min_length})": ref.n_short,
         "kept": len(ref.kept),
-        "note": "; ".join(([episode.motion_unavailable] if episode.motion_unavailable else [])
-                          + episode.provenance.get("rules", [])),
+        "note": "; ".join(unverified + ([episode.motion_unavailable] if episode.motion_unavailable else [])
+                          + prov.get("rules", []) + cross),
     }
 
 
 def run_data_stage(cfg) -> pd.DataFrame:
-    """Load every selected episode and print one line per episode. Returns the table."""
+    """Load every selected episode and print one line per episode. Returns the table.
+
+    An episode whose data is wrong gets a row saying so (the error is its note); after the
+    table, the first such error is raised, so the command exits non-zero.
+    """
     dataset = build_dataset(cfg.dataset)
-    rows = [summarise(ep, streams=dataset.reference_streams, min_length=cfg.matching.min_reference_length)
-            for ep in dataset]
+    rows, errors = [], []
+    for name in dataset.episode_names():
+        try:
+            episode = dataset.get(name)
+        except Exception as exc:  # shown in the table, raised after it
+            errors.append(exc)
+            rows.append({"dataset": dataset.name, "episode": name, "motion": "ERROR",
+                         "note": f"{type(exc).__name__}: {exc}"})
+            continue
+        rows.append(summarise(episode, streams=dataset.reference_streams,
+                              min_length=cfg.matching.min_reference_length))
     table = pd.DataFrame(rows)
     print(format_data_table(table, dataset.name, dataset.reference_streams, cfg.matching.min_reference_length))
+    if errors:
+        raise errors[0]
     return table
 
 
@@ -61,6 +113,10 @@ def format_data_table(table: pd.DataFrame, dataset: str, streams: str, min_lengt
         marks.append(f"[{notes.index(note) + 1}]")
     shown = table.drop(columns=["dataset", "note"]).assign(note=marks)
     shown["paper_frames"] = shown["paper_frames"].map(lambda v: "" if pd.isna(v) else str(int(v)))
+    for column in shown.columns:  # counts print as counts, blank where an episode failed
+        if column in ("frames", "reference_segments", "kept") or column.startswith("short_"):
+            shown[column] = shown[column].map(lambda v: "" if pd.isna(v) else str(int(v)))
+    shown = shown.fillna("")
     lines = [f"dataset {dataset}: {len(table)} episodes; reference streams '{streams}'; "
              f"short = under {min_length} frames", shown.to_string(index=False)]
     lines += [f"[{i + 1}] {n}" for i, n in enumerate(notes)]

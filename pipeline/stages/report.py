@@ -137,8 +137,16 @@ def _rel(path: Path, root: Path) -> str:
 def render_index(result, cfg, table, settings, results, curves, figures) -> str:
     from pipeline.stages.track import git_commit
 
+    from pipeline.stages.data import describe_provenance
+
     out = result.report_dir
-    lines = [f"# {cfg.experiment.name}", "", str(cfg.experiment.get("description", "")), "",
+    unverified = sorted({f"{f} ({c})" for r in result.records for f, c in
+                         ((r.get("provenance") or {}).get("unverified") or {}).items()})
+    lines = [f"# {cfg.experiment.name}", ""]
+    if unverified:
+        lines += [f"**UNVERIFIED INPUT**: read from a local copy whose checksum differs from the manifest's: "
+                  f"{', '.join(unverified)}. These numbers are not of the published data.", ""]
+    lines += [str(cfg.experiment.get("description", "")), "",
              f"- segmenter: `{cfg.segmenter._target_}`", f"- {settings.describe()}",
              f"- seed: {cfg.seed}; git commit: `{git_commit()}`",
              "- records (one per episode, with parameters, data checksum, status, runtime): "
@@ -162,6 +170,8 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
         lines.append(f"### {r['dataset']} {r['episode']}: {r['status']}")
         if r.get("error"):
             lines.append(f"\n{r['error']}\n")
+        if describe_provenance(r.get("provenance") or {}):
+            lines.append(f"\nData: {describe_provenance(r['provenance'])}\n")
         if r["status"] == "success":
             lines.append(f"\n{r.get('n_segments')} segments, fitted in {r.get('runtime_s', 0):.1f} s"
                          f"{' (this run took it from the stage cache)' if r.get('cached') else ''}; data checksum "

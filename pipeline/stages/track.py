@@ -92,7 +92,7 @@ class RunTracking:
                 "dataset": rec["dataset"], "episode": rec["episode"], "segmenter": rec["segmenter"],
                 "status": rec["status"], "error": rec.get("error") or "", "data_checksum": rec.get("data_checksum", ""),
                 "cache_key": rec.get("cache_key", ""), "overrides": " ".join(rec.get("overrides", [])),
-                "git_commit": git_commit(),
+                "git_commit": git_commit(), **unverified_tag(rec),
             })
             try:
                 self.tracker.log(run_id, params=params,
@@ -115,7 +115,8 @@ class RunTracking:
               tags={f"version.{k}": v for k, v in package_versions().items()},
               metrics={"wall_time_s": result.wall_time_s, "n_episodes": len(result.outcomes)})
         t.log(self.parent_id, tags={"data_checksums": " ".join(
-            sorted({f"{r['episode']}={r.get('data_checksum', '-')}" for r in result.records}))})
+            sorted({f"{r['episode']}={r.get('data_checksum', '-')}" for r in result.records})),
+            **unverified_tag(*result.records)})
         if result.report_dir and result.report_dir.exists():
             # This run's report only: not the runs/ and sweeps/ of earlier sweeps kept beside it.
             for path in sorted(result.report_dir.iterdir()):
@@ -128,6 +129,14 @@ class RunTracking:
                 self.tracker.log(self.parent_id, metrics={"wall_time_s": result.wall_time_s})
             finally:
                 self.tracker.end_run(self.parent_id, "FINISHED" if ok else "FAILED")
+
+
+def unverified_tag(*records: dict) -> dict:
+    """``{"unverified_input": "<file> sha256:<actual> ..."}`` when a record read a user's own copy
+    whose checksum differs from the manifest's; empty otherwise."""
+    found = sorted({f"{name} {checksum}" for r in records
+                    for name, checksum in ((r.get("provenance") or {}).get("unverified") or {}).items()})
+    return {"unverified_input": "; ".join(found)} if found else {}
 
 
 def parent_tags(cfg: DictConfig) -> dict:
