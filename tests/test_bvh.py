@@ -293,3 +293,17 @@ def test_bvh_bad_offset_and_bad_frame_count(tmp_path):
 def test_bvh_without_motion_section(tmp_path):
     err = _error(tmp_path, lambda lines: lines.__delitem__(slice(19, None)))
     assert "no MOTION section" in str(err) and err.line == 19
+
+
+def test_rotation_matrices_are_scipys_intrinsic_euler():
+    """The numpy rotation matrices equal scipy's from_euler with the channels' (intrinsic) order."""
+    from scipy.spatial.transform import Rotation
+
+    from pipeline.parsers.bvh import _axis_matrices
+
+    rng = np.random.default_rng(0)
+    angles = rng.uniform(-360, 360, size=(50, 3))
+    for order in ("ZXY", "XYZ", "YZX", "ZYX"):
+        ours = _axis_matrices(order[0], angles[:, 0]) @ _axis_matrices(order[1], angles[:, 1]) \
+            @ _axis_matrices(order[2], angles[:, 2])
+        np.testing.assert_allclose(ours, Rotation.from_euler(order, angles, degrees=True).as_matrix(), atol=1e-12)

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.spatial.transform import Rotation
 
 from pipeline.errors import DataFormatError
 from pipeline.parsers._text import REDOWNLOAD_HINT, check_rows, parse_float_table, read_lines
@@ -292,14 +291,37 @@ def _motion_header(path, lines: Sequence[str], motion_line: int) -> tuple[int, f
     return frame_count, frame_time, motion_line + 3
 
 
-def _local_rotations(motion: BvhMotion, frames: np.ndarray, joint: int) -> Rotation | None:
-    """The joint's rotation per frame from its rotation channels, in their listed (intrinsic) order."""
+def _axis_matrices(axis: str, degrees: np.ndarray) -> np.ndarray:
+    """Rotation matrices about one coordinate axis, shape (F, 3, 3), for column vectors."""
+    theta = np.radians(degrees)
+    c, s = np.cos(theta), np.sin(theta)
+    out = np.zeros((theta.shape[0], 3, 3), dtype=np.float64)
+    i = "XYZ".index(axis)
+    j, k = (i + 1) % 3, (i + 2) % 3
+    out[:, i, i] = 1.0
+    out[:, j, j] = c
+    out[:, k, k] = c
+    out[:, j, k] = -s
+    out[:, k, j] = s
+    return out
+
+
+def _local_rotations(motion: BvhMotion, frames: np.ndarray, joint: int) -> np.ndarray | None:
+    """The joint's rotation matrix per frame, shape (F, 3, 3), from its rotation channels in their
+    listed (intrinsic) order: ``Zrotation Xrotation Yrotation`` gives ``Rz @ Rx @ Ry``, which is
+    scipy's ``Rotation.from_euler("ZXY", ...)``. None for a joint without rotation channels.
+
+    Plain numpy matrix products: for tens of thousands of frames this is several times faster
+    than building scipy Rotation objects per joint, with the same result to rounding.
+    """
     columns = motion.channel_columns(joint)
     rotation = [(c[0], col) for c, col in zip(motion.channels[joint], columns) if c.endswith("rotation")]
     if not rotation:
         return None
-    sequence = "".join(axis for axis, _ in rotation)  # upper case: intrinsic
-    return Rotation.from_euler(sequence, frames[:, [col for _, col in rotation]], degrees=True)
+    matrix = _axis_matrices(rotation[0][0], frames[:, rotation[0][1]])
+    for axis, col in rotation[1:]:
+        matrix = np.matmul(matrix, _axis_matrices(axis, frames[:, col]))
+    return matrix
 
 
 def _local_translations(motion: BvhMotion, frames: np.ndarray, joint: int) -> np.ndarray:
@@ -329,7 +351,7 @@ def forward_kinematics(motion: BvhMotion, rows: tuple[int, int] | None = None) -
     frames = motion.frames[start:stop]
     n_frames = frames.shape[0]
     positions = np.empty((n_frames, motion.n_joints, 3), dtype=np.float64)
-    global_rotations: list[Rotation | None] = []
+    global_rotations: list[np.ndarray | None] = []
     for joint in range(motion.n_joints):
         parent = int(motion.parents[joint])
         translation = _local_translations(motion, frames, joint)
@@ -339,14 +361,14 @@ def forward_kinematics(motion: BvhMotion, rows: tuple[int, int] | None = None) -
             global_rotation = local
         else:
             parent_rotation = global_rotations[parent]
-            moved = translation if parent_rotation is None else parent_rotation.apply(translation)
+            moved = translation if parent_rotation is None else np.einsum("fij,fj->fi", parent_rotation, translation)
             positions[:, joint] = positions[:, parent] + moved
             if parent_rotation is None:
                 global_rotation = local
             elif local is None:
                 global_rotation = parent_rotation
             else:
-                global_rotation = parent_rotation * local  # apply local first, then the parent's
+                global_rotation = np.matmul(parent_rotation, local)  # apply local first, then the parent's
         global_rotations.append(global_rotation)
     return positions
 
@@ -459,11 +481,14 @@ def bvh_to_angles(motion: BvhMotion, rows: tuple[int, int] | None = None, *, unw
     -----
     Unwrapping rather than a continuous encoding (sin/cos of each angle, or a rotation matrix per
     joint) keeps one column per channel, in degrees, so a frame has the same 87 numbers as the
-    file and a segmenter that projects onto principal components sees the same number of
-    variables as the positions give. Unwrapping removes exactly the jumps of the +-180 degree
-    wrap; it cannot remove the other discontinuity of Euler angles, the switch between the two
-    equivalent solutions near gimbal lock (middle angle near +-90 degrees), which a continuous
-    encoding would also remove.
+    file and a segmenter that projects onto principal components sees as many variables as the
+    file has channels, on one scale. Unwrapping removes exactly the jumps of the +-180 degree
+    wrap. It does not remove a jump of the rotation itself: in episode 0-0 six rotation channels
+    (upper arms and hands) jump by more than 180 degrees between frames; after unwrapping none
+    does, and the large jumps left (up to 180 degrees) are frames where the joint's rotation
+    itself turns by more than 90 degrees within 1/25 s (3 frames of UA.R, 9 of UA.L and of HA.L,
+    measured as the angle of ``R_t R_{t-1}^T``), i.e. tracking errors in the data that no
+    encoding of the angles can remove.
     """
     start, stop = check_rows(motion.path, rows, motion.n_frames, what="frames")
     columns = angle_columns(motion)
