@@ -96,13 +96,57 @@ def _checksums(path: Path, source: SourceFile) -> dict:
     if source.size is not None and size != source.size:
         raise FetchError(f"{path}: size mismatch for {source.name}: expected {source.size} bytes, got {size}")
     sha256, blob = _hash_file(path, want_sha256=bool(source.sha256), want_git_blob=bool(source.git_blob))
+    return _compare(path, source, {"sha256": sha256, "git_blob": blob, "size": size})
+
+
+def _compare(path: Path, source: SourceFile, sums: dict) -> dict:
+    """Raise FetchError unless ``sums`` (measured on ``path``) match ``source``; return ``sums``."""
+    sha256, blob, size = sums["sha256"], sums["git_blob"], sums["size"]
+    if source.size is not None and size != source.size:
+        raise FetchError(f"{path}: size mismatch for {source.name}: expected {source.size} bytes, got {size}")
     for kind, expected, actual in (("sha256", source.sha256, sha256), ("git blob id", source.git_blob, blob)):
         if expected and actual != expected.lower():
             raise FetchError(
                 f"{path}: {kind} mismatch for {source.name}: expected {expected.lower()}, got {actual} "
                 f"({size} bytes); the file is corrupt or a different version of {source.url}"
             )
-    return {"sha256": sha256, "git_blob": blob, "size": size}
+    return sums
+
+
+class _StreamingSums:
+    """The checksums of a download, computed as its bytes arrive, so the file is not read again.
+
+    A git blob id hashes ``b"blob <size>\0"`` first, so it can be streamed only when the total size
+    is known before the first byte: from the manifest, or from the answer's Content-Length
+    (plus the resumed offset). Without it, :meth:`sums` returns None and the caller hashes the
+    finished file instead.
+    """
+
+    def __init__(self, source: SourceFile, total: int | None):
+        self.total = total
+        self.sha256 = hashlib.sha256() if source.sha256 else None
+        self.blob = hashlib.sha1(b"blob %d\0" % total) if source.git_blob and total is not None else None
+        self.complete = not (source.git_blob and total is None)
+        self.size = 0
+
+    def update(self, chunk: bytes) -> None:
+        for h in (self.sha256, self.blob):
+            if h is not None:
+                h.update(chunk)
+        self.size += len(chunk)
+
+    def update_from_file(self, path: Path, n_bytes: int) -> None:
+        """Hash the first ``n_bytes`` of ``path`` (the part of a resumed download already on disk)."""
+        with open(path, "rb") as fh:
+            while n_bytes > 0 and (chunk := fh.read(min(CHUNK_SIZE, n_bytes))):
+                self.update(chunk)
+                n_bytes -= len(chunk)
+
+    def sums(self) -> dict | None:
+        if not self.complete or (self.total is not None and self.size != self.total):
+            return None
+        return {"sha256": self.sha256.hexdigest() if self.sha256 else None,
+                "git_blob": self.blob.hexdigest() if self.blob else None, "size": self.size}
 
 
 def verify(path: str | os.PathLike, source: SourceFile) -> None:
@@ -320,8 +364,9 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
         if attempt:
             time.sleep(backoff * 2 ** (attempt - 1))
         try:
-            _download_to_part(source, part, timeout=timeout, progress=progress)
+            streamed = _download_to_part(source, part, timeout=timeout, progress=progress)
         except urllib.error.HTTPError as exc:
+            streamed = None
             reason = f"HTTP {exc.code} {exc.reason}"
             if exc.code == 416:
                 # The .part already reaches (or passes) the end of the file: it is either complete
@@ -339,7 +384,7 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
             reason = f"{type(exc).__name__}: {getattr(exc, 'reason', exc)}"
             continue
         try:
-            sums = _checksums(part, source)
+            sums = _compare(part, source, streamed) if streamed else _checksums(part, source)
         except FetchError as exc:
             part.unlink(missing_ok=True)
             reason = str(exc)
@@ -359,15 +404,17 @@ def _final_error(source: SourceFile, reason: str, attempts: int) -> FetchError:
     )
 
 
-def _download_to_part(source: SourceFile, part: Path, *, timeout: float, progress: bool) -> None:
+def _download_to_part(source: SourceFile, part: Path, *, timeout: float, progress: bool) -> dict | None:
     """One HTTP GET of ``source.url`` into ``part``, resuming from its current length when possible.
 
+    Returns the checksums of the whole ``part`` computed while streaming (see
+    :class:`_StreamingSums`), or None when they could not be (the caller then hashes the file).
     Raises urllib/OSError/HTTPException on transport errors and :class:`_Truncated` when fewer
     bytes arrive than announced; the bytes received so far stay in ``part`` either way.
     """
     offset = part.stat().st_size if part.is_file() else 0
     if offset and source.size is not None and offset >= source.size:
-        return  # nothing left to ask for; verification of the .part decides
+        return None  # nothing left to ask for; verification of the .part decides
     headers = {"User-Agent": f"tumbench/{__version__}", "Accept-Encoding": "identity"}
     if offset:
         headers["Range"] = f"bytes={offset}-"
@@ -378,14 +425,19 @@ def _download_to_part(source: SourceFile, part: Path, *, timeout: float, progres
         length = response.headers.get("Content-Length")
         length = int(length) if length is not None and length.isdigit() else None
         total = offset + length if length is not None else source.size
+        sums = _StreamingSums(source, total)
+        if offset:
+            sums.update_from_file(part, offset)
         received = 0
         with open(part, "ab" if offset else "wb") as out, _progress_bar(source.name, total, offset, progress) as bar:
             while chunk := response.read(CHUNK_SIZE):
                 out.write(chunk)
+                sums.update(chunk)
                 received += len(chunk)
                 bar.update(len(chunk))
     if length is not None and received < length:
         raise _Truncated(f"got {received} of {length} bytes (from byte {offset}); {part} kept for resume")
+    return sums.sums()
 
 
 def _range_start(response) -> int | None:
