@@ -121,33 +121,30 @@ def test_blank_line_between_frames(tmp_path):
     assert err.line == 21 and "blank line" in str(err)
 
 
+def _with_token(tmp_path, line: int, column: int, token: str):
+    """A good file with the value at 1-based (line, column) replaced by ``token``."""
+    lines = _lines(_frames())
+    fields = lines[line - 1].split(" ")
+    fields[column - 1] = token
+    lines[line - 1] = " ".join(fields)
+    return _write(tmp_path, lines)
+
+
 @pytest.mark.parametrize("token", ["abc", "1,5", "0x10", "1_000", "1e", "--1", "1.2.3"])
 def test_non_number(tmp_path, token):
-    lines = _lines(_frames())
-    fields = lines[7].split(" ")
-    fields[30] = token
-    lines[7] = " ".join(fields)
-    err = _error(_write(tmp_path, lines))
+    err = _error(_with_token(tmp_path, 8, 31, token))
     assert (err.line, err.column) == (8, 31) and repr(token) in str(err) and "not a number" in str(err)
 
 
 @pytest.mark.parametrize("token", ["nan", "NaN", "inf", "-inf", "Infinity"])
 def test_nan_and_inf(tmp_path, token):
-    lines = _lines(_frames())
-    fields = lines[3].split(" ")
-    fields[86] = token
-    lines[3] = " ".join(fields)
-    err = _error(_write(tmp_path, lines))
+    err = _error(_with_token(tmp_path, 4, 87, token))
     assert (err.line, err.column) == (4, 87) and "not a finite number" in str(err)
 
 
 @pytest.mark.parametrize("token", ["1e308", "-1.7e308", "2e7"])
 def test_absurdly_large_value(tmp_path, token):
-    lines = _lines(_frames())
-    fields = lines[25].split(" ")
-    fields[0] = token
-    lines[25] = " ".join(fields)
-    err = _error(_write(tmp_path, lines))
+    err = _error(_with_token(tmp_path, 26, 1, token))
     assert (err.line, err.column) == (26, 1) and f"above {MAX_ABS_VALUE:g}" in str(err)
 
 
