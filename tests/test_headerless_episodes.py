@@ -278,3 +278,32 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
                 if r.data.tags.get("tumbench.kind") == "child"}
     assert children["0-2"].data.tags["unverified_input"] == f"poses_test.bvh sha256:{sha256_file(mine)}"
     assert "unverified_input" not in children["0-12"].data.tags
+
+
+@pytest.mark.slow
+def test_angles_representation_runs_on_real_0_0(data_mirror, tmp_path):
+    """`tumbench dataset.representation=angles` on the real poses_0-0.bvh (reduced sweep)."""
+    from harness_utils import make_toy_project, run_tumbench
+
+    make_toy_project(tmp_path)
+    run_tumbench(tmp_path, ["dataset.representation=angles", "dataset.episodes=[0-0]", "segmenter.n_dims=[2,3]",
+                            "segmenter.k_max=40", "tracking=none"], mirror=data_mirror)
+    rep = tmp_path / "reports" / "fig13"
+    (rec,) = map(json.loads, (rep / "records.jsonl").read_text().splitlines())
+    assert rec["status"] == "success" and rec["provenance"]["representation"] == "angles"
+    assert rec["provenance"]["motion_source"]["skeleton"] is None
+    assert "motion from poses_0-0.bvh[0:1241] (bvh), angles, skeleton: none (angles)" in (rep / "index.md").read_text()
+
+
+def test_frame_index_column_of_a_users_copy_is_dropped_and_recorded(synthetic, server, tmp_path, no_mirror):
+    payloads = synthetic[0]
+    lines = payloads["poses_test.bvh"].decode().splitlines()
+    mine = tmp_path / "indexed.bvh"
+    mine.write_text("\n".join(f"{i} {line}" for i, line in enumerate(lines)) + "\n")
+    manifest = write_manifest(tmp_path / "m", server, payloads)
+    ep = _dataset(manifest, tmp_path / "c", local_files={"poses_test.bvh": str(mine)}).get("0-4")
+    reference = _dataset(manifest, tmp_path / "c2").get("0-4")
+    np.testing.assert_array_equal(ep.X, reference.X)
+    assert "poses_test.bvh: a leading frame-index column (counting from 0) was dropped" in ep.provenance["rules"]
+    with pytest.raises(ValueError, match="dataset.skeleton"):
+        _dataset(manifest, tmp_path / "c", skeleton="no_such_skeleton.bvh")

@@ -66,6 +66,9 @@ class TumKitchen(Dataset):
                              f"got {representation!r}")
         self.representation = representation
         self.skeleton = None if skeleton in (None, "") else str(skeleton)
+        if self.skeleton and self.skeleton not in self.manifest.files and not Path(self.skeleton).expanduser().is_file():
+            raise ValueError(f"dataset.skeleton={self.skeleton!r} is neither a file of {self.manifest.path.name} "
+                             "nor an existing BVH file")
         self.cross_check = bool(cross_check)
         self.local_files = {str(k): Path(v).expanduser() for k, v in dict(local_files or {}).items()}
         for file_name in self.local_files:
@@ -238,6 +241,9 @@ class TumKitchen(Dataset):
                       "skeleton": skeleton if self.representation == "positions" else None}
             if skeleton_file is not None:  # the offsets are an input too: part of the data checksum
                 source["skeleton_file"] = list(skeleton_file)
+            table = self._parsed.get(("headerless", file_name))
+            if table is not None and table.index_column is not None:
+                source["dropped"] = f"a leading frame-index column (counting from {table.index_column})"
             return frame, motion.frames[start:stop], source
         if self.representation == "angles":
             raise DataFormatError(path, "dataset.representation=angles needs a BVH source (joint angles); "
@@ -329,6 +335,8 @@ class TumKitchen(Dataset):
             if self.representation != "positions":
                 prov["rules"].append("representation angles: root position and rotation channels, each rotation "
                                      "channel unwrapped (period 360 degrees) along the episode")
+            if mot_src.get("dropped"):
+                prov["rules"].append(f"{mot_src['file']}: {mot_src['dropped']} was dropped")
             if mot_src.get("skeleton") and mot_src["format"] == "headerless_bvh_motion" and entry.extra.get("subject"):
                 prov["rules"].append(f"bone offsets from {mot_src['skeleton']}, but this episode was performed by "
                                      f"{entry.extra['subject']}: segment lengths are not this subject's")
