@@ -159,7 +159,7 @@ def test_data_stage_cli_lists_all_19_episodes(data_mirror, tmp_path):
     lines = {l.split()[0]: l.split() for l in out.stdout.splitlines() if re.match(r"^\s*\d+-\d+\s", l)}
     assert len(lines) == 19
     assert lines["0-0"][1:9] == ["1241", "1241", "1241", "x", "84", "poses_0-0.bvh[0:1241]", "poses_0-0.bvh", "101"]
-    assert lines["0-2"][1:5] == ["957", "957", "labels", "only"]
+    assert lines["0-2"][1:6] == ["957", "957", "labels", "only", "(poses_test.bvh[0:957])"]
     assert lines["0-11"][1:3] == ["1810", "1811"]
     assert "poses_test.bvh is not in the data mirror" in out.stdout
 

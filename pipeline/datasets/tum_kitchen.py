@@ -341,6 +341,10 @@ class TumKitchen(Dataset):
                 prov["rules"].append(f"bone offsets from {mot_src['skeleton']}, but this episode was performed by "
                                      f"{entry.extra['subject']}: segment lengths are not this subject's")
             labels, motion = self._apply_length_rule(name, labels, motion, prov)
+        else:  # where it would have come from (not part of the data checksum: nothing was read)
+            prov["motion_sources_tried"] = [
+                f"{ref['file']}[{ref['rows'][0]}:{ref['rows'][1]}]" if ref.get("rows") else ref["file"]
+                for ref in entry.poses]
         unverified = {f: f"sha256:{self._unverified[f]}" for f in prov["files"] if f in self._unverified}
         if unverified:
             prov["unverified"] = unverified

@@ -20,10 +20,12 @@ def build_dataset(dataset_cfg) -> Dataset:
 
 
 def motion_source(provenance: dict) -> str:
-    """Where an episode's motion came from: ``file[start:stop]`` (empty without motion)."""
+    """Where an episode's motion came from: ``file[start:stop]``; without motion, the sources that
+    could not be had, in parentheses."""
     src = provenance.get("motion_source") or provenance.get("rows", {}).get("motion")
     if not src:
-        return ""
+        tried = provenance.get("motion_sources_tried")
+        return f"({', '.join(tried)})" if tried else ""
     start, stop = src["rows"]
     return f"{src['file']}[{start}:{stop}]"
 
