@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers.bvh_motion import MAX_ABS_VALUE, read_bvh_motion
+from pipeline.parsers.bvh_motion import MAX_ABS_VALUE, _precise_parse, read_bvh_motion
 
 C = 87
 
@@ -54,7 +54,10 @@ def test_harmless_layout_is_accepted(tmp_path, variant):
         lines = [line.replace(" ", "  ", 3).replace(" ", "\t", 1) for line in lines]
     else:
         lines = lines + ["", "  "]
-    np.testing.assert_array_equal(read_bvh_motion(_write(tmp_path, lines, end=end), C).frames, frames)
+    path = _write(tmp_path, lines, end=end)
+    np.testing.assert_array_equal(read_bvh_motion(path, C).frames, frames)
+    # The slow pass (which names bad tokens) accepts exactly what the fast pass accepts.
+    np.testing.assert_array_equal(_precise_parse(path, C, MAX_ABS_VALUE).frames, frames)
 
 
 @pytest.mark.parametrize("start", [0, 1])
@@ -130,7 +133,7 @@ def _with_token(tmp_path, line: int, column: int, token: str):
     return _write(tmp_path, lines)
 
 
-@pytest.mark.parametrize("token", ["abc", "1,5", "0x10", "1_000", "1e", "--1", "1.2.3"])
+@pytest.mark.parametrize("token", ["abc", "1,5", "0x10", "1_000", "1e", "--1", "1.2.3", "\u0661"])
 def test_non_number(tmp_path, token):
     err = _error(_with_token(tmp_path, 8, 31, token))
     assert (err.line, err.column) == (8, 31) and repr(token) in str(err) and "not a number" in str(err)

@@ -45,7 +45,7 @@ from pipeline.parsers._text import REDOWNLOAD_HINT, read_lines
 MAX_ABS_VALUE = 1e7
 
 #: A plain decimal number as BVH writers print it (``%g``/``%f``): sign, digits, point, exponent.
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)\Z", re.IGNORECASE)
 
 
