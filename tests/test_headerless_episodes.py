@@ -278,6 +278,8 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
                 if r.data.tags.get("tumbench.kind") == "child"}
     assert children["0-2"].data.tags["unverified_input"] == f"poses_test.bvh sha256:{sha256_file(mine)}"
     assert "unverified_input" not in children["0-12"].data.tags
+    (parent,) = [r for r in client.search_runs([exp.experiment_id]) if r.data.tags.get("tumbench.kind") == "parent"]
+    assert parent.data.tags["unverified_input"] == f"poses_test.bvh sha256:{sha256_file(mine)}"
 
 
 @pytest.mark.slow
