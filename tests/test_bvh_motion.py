@@ -75,6 +75,13 @@ def test_extra_column_that_is_not_a_frame_index_is_refused(tmp_path):
     assert err.line == 18 and err.column == 1 and "cannot be told apart" in str(err)
 
 
+def test_short_line_of_a_file_with_a_frame_index(tmp_path):
+    lines = [f"{i} {line}" for i, line in enumerate(_lines(_frames()))]
+    lines[30] = lines[30].rsplit(" ", 1)[0]
+    err = _error(_write(tmp_path, lines))
+    assert (err.line, err.column) == (31, 88) and "expected 87 values after the frame index, found 86" in str(err)
+
+
 def test_extra_column_of_data_is_refused(tmp_path):
     frames = np.round(np.random.default_rng(3).normal(size=(40, C + 1)), 3)
     err = _error(_write(tmp_path, _lines(frames)))

@@ -156,9 +156,10 @@ def _precise_parse(path: Path, n_channels: int, max_abs: float) -> MotionTable:
                     "motion: list it as a full BVH file in the manifest, or remove the header lines", 1)
         fail(1, f"{first[0]!r} is not a number: a header line where none is expected (a headerless "
                 f"motion file has one frame of {n_channels} numbers on every line, from the first)", 1)
-    widths = {len(line.split()) for line in lines}
-    with_index = widths == {n_channels + 1}
+    # A frame index is told by the first line: one field more than the channels, starting at 0 or 1.
+    with_index = len(first) == n_channels + 1 and first[0] in ("0", "1")
     width = n_channels + 1 if with_index else n_channels
+    after_index = " after the frame index" if with_index else ""
     rows = np.empty((len(lines), width), dtype=np.float64)
     for number, text in enumerate(lines, start=1):
         tokens = text.split()
@@ -167,7 +168,10 @@ def _precise_parse(path: Path, n_channels: int, max_abs: float) -> MotionTable:
                          "here, or the file was joined wrongly)", 1)
         if len(tokens) != width:
             column = min(len(tokens), width) + 1 if len(tokens) < width else width + 1
-            fail(number, f"expected {n_channels} values, found {len(tokens)}", column)
+            extra = ("; the first value is not a frame index counting 0, 1, 2, ... either"
+                     if not with_index and len(tokens) == n_channels + 1 else "")
+            fail(number, f"expected {n_channels} values{after_index}, found {len(tokens) - with_index}{extra}",
+                 column)
         for column, token in enumerate(tokens, start=1):
             if not _NUMBER.match(token):
                 if _NON_FINITE.match(token):
