@@ -19,8 +19,9 @@ Methods, each in a fresh Python process so that its peak resident memory is its 
   the same forward kinematics.
 
 Both must give identical arrays (checked). Printed: parse, FK and total seconds (best of
-``--repeat``), peak RSS of the process (MB) and the ratio baseline / tumbench. Target: total under
-5 s and peak under 1 GB.
+``--repeat``), peak RSS of the process (MB; the imports alone take most of it, shown as "RSS
+before"), the peak of what parsing and FK allocate (tracemalloc, in a second untimed pass), and
+the ratios baseline / tumbench. Target: total under 5 s and peak under 1 GB.
 """
 
 from __future__ import annotations
@@ -62,11 +63,10 @@ def write_synthetic(path: Path, random_state: int = 0) -> None:
     np.savetxt(path, values, fmt="%g", delimiter=" ")
 
 
-def run_one(method: str, path: Path, skeleton: Path, rows: list[tuple[int, int]]) -> dict:
-    from pipeline.parsers.bvh import bvh_to_poses, read_bvh, with_frames
+def parse_and_fk(method: str, path: Path, hierarchy, rows):
+    """(frames, episode positions, parse seconds, FK seconds)."""
+    from pipeline.parsers.bvh import bvh_to_poses, with_frames
 
-    hierarchy = read_bvh(skeleton)
-    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     t0 = time.perf_counter()
     if method == "tumbench":
         from pipeline.parsers.bvh_motion import read_bvh_motion
@@ -77,12 +77,29 @@ def run_one(method: str, path: Path, skeleton: Path, rows: list[tuple[int, int]]
     t1 = time.perf_counter()
     motion = with_frames(hierarchy, frames, path)
     episodes = [bvh_to_poses(motion, r) for r in rows]
-    t2 = time.perf_counter()
+    return frames, episodes, t1 - t0, time.perf_counter() - t1
+
+
+def run_one(method: str, path: Path, skeleton: Path, rows: list[tuple[int, int]]) -> dict:
+    import tracemalloc
+
+    from pipeline.parsers.bvh import read_bvh
+
+    hierarchy = read_bvh(skeleton)
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    frames, episodes, parse_s, fk_s = parse_and_fk(method, path, hierarchy, rows)
+    peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     assert sum(len(e) for e in episodes) == N_FRAMES
     checksum = float(np.add.reduce([e.to_numpy().sum() for e in episodes]))
-    return {"parse_s": t1 - t0, "fk_s": t2 - t1, "total_s": t2 - t0, "checksum": checksum,
-            "frames_sum": float(frames.sum()),
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "rss_before_mb": rss_before}
+    frames_sum = float(frames.sum())
+    del frames, episodes
+    tracemalloc.start()  # a second, untimed pass: the peak of what parsing and FK allocate
+    parse_and_fk(method, path, hierarchy, rows)
+    traced_peak = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    return {"parse_s": parse_s, "fk_s": fk_s, "total_s": parse_s + fk_s, "checksum": checksum,
+            "frames_sum": frames_sum, "peak_rss_mb": peak_rss, "rss_before_mb": rss_before,
+            "traced_peak_mb": traced_peak}
 
 
 def measure(method: str, path: Path, skeleton: Path, repeat: int) -> dict:
@@ -116,12 +133,14 @@ def main() -> None:
         base = measure("genfromtxt", path, skeleton, args.repeat)
     assert ours["frames_sum"] == base["frames_sum"] and ours["checksum"] == base["checksum"], \
         "the two methods read different numbers"
-    print(f"{'method':<12} {'parse s':>8} {'FK s':>7} {'total s':>8} {'peak RSS MB':>12} {'RSS before MB':>14}")
+    print(f"{'method':<12} {'parse s':>8} {'FK s':>7} {'total s':>8} {'peak RSS MB':>12} {'RSS before MB':>14} "
+          f"{'allocated peak MB':>18}")
     for name, r in (("tumbench", ours), ("genfromtxt", base)):
         print(f"{name:<12} {r['parse_s']:8.3f} {r['fk_s']:7.3f} {r['total_s']:8.3f} {r['peak_rss_mb']:12.0f} "
-              f"{r['rss_before_mb']:14.0f}")
+              f"{r['rss_before_mb']:14.0f} {r['traced_peak_mb']:18.0f}")
     print(f"ratio genfromtxt / tumbench: parse {base['parse_s'] / ours['parse_s']:.1f}x, total "
-          f"{base['total_s'] / ours['total_s']:.1f}x, peak RSS {base['peak_rss_mb'] / ours['peak_rss_mb']:.2f}x")
+          f"{base['total_s'] / ours['total_s']:.1f}x, peak RSS {base['peak_rss_mb'] / ours['peak_rss_mb']:.2f}x, "
+          f"allocated peak {base['traced_peak_mb'] / ours['traced_peak_mb']:.1f}x")
     ok = ours["total_s"] < 5 and ours["peak_rss_mb"] < 1024
     print(f"target (total < 5 s, peak < 1 GB): {'met' if ok else 'NOT met'}")
 
