@@ -46,7 +46,9 @@ class TumKitchen(Dataset):
     cross_check : bool
         When an episode has a second poses source that can be had, compare its channel values
         with the first one's (to the precision of the printed numbers, see
-        :func:`first_difference`) and raise a DataFormatError naming the first difference.
+        :func:`first_difference`) and raise a DataFormatError naming the first difference. Without
+        a mirror this downloads the further source (0-0: poses_train.bvh) even when it is the only
+        episode selected; a source that cannot be had is noted in provenance, not an error.
     local_files : dict of str to path, optional
         A user's own copy of a manifest file: ``{file name: local path}``. The local file is read
         in place instead of the pinned download. If its checksum differs from the manifest's, a
