@@ -3,18 +3,25 @@
 A key covers the data (the episode's checksum), the configuration that matters to the stage,
 and the code (a hash of the source files that compute it). Entries are written to a temporary
 name and renamed, so a job killed mid-write leaves no half entry and a rerun recomputes only what
-is missing.
+is missing. A write that fails (disk full, read-only or foreign cache folder) is a warning naming
+the path, never a lost result: the run keeps what it computed, only the next run recomputes it.
+Files get the mode the umask gives (``tempfile.mkstemp`` alone would make them 0600).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import pickle
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any, Iterable
+
+log = logging.getLogger(__name__)
+_UMASK_LOCK = threading.Lock()
 
 
 def stable_hash(obj: Any) -> str:
@@ -23,20 +30,44 @@ def stable_hash(obj: Any) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def source_hash(paths: Iterable[Path]) -> str:
-    """Hash of the contents of source files (sorted by path): the code's version."""
+def source_hash(paths: Iterable[Path], root: Path | None = None) -> str:
+    """Hash of the contents of source files (sorted by path) and of their names: the code's version.
+
+    A name is the path relative to ``root`` where the file is inside it (so the hash is the same in
+    every clone), else the file name.
+    """
     h = hashlib.sha256()
+    root = Path(root).resolve() if root is not None else None
     for p in sorted({Path(p).resolve() for p in paths}):
-        h.update(str(p.name).encode())
-        h.update(p.read_bytes())
+        name = p.relative_to(root).as_posix() if root is not None and p.is_relative_to(root) else p.name
+        h.update(name.encode() + b"\0")
+        h.update(hashlib.sha256(p.read_bytes()).digest())
     return h.hexdigest()[:20]
+
+
+def umask_file_mode() -> int:
+    """The mode a new file gets from ``open()`` under the current umask (``0o666 & ~umask``)."""
+    with _UMASK_LOCK:  # reading the umask means setting it: keep other threads out meanwhile
+        umask = os.umask(0o022)
+        os.umask(umask)
+    return 0o666 & ~umask
+
+
+def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
+    """A temporary file beside ``path`` (for write-then-rename), with the umask's mode, not 0600."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    try:
+        os.fchmod(fd, umask_file_mode())
+    except OSError:
+        pass  # a file system without modes (some network mounts): keep mkstemp's
+    return fd, tmp
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same directory, then rename."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = make_temp_file(path)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -75,5 +106,17 @@ class StageCache:
             # An unreadable entry (older code, disk trouble) is a miss, never a crash.
             return None
 
-    def put(self, key: str, value) -> None:
-        atomic_write_bytes(self.path(key), pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
+    def put(self, key: str, value) -> bool:
+        """Store ``value``; True if stored. A failed write is logged as a warning naming the path
+        and returns False: the caller keeps its result, only a later run recomputes it."""
+        path = self.path(key)
+        try:
+            data = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+            atomic_write_bytes(path, data)
+        except (OSError, pickle.PicklingError, TypeError, AttributeError) as exc:
+            reason = f"[Errno {exc.errno}] {exc.strerror}" if isinstance(exc, OSError) and exc.errno else repr(exc)
+            log.warning("could not write the stage cache entry %s: %s; the result is kept in this run but "
+                        "will be recomputed next time (free space or fix the permissions of %s, or set "
+                        "cache_dir elsewhere)", path, reason, self.dir)
+            return False
+        return True

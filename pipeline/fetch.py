@@ -4,39 +4,56 @@
 manifest's checksums, looking in this order:
 
 1. the cache, ``cache_dir/<name>`` (a ``<name>.verified`` sidecar records the checksums together
-   with the file's size and mtime, so a big file is re-hashed only when it changed);
+   with the file's device, inode, size, mtime and ctime, so a big file is re-hashed only when it
+   changed: an edit that restores size and mtime still moves the ctime, which no user call can
+   set back);
 2. the mirror, when one is given: ``mirror/<mirror_subdir>/<name>``, then ``mirror/<name>``. The
    mirror replaces the network entirely; a file missing from it is an error
    (:class:`FileUnavailable`), never a download;
 3. the network (stdlib urllib): streamed to ``<name>.part`` with retries, exponential backoff and
    resume by HTTP ``Range``, verified, then renamed into place. A file that fails verification never
    stays in the cache.
+
+What the network part refuses, so that a manifest cannot make it touch anything else:
+
+* any URL but ``https`` (``http`` only to a loopback address, for tests): no ``file://``, no
+  ``ftp://``;
+* a redirect to another host, unless the file's (or the manifest's) ``redirect_hosts`` lists it;
+* symbolic links inside the cache: a folder on the way to the file that is a link is an error; a
+  cached file or ``.part`` that is a link is removed (the link, never what it points to) and the
+  file downloaded afresh, so bytes are never written through a link;
+* a download that takes longer than ``deadline`` seconds in all (a server sending a byte now and
+  then defeats a socket timeout, not this). Bytes go to disk as they arrive, never held in memory;
+* retrying a local write failure (disk full, read-only cache) as if it were a network error.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import http.client
+import ipaddress
 import json
 import os
 import sys
 import time
 import urllib.error
+import urllib.parse
 import urllib.request
 from pathlib import Path, PurePosixPath
 
 from pipeline import __version__
 from pipeline.cache import atomic_write_text
 from pipeline.errors import FetchError
-from pipeline.manifest import SourceFile
+from pipeline.manifest import SourceFile, unsafe_name_reason
 
 try:  # POSIX: serialise concurrent downloads of one file (e.g. parallel loaders) with flock.
     import fcntl
 except ImportError:  # pragma: no cover - Windows: no locking, downloads may race
     fcntl = None
 
-__all__ = ["FetchError", "FileUnavailable", "fetch", "verify", "sha256_file", "git_blob_id"]
+__all__ = ["FetchError", "FileUnavailable", "fetch", "fetch_verified", "verify", "sha256_file", "git_blob_id"]
 
 CHUNK_SIZE = 1 << 20
 _VERIFIED_SUFFIX = ".verified"
@@ -46,6 +63,11 @@ _LOCK_SUFFIX = ".lock"
 _MIRROR_RECORDS = ".mirror-verified"
 #: 4xx statuses worth retrying: request timeout and too many requests. 416 is handled separately.
 _RETRYABLE_4XX = {408, 429}
+#: Overall time allowed for one file, all attempts together (seconds). The largest pinned file
+#: (about 200 MB) takes under 7 minutes at 0.5 MB/s; a server slower than that is treated as broken.
+DEFAULT_DEADLINE_S = 1800.0
+#: Local write failures: the disk or the cache's permissions, not the network; never retried.
+_LOCAL_WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EPERM, errno.EDQUOT, errno.EFBIG}
 
 
 class FileUnavailable(FetchError):
@@ -54,6 +76,14 @@ class FileUnavailable(FetchError):
 
 class _Truncated(Exception):
     """The server closed the connection before sending all the bytes it announced."""
+
+
+class _LocalWriteError(Exception):
+    """Writing into the cache failed (disk full, read-only, permission): retrying cannot help."""
+
+    def __init__(self, path: Path, exc: OSError):
+        super().__init__(f"cannot write {path}: [Errno {exc.errno}] {exc.strerror}")
+        self.path, self.oserror = path, exc
 
 
 # --------------------------------------------------------------------------------------------
@@ -90,12 +120,14 @@ def git_blob_id(path: str | os.PathLike) -> str:
 def _checksums(path: Path, source: SourceFile) -> dict:
     """Measure what ``source`` can be checked against; raise FetchError on the first mismatch.
 
-    The size is compared before hashing, so a short or long file fails without being read.
+    The size is compared before hashing, so a short or long file fails without being read. The
+    sha256 is always measured (in the same pass), whatever the manifest pins, so that provenance
+    can record the bytes actually verified.
     """
     size = path.stat().st_size
     if source.size is not None and size != source.size:
         raise FetchError(f"{path}: size mismatch for {source.name}: expected {source.size} bytes, got {size}")
-    sha256, blob = _hash_file(path, want_sha256=bool(source.sha256), want_git_blob=bool(source.git_blob))
+    sha256, blob = _hash_file(path, want_sha256=True, want_git_blob=bool(source.git_blob))
     for kind, expected, actual in (("sha256", source.sha256, sha256), ("git blob id", source.git_blob, blob)):
         if expected and actual != expected.lower():
             raise FetchError(
@@ -120,49 +152,66 @@ def verify(path: str | os.PathLike, source: SourceFile) -> None:
     _checksums(path, source)
 
 
-def _record_matches(record_path: Path, path: Path, source: SourceFile) -> bool:
-    """True if ``record_path`` says ``path``, at its current size and mtime, has ``source``'s checksums."""
+def _file_identity(stat: os.stat_result) -> dict:
+    """What a verification record is keyed on: the file's device and inode (a replaced file has
+    another), size, mtime and ctime in ns. ``touch`` can set an edited file's mtime back, but
+    nothing short of changing the system clock sets back its ctime, so an edit that keeps size and
+    mtime still invalidates the record."""
+    return {"dev": stat.st_dev, "ino": stat.st_ino, "size": stat.st_size,
+            "mtime_ns": stat.st_mtime_ns, "ctime_ns": stat.st_ctime_ns}
+
+
+def _recorded_sums(record_path: Path, path: Path, source: SourceFile) -> dict | None:
+    """The checksums ``record_path`` vouches for, if it describes ``path`` as it is now and they are
+    ``source``'s; else None."""
     try:
         record = json.loads(record_path.read_text())
         stat = path.stat()
     except (OSError, ValueError):
-        return False
-    if not isinstance(record, dict):
-        return False
-    if record.get("path") != str(path.resolve()) or record.get("size") != stat.st_size:
-        return False
-    if record.get("mtime_ns") != stat.st_mtime_ns:
-        return False
+        return None
+    if not isinstance(record, dict) or record.get("path") != str(path.resolve()):
+        return None
+    if any(record.get(k) != v for k, v in _file_identity(stat).items()):
+        return None
     if source.size is not None and source.size != stat.st_size:
-        return False
+        return None
     # Every checksum the manifest gives must have been checked, against this very value.
-    return all(
-        not expected or record.get(key) == expected.lower()
-        for key, expected in (("sha256", source.sha256), ("git_blob", source.git_blob))
-    )
+    if not all(not expected or record.get(key) == expected.lower()
+               for key, expected in (("sha256", source.sha256), ("git_blob", source.git_blob))):
+        return None
+    if not isinstance(record.get("sha256"), str):
+        return None  # a record from before sha256 was always measured: hash again
+    return {"sha256": record["sha256"], "git_blob": record.get("git_blob"), "size": stat.st_size}
 
 
-def _verify_with_record(path: Path, source: SourceFile, record_path: Path) -> None:
-    """:func:`verify`, skipped when a record shows the unchanged file already passed.
+def _verify_with_record(path: Path, source: SourceFile, record_path: Path) -> dict:
+    """:func:`verify`, skipped when a record shows the unchanged file already passed; returns the
+    checksums (measured now or when the record was written).
 
     On success the record is (re)written; failing to write it (read-only cache) only costs a
     re-hash next time. On failure the stale record is removed.
     """
-    if _record_matches(record_path, path, source):
-        return
+    sums = _recorded_sums(record_path, path, source)
+    if sums is not None:
+        return sums
     try:
-        mtime_ns = path.stat().st_mtime_ns
+        before = path.stat()
         sums = _checksums(path, source)
     except FetchError:
         with contextlib.suppress(OSError):
             record_path.unlink()
         raise
-    _write_record(record_path, path, sums, mtime_ns)
+    _write_record(record_path, path, sums, before)
+    return sums
 
 
-def _write_record(record_path: Path, path: Path, sums: dict, mtime_ns: int) -> None:
-    """Record that ``path`` (at ``mtime_ns``) has checksums ``sums``; a failed write only costs a re-hash."""
-    record = {"path": str(path.resolve()), **sums, "mtime_ns": mtime_ns}
+def _write_record(record_path: Path, path: Path, sums: dict, stat: os.stat_result) -> None:
+    """Record that ``path`` (as ``stat`` describes it, taken before hashing) has checksums ``sums``.
+
+    The identity is the one from before hashing: a file changed while it was being hashed then
+    no longer matches, and is hashed again next time. A failed write only costs a re-hash.
+    """
+    record = {"path": str(path.resolve()), **sums, **_file_identity(stat)}
     with contextlib.suppress(OSError):
         atomic_write_text(record_path, json.dumps(record, indent=1) + "\n")
 
@@ -174,20 +223,47 @@ def _write_record(record_path: Path, path: Path, sums: dict, mtime_ns: int) -> N
 
 def _relative_name(source: SourceFile) -> PurePosixPath:
     """The source's name as a safe relative path (it must not escape the cache or the mirror)."""
-    name = PurePosixPath(source.name)
-    if not source.name or name.is_absolute() or ".." in name.parts or "\\" in source.name:
+    reason = unsafe_name_reason(source.name, nested=True)
+    if reason is not None:
         raise FetchError(
-            f"source file name {source.name!r} must be a relative path without '..' "
-            f"(it names the file inside the cache and the mirror); fix the manifest entry"
+            f"source file name {source.name!r} must be a relative path of safe names, without '..' "
+            f"(it names the file inside the cache and the mirror): {reason}; fix the manifest entry"
         )
-    return name
+    return PurePosixPath(source.name)
+
+
+def _refuse_symlinked_folders(cache_dir: Path, rel: PurePosixPath) -> None:
+    """Raise if a folder between ``cache_dir`` and the file is a symbolic link (it would lead writes
+    outside the cache). ``cache_dir`` itself may be a link: the user chose it."""
+    folder = cache_dir
+    for part in rel.parts[:-1]:
+        folder = folder / part
+        if folder.is_symlink():
+            raise FetchError(
+                f"{folder} is a symbolic link inside the download cache; tumbench never writes through "
+                f"links there. Remove the link (rm {folder}) and run again"
+            )
+
+
+def _remove_if_symlink(path: Path) -> None:
+    """Remove ``path`` if it is a symbolic link (the link only, never what it points to)."""
+    if path.is_symlink():
+        path.unlink()
 
 
 def _mirror_hint(source: SourceFile) -> str:
     return f"set dataset.mirror=<dir> or TUMBENCH_DATA_MIRROR to a directory holding {source.name}"
 
 
-def fetch(
+def fetch(source: SourceFile, **kwargs) -> Path:
+    """Return the local path of ``source``, verified against its checksums.
+
+    The parameters are those of :func:`fetch_verified`, which also returns the checksums.
+    """
+    return fetch_verified(source, **kwargs)[0]
+
+
+def fetch_verified(
     source: SourceFile,
     *,
     cache_dir: Path,
@@ -196,9 +272,10 @@ def fetch(
     timeout: float = 30.0,
     retries: int = 4,
     backoff: float = 1.0,
+    deadline: float | None = DEFAULT_DEADLINE_S,
     progress: bool = True,
-) -> Path:
-    """Return the local path of ``source``, verified against its checksums.
+) -> tuple[Path, dict]:
+    """The local path of ``source``, verified against its checksums, and those checksums.
 
     Parameters
     ----------
@@ -219,54 +296,76 @@ def fetch(
         408/429); a 4xx answer is not retried.
     backoff : float
         Wait ``backoff * 2**attempt`` seconds before retry ``attempt + 1``.
+    deadline : float or None
+        Overall seconds allowed for downloading the file, every attempt and wait included; then a
+        :class:`FetchError` (the ``.part`` is kept for a later resume). None: no limit.
     progress : bool
         Show a tqdm progress bar while downloading (only on a terminal).
 
     Returns
     -------
-    Path
+    path : Path
         ``cache_dir / source.name`` or the mirror file.
+    checksums : dict
+        ``sha256`` (always measured), ``git_blob`` (where the manifest gives one) and ``size`` of
+        the bytes verified: what provenance should record.
 
     Raises
     ------
     FileUnavailable
         A mirror is set and does not hold the file.
     FetchError
-        The file fails verification (mirror), or cannot be downloaded (names the URL and why).
+        The file fails verification (mirror), cannot be downloaded (names the URL and why), its
+        URL or a redirect is refused, the deadline passed, or the cache cannot be written (names
+        the path; not retried).
     """
     rel = _relative_name(source)
     cache_dir = Path(cache_dir)
     target = cache_dir / rel
     record = target.with_name(target.name + _VERIFIED_SUFFIX)
+    _refuse_symlinked_folders(cache_dir, rel)
 
-    if _cached(target, source, record):
-        return target
+    sums = _cached(target, source, record)
+    if sums is not None:
+        return target, sums
     if mirror is not None:
         return _from_mirror(source, rel, Path(mirror), mirror_subdir, cache_dir)
 
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with _file_lock(target.with_name(target.name + _LOCK_SUFFIX)):
-        # Another process may have finished the download while we waited for the lock.
-        if _cached(target, source, record):
-            return target
-        sums = _download_verified(source, target, timeout=timeout, retries=retries, backoff=backoff, progress=progress)
-        _write_record(record, target, sums, target.stat().st_mtime_ns)
-    return target
-
-
-def _cached(target: Path, source: SourceFile, record: Path) -> bool:
-    """True if the cache holds a verified copy; a copy that fails verification is deleted."""
-    if not target.is_file():
-        return False
+    _check_url(source.url, source)
     try:
-        _verify_with_record(target, source, record)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        lock = _open_nofollow(target.with_name(target.name + _LOCK_SUFFIX), os.O_RDWR | os.O_CREAT)
+    except OSError as exc:
+        raise _local_write_error(source, _LocalWriteError(target.parent, exc)) from exc
+    with _file_lock(lock):
+        # Another process may have finished the download while we waited for the lock.
+        sums = _cached(target, source, record)
+        if sums is not None:
+            return target, sums
+        before = time.monotonic()
+        sums = _download_verified(source, target, timeout=timeout, retries=retries, backoff=backoff,
+                                  deadline=None if deadline is None else before + deadline, progress=progress)
+        _write_record(record, target, sums, target.stat())
+    return target, sums
+
+
+def _cached(target: Path, source: SourceFile, record: Path) -> dict | None:
+    """The checksums of the cache's verified copy, or None; a copy that fails verification (or is
+    a symbolic link) is deleted."""
+    if target.is_symlink():
+        target.unlink()  # the link, not its target: a cached file is a file the cache owns
+        return None
+    if not target.is_file():
+        return None
+    try:
+        return _verify_with_record(target, source, record)
     except FetchError:
         target.unlink(missing_ok=True)
-        return False
-    return True
+        return None
 
 
-def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: str | None, cache_dir: Path) -> Path:
+def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: str | None,
+                 cache_dir: Path) -> tuple[Path, dict]:
     candidates = ([mirror / subdir / rel] if subdir else []) + [mirror / rel]
     for path in candidates:
         if path.is_file():
@@ -281,25 +380,86 @@ def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: s
         )
     record = cache_dir / _MIRROR_RECORDS / (subdir or "") / rel.with_name(rel.name + _VERIFIED_SUFFIX)
     try:
-        _verify_with_record(path, source, record)
+        sums = _verify_with_record(path, source, record)
     except FetchError as exc:
         raise FetchError(
             f"mirror file failed verification: {exc}. Replace {path} with the file from {source.url}"
         ) from exc
-    return path
+    return path, sums
+
+
+def _open_nofollow(path: Path, flags: int) -> int:
+    """``os.open`` that refuses to go through a symbolic link at ``path`` (a link placed there is
+    removed first, and the file created afresh with the umask's mode)."""
+    _remove_if_symlink(path)
+    return os.open(path, flags | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0), 0o666)
 
 
 @contextlib.contextmanager
-def _file_lock(lock_path: Path):
-    if fcntl is None:  # pragma: no cover
+def _file_lock(fd: int):
+    """Hold an exclusive lock on the open file ``fd``, then close it."""
+    try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
         yield
-        return
-    with open(lock_path, "a+b") as fh:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
+# --------------------------------------------------------------------------------------------
+# URLs and redirects
+# --------------------------------------------------------------------------------------------
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _check_url(url: str, source: SourceFile, *, redirected_from: str | None = None) -> None:
+    """Raise FetchError unless ``url`` may be fetched: https, or http to a loopback address; after a
+    redirect, also the original host or one the manifest lists in ``redirect_hosts``."""
+    parts = urllib.parse.urlsplit(url)
+    scheme, host = parts.scheme.lower(), (parts.hostname or "").lower()
+    how = f"redirected from {redirected_from} to" if redirected_from else "URL"
+    if not host or not (scheme == "https" or (scheme == "http" and _is_loopback(host))):
+        raise FetchError(
+            f"{source.name}: refusing {how} {url!r}: only https URLs are fetched (http only to a "
+            "loopback address, for tests); fix the manifest's url"
+        )
+    if redirected_from is not None:
+        origin = (urllib.parse.urlsplit(source.url).hostname or "").lower()
+        if host != origin and host not in source.redirect_hosts:
+            raise FetchError(
+                f"{source.name}: refusing the redirect from {redirected_from} to another host, {url!r}. "
+                f"If {host} is a legitimate home of the file, list it in the manifest entry's "
+                "redirect_hosts (the checksums still decide whether the bytes are right)"
+            )
+
+
+class _CheckedRedirects(urllib.request.HTTPRedirectHandler):
+    """Follow a redirect only where :func:`_check_url` allows it."""
+
+    def __init__(self, source: SourceFile):
+        self.source = source
+
+    def redirect_request(self, req, fp, code, msg, headers, newurl):
+        _check_url(newurl, self.source, redirected_from=req.full_url)
+        return super().redirect_request(req, fp, code, msg, headers, newurl)
+
+
+def _opener(source: SourceFile) -> urllib.request.OpenerDirector:
+    """An opener for https/http only (no file:, ftp:, data:), checking every redirect."""
+    opener = urllib.request.OpenerDirector()
+    for handler in (urllib.request.ProxyHandler(), urllib.request.HTTPHandler(), urllib.request.HTTPSHandler(),
+                    urllib.request.HTTPDefaultErrorHandler(), urllib.request.HTTPErrorProcessor(),
+                    _CheckedRedirects(source)):
+        opener.add_handler(handler)
+    return opener
 
 
 # --------------------------------------------------------------------------------------------
@@ -307,10 +467,11 @@ def _file_lock(lock_path: Path):
 # --------------------------------------------------------------------------------------------
 
 
-def _download_verified(source: SourceFile, target: Path, *, timeout, retries, backoff, progress) -> dict:
+def _download_verified(source: SourceFile, target: Path, *, timeout, retries, backoff, deadline, progress) -> dict:
     """Download ``source`` to ``target`` (via ``.part``), retrying and resuming; verify before the rename.
 
-    Returns the measured checksums (for the verification record).
+    ``deadline`` is a :func:`time.monotonic` instant (or None). Returns the measured checksums (for
+    the verification record).
     """
     part = target.with_name(target.name + _PART_SUFFIX)
     mismatch_retried = False
@@ -318,9 +479,16 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
     attempts = max(0, int(retries)) + 1
     for attempt in range(attempts):
         if attempt:
-            time.sleep(backoff * 2 ** (attempt - 1))
+            pause = backoff * 2 ** (attempt - 1)
+            if deadline is not None and time.monotonic() + pause >= deadline:
+                raise _deadline_error(source, part, deadline, reason)
+            time.sleep(pause)
         try:
-            _download_to_part(source, part, timeout=timeout, progress=progress)
+            _download_to_part(source, part, timeout=timeout, deadline=deadline, progress=progress)
+        except _LocalWriteError as exc:
+            raise _local_write_error(source, exc) from exc.oserror
+        except _DeadlinePassed as exc:
+            raise _deadline_error(source, part, deadline, str(exc)) from None
         except urllib.error.HTTPError as exc:
             reason = f"HTTP {exc.code} {exc.reason}"
             if exc.code == 416:
@@ -335,7 +503,12 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
         except _Truncated as exc:  # keep the .part: the next attempt resumes from its end
             reason = f"truncated transfer: {exc}"
             continue
+        except FetchError:
+            raise  # a refused redirect: retrying would be refused again
         except (urllib.error.URLError, http.client.HTTPException, OSError) as exc:
+            inner = getattr(exc, "reason", None)
+            if isinstance(inner, FetchError):  # urllib wraps errors raised by a redirect handler
+                raise inner from None
             reason = f"{type(exc).__name__}: {getattr(exc, 'reason', exc)}"
             continue
         try:
@@ -347,9 +520,37 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
                 raise _final_error(source, reason, attempt + 1) from exc
             mismatch_retried = True  # one fresh download, in case the bytes were damaged in transit
             continue
-        os.replace(part, target)
+        try:
+            os.replace(part, target)
+        except OSError as exc:
+            raise _local_write_error(source, _LocalWriteError(target, exc)) from exc
         return sums
     raise _final_error(source, reason, attempts)
+
+
+class _DeadlinePassed(Exception):
+    """The file's overall download deadline passed during a transfer."""
+
+
+def _deadline_error(source: SourceFile, part: Path, deadline: float, detail: str) -> FetchError:
+    kept = f"; the {part.stat().st_size} bytes received stay in {part} for a later resume" if part.is_file() else ""
+    return FetchError(
+        f"could not download {source.name} from {source.url}: the download did not finish within its "
+        f"deadline ({detail}){kept}. The server is too slow or stalls; try again later, or "
+        f"{_mirror_hint(source)}"
+    )
+
+
+def _local_write_error(source: SourceFile, exc: _LocalWriteError) -> FetchError:
+    """A failure to write the download cache: named, with what to do; never retried."""
+    what = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exhausted",
+            errno.EROFS: "the file system is read-only", errno.EACCES: "permission denied",
+            errno.EPERM: "permission denied"}.get(exc.oserror.errno, "a local write error")
+    return FetchError(
+        f"could not store {source.name} in the download cache: {exc} ({what}; not a network problem, "
+        f"so not retried). Free space or fix the permissions of {exc.path.parent}, point the cache "
+        f"elsewhere, or {_mirror_hint(source)}"
+    )
 
 
 def _final_error(source: SourceFile, reason: str, attempts: int) -> FetchError:
@@ -359,12 +560,17 @@ def _final_error(source: SourceFile, reason: str, attempts: int) -> FetchError:
     )
 
 
-def _download_to_part(source: SourceFile, part: Path, *, timeout: float, progress: bool) -> None:
+def _download_to_part(source: SourceFile, part: Path, *, timeout: float, deadline: float | None,
+                      progress: bool) -> None:
     """One HTTP GET of ``source.url`` into ``part``, resuming from its current length when possible.
 
-    Raises urllib/OSError/HTTPException on transport errors and :class:`_Truncated` when fewer
-    bytes arrive than announced; the bytes received so far stay in ``part`` either way.
+    Raises urllib/OSError/HTTPException on transport errors, :class:`_Truncated` when fewer
+    bytes arrive than announced, :class:`_DeadlinePassed` when ``deadline`` passes, and
+    :class:`_LocalWriteError` when ``part`` cannot be written; the bytes received so far stay in
+    ``part`` in every case. A ``part`` that is a symbolic link is removed first, never written
+    through.
     """
+    _remove_if_symlink(part)
     offset = part.stat().st_size if part.is_file() else 0
     if offset and source.size is not None and offset >= source.size:
         return  # nothing left to ask for; verification of the .part decides
@@ -372,20 +578,51 @@ def _download_to_part(source: SourceFile, part: Path, *, timeout: float, progres
     if offset:
         headers["Range"] = f"bytes={offset}-"
     request = urllib.request.Request(source.url, headers=headers)
-    with urllib.request.urlopen(request, timeout=timeout) as response:
+
+    def remaining() -> float:
+        left = timeout if deadline is None else min(timeout, deadline - time.monotonic())
+        if left <= 0:
+            raise _DeadlinePassed(f"{received} bytes received in this attempt")
+        return left
+
+    received = 0
+    # The socket timeout bounds each wait for data; it is never longer than what is left of the
+    # deadline, so a stalled read cannot outlast it.
+    with _opener(source).open(request, timeout=remaining()) as response:
         if offset and not (response.status == 206 and _range_start(response) == offset):
             offset = 0  # the server sent the whole file (200) or an unexpected range: start over
         length = response.headers.get("Content-Length")
         length = int(length) if length is not None and length.isdigit() else None
         total = offset + length if length is not None else source.size
-        received = 0
-        with open(part, "ab" if offset else "wb") as out, _progress_bar(source.name, total, offset, progress) as bar:
-            while chunk := response.read(CHUNK_SIZE):
-                out.write(chunk)
+        try:
+            fd = _open_nofollow(part, os.O_WRONLY | os.O_CREAT | (os.O_APPEND if offset else os.O_TRUNC))
+        except OSError as exc:
+            raise _LocalWriteError(part, exc) from exc
+        with os.fdopen(fd, "wb", buffering=0) as out, _progress_bar(source.name, total, offset, progress) as bar:
+            while True:
+                _set_read_timeout(response, remaining())
+                # read1: whatever has arrived (up to a chunk), so the deadline is checked between
+                # small pieces too, and at most one chunk is ever held in memory.
+                chunk = response.read1(CHUNK_SIZE)
+                if not chunk:
+                    break
+                try:
+                    out.write(chunk)
+                except OSError as exc:
+                    raise _LocalWriteError(part, exc) from exc
                 received += len(chunk)
                 bar.update(len(chunk))
     if length is not None and received < length:
         raise _Truncated(f"got {received} of {length} bytes (from byte {offset}); {part} kept for resume")
+
+
+def _set_read_timeout(response, seconds: float) -> None:
+    """Shorten the socket timeout of ``response`` to ``seconds`` (best effort: the attribute path is
+    http.client's; where it differs the per-request timeout still applies)."""
+    sock = getattr(getattr(getattr(response, "fp", None), "raw", None), "_sock", None)
+    if sock is not None:
+        with contextlib.suppress(OSError):
+            sock.settimeout(seconds)
 
 
 def _range_start(response) -> int | None:

@@ -1,7 +1,14 @@
-"""Dataset manifests: datasets/<name>.yaml lists a dataset's source files and episodes."""
+"""Dataset manifests: datasets/<name>.yaml lists a dataset's source files and episodes.
+
+Every name a manifest gives becomes part of a path (the download cache ``datasets/cache/<name>/``,
+a file inside it, an episode's report folder), so each is checked against :data:`SAFE_NAME` when
+the manifest is read, before anything is fetched or written: a crafted name such as
+``../../tmp/x`` is an error naming the manifest and the entry, never a path outside the project.
+"""
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,6 +19,35 @@ from pipeline import PROJECT_ROOT
 from pipeline.errors import DataFormatError
 
 MANIFEST_DIR = PROJECT_ROOT / "datasets"
+
+#: A name that is safe as one path component on every file system tumbench runs on: it starts
+#: with a letter or digit (so never ``.``, ``..`` or a hidden file), holds only letters, digits
+#: and ``._+-`` (no separator, no space, no shell or glob character), and is at most 128 long.
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]{0,127}")
+
+
+def unsafe_name_reason(value, *, nested: bool = False) -> str | None:
+    """Why ``value`` is not a safe name (None if it is).
+
+    ``nested=True`` allows a relative path of safe components joined by ``/`` (source files may
+    live in sub-folders of the cache, e.g. ``condensed/righthand-0-8-condensed.csv``).
+    """
+    if not isinstance(value, str) or not value:
+        return f"{value!r} is not a non-empty string"
+    parts = value.split("/") if nested else [value]
+    for part in parts:
+        if not SAFE_NAME.fullmatch(part):
+            return (f"{value!r} is not a safe name: each {'path component' if nested else 'name'} must start "
+                    "with a letter or digit and hold only letters, digits and . _ + - (at most 128), "
+                    "so that it cannot name a path outside tumbench's folders")
+    return None
+
+
+def _check_name(path: Path, value, entry: str, *, nested: bool = False) -> str:
+    reason = unsafe_name_reason(value, nested=nested)
+    if reason is not None:
+        raise DataFormatError(path, f"{entry}: {reason}; rename it in the manifest")
+    return value
 
 
 @dataclass(frozen=True)
@@ -38,10 +74,16 @@ class SourceFile:
     git_blob: str | None = None
     size: int | None = None
     note: str | None = None
+    #: Hosts other than the URL's own that a download may be redirected to (default: none; a
+    #: redirect to another host is refused, since the pinned URL is what the checksums vouch for).
+    redirect_hosts: tuple[str, ...] = ()
 
     def __post_init__(self):
         if not (self.sha256 or self.git_blob):
             raise ValueError(f"source file {self.name!r} has neither sha256 nor git_blob: it cannot be verified")
+        if isinstance(self.redirect_hosts, str) or not all(isinstance(h, str) for h in self.redirect_hosts or ()):
+            raise ValueError(f"source file {self.name!r}: redirect_hosts must be a list of host names")
+        object.__setattr__(self, "redirect_hosts", tuple(h.lower() for h in self.redirect_hosts or ()))
 
 
 @dataclass(frozen=True)
@@ -110,17 +152,30 @@ def load_manifest(name_or_path: str | Path) -> Manifest:
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         raise DataFormatError(path, f"not valid YAML: {exc}", line=None if line is None else line + 1) from exc
+    if not isinstance(raw, dict):
+        raise DataFormatError(path, "a manifest must be a mapping with keys name, parser, files, episodes")
     for key in ("name", "parser", "files", "episodes"):
         if key not in raw:
             raise DataFormatError(path, f"missing top-level key {key!r}")
-    try:
-        files = {f["name"]: SourceFile(**f) for f in raw["files"]}
-    except (TypeError, ValueError, KeyError) as exc:
-        raise DataFormatError(path, f"bad entry in 'files': {exc}") from exc
+    _check_name(path, raw["name"], "top-level 'name'")
+    if raw.get("mirror_subdir") is not None:
+        _check_name(path, raw["mirror_subdir"], "top-level 'mirror_subdir'")
+    shared_hosts = raw.get("redirect_hosts") or []
+    files = {}
+    for i, f in enumerate(raw["files"]):
+        try:
+            _check_name(path, f.get("name") if isinstance(f, dict) else None, f"files[{i}].name", nested=True)
+            hosts = [*shared_hosts, *(f.get("redirect_hosts") or [])]
+            files[f["name"]] = SourceFile(**{**f, "redirect_hosts": hosts})
+        except (TypeError, ValueError, KeyError) as exc:
+            if isinstance(exc, DataFormatError):
+                raise
+            raise DataFormatError(path, f"bad entry files[{i}]: {exc}") from exc
     episodes = {}
-    for e in raw["episodes"]:
+    for i, e in enumerate(raw["episodes"]):
         e = dict(e)
-        name = str(e.pop("name"))
+        # YAML reads 0-0 as a string but 12 as an int: an episode's name is its text either way.
+        name = _check_name(path, str(e.pop("name", "")), f"episodes[{i}].name")
         entry = EpisodeEntry(
             name=name,
             frames=e.pop("frames", None),
@@ -132,7 +187,8 @@ def load_manifest(name_or_path: str | Path) -> Manifest:
             if ref.get("file") not in files:
                 raise DataFormatError(path, f"episode {name!r} refers to unknown file {ref.get('file')!r}")
         episodes[name] = entry
-    meta = {k: v for k, v in raw.items() if k not in ("name", "parser", "files", "episodes", "mirror_subdir")}
+    meta = {k: v for k, v in raw.items()
+            if k not in ("name", "parser", "files", "episodes", "mirror_subdir", "redirect_hosts")}
     return Manifest(
         name=raw["name"], path=path, parser=raw["parser"], mirror_subdir=raw.get("mirror_subdir"),
         files=files, episodes=episodes, meta=meta,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -11,13 +10,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from pipeline.cache import make_temp_file  # noqa: E402
+
 
 def save_figure(fig, path, dpi: int = 120) -> Path:
     """Save ``fig`` to a temporary name in the target directory, then rename; close the figure.
     A figure interrupted mid-write never replaces a good one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".png", dir=path.parent)
+    fd, tmp = make_temp_file(path, suffix=path.suffix or ".png")
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight")

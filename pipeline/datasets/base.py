@@ -7,7 +7,7 @@ from pathlib import Path
 
 from pipeline import PROJECT_ROOT
 from pipeline.episode import Episode
-from pipeline.manifest import Manifest, SourceFile, load_manifest
+from pipeline.manifest import Manifest, load_manifest
 
 #: Environment variable naming a local mirror directory used instead of the network.
 MIRROR_ENV = "TUMBENCH_DATA_MIRROR"
@@ -55,6 +55,8 @@ class Dataset:
         self.stride = stride
         #: Parsed whole source files, memoised by subclasses: several episodes share one file.
         self._parsed: dict = {}
+        #: Checksums of each source file as verified by :meth:`fetch` (what provenance records).
+        self._verified: dict[str, dict] = {}
         self.options = options
         for e in self.selected:
             self.manifest.episode(e)  # unknown names fail here, before any work
@@ -73,15 +75,20 @@ class Dataset:
 
     def fetch(self, file_name: str) -> Path:
         """The verified local path of one source file (mirror, cache, or a fresh download)."""
-        from pipeline.fetch import fetch
+        from pipeline.fetch import fetch_verified
 
-        return fetch(self.manifest.file(file_name), cache_dir=self.cache_dir, mirror=self.mirror,
-                     mirror_subdir=self.manifest.mirror_subdir, progress=self.progress)
+        path, sums = fetch_verified(self.manifest.file(file_name), cache_dir=self.cache_dir, mirror=self.mirror,
+                                    mirror_subdir=self.manifest.mirror_subdir, progress=self.progress)
+        self._verified[file_name] = sums
+        return path
 
     def file_checksum(self, file_name: str) -> str:
-        """The identity of a verified source file, for provenance: ``sha256:...`` or ``git_blob:...``."""
-        src: SourceFile = self.manifest.file(file_name)
-        return f"sha256:{src.sha256}" if src.sha256 else f"git_blob:{src.git_blob}"
+        """The identity of a source file for provenance, ``sha256:<hex>``: the sha256 measured when the
+        file was last verified (in this run, or by the unchanged file's verification record), not
+        the value the manifest pins."""
+        if file_name not in self._verified:
+            self.fetch(file_name)
+        return f"sha256:{self._verified[file_name]['sha256']}"
 
     def load(self, name: str) -> Episode:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -9,7 +9,8 @@ import pandas as pd
 
 from pipeline.datasets.base import Dataset
 from pipeline.episode import Episode
-from pipeline.errors import DataFormatError, FetchError
+from pipeline.errors import DataFormatError
+from pipeline.fetch import FileUnavailable
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +87,10 @@ class TumKitchen(Dataset):
             file_name = ref["file"]
             try:
                 path = self.fetch(file_name)
-            except FetchError as exc:
+            except FileUnavailable as exc:
+                # Absent from the mirror: the episode has labels only. A file that is there but
+                # damaged (or cannot be downloaded) is not "no motion": it propagates, and the
+                # episode is a data_error with the reason.
                 reasons.append(_short_reason(file_name, exc))
                 continue
             rows = ref.get("rows")

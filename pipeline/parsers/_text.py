@@ -15,6 +15,13 @@ from pipeline.errors import DataFormatError
 
 REDOWNLOAD_HINT = "the file may be truncated or corrupted: download it again (or restore it from the mirror)"
 
+#: Largest magnitude a parsed value may have. Not a physical bound (the parsers do not know the
+#: units) but an arithmetic one: PCA and EM sum squares and products of values over all frames and
+#: channels, and N values of magnitude B keep such sums finite in float64 while N * B**2 < 1.8e308.
+#: With N up to 1e8 (200,000 frames x 500 channels) that is B < 1.3e150. A larger value (1e308 is
+#: finite, yet its square is not) would surface far from its cause, as NaN variance ratios.
+MAX_ABS_VALUE = 1e150
+
 
 def read_lines(path) -> list[str]:
     """Return the lines of a UTF-8 text file, without line endings (a BOM is dropped).
@@ -123,8 +130,9 @@ def parse_float_table(
     """Parse lines of numbers into a float64 array, or say exactly which cell is wrong.
 
     The fast path hands all lines to :func:`numpy.loadtxt` at once; only when that fails (or the
-    result holds NaN/inf) is the first bad line located (by field counts, then by bisection with
-    loadtxt itself, so the same rules decide) and its bad cell named.
+    result holds NaN/inf or a value beyond :data:`MAX_ABS_VALUE`) is the first bad line located (by
+    field counts, then by bisection with loadtxt itself, so the same rules decide) and its bad cell
+    named.
 
     Parameters
     ----------
@@ -181,17 +189,24 @@ def parse_float_table(
                 what = "empty cell" if cell == "" else f"{cell!r} is not a number"
                 fail_at(offset, f"{what}; every value here must be a number.", field)
         fail_at(offset, "this line could not be read as numbers.")
-    bad = ~np.isfinite(table)
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.abs(table) <= MAX_ABS_VALUE)  # NaN compares False: caught here too
     if bad.any():
         row, col = (int(v) for v in np.argwhere(bad)[0])
         field = cols[col]
         cell = split_fields(lines[row], delimiter)[field]
-        fail_at(
-            row,
-            f"value {cell!r} is not a finite number (NaN or infinity); motion data must be finite: "
-            "repair or re-export the file.",
-            field,
-        )
+        value = table[row, col]
+        if np.isnan(value):
+            what = "is not a finite number (NaN)"
+        elif np.isinf(value) and cell.strip().lstrip("+-").lower() not in ("inf", "infinity"):
+            what = "is not a finite number: it overflows a 64-bit float"
+        elif np.isinf(value):
+            what = "is not a finite number (infinity)"
+        else:
+            what = (f"is too large: beyond {MAX_ABS_VALUE:g} in magnitude its square (summed over "
+                    "frames by PCA and EM) overflows a 64-bit float")
+        fail_at(row, f"value {cell!r} {what}; motion data must be finite and of sane magnitude: "
+                "repair or re-export the file.", field)
     return table
 
 

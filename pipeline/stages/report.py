@@ -59,14 +59,41 @@ def table_settings(cfg) -> TableSettings:
                          tolerance=int(cfg.matching.tolerance), rule=str(cfg.matching.rule))
 
 
+#: In an episode's report folder: the files the last run wrote there, one name a line. The next run
+#: removes exactly these (another segmenter's figures must not linger) and nothing else, so a
+#: folder that held other files before never loses them.
+WRITTEN_LIST = ".tumbench-written"
+
+
+def _remove_earlier_files(out_dir: Path) -> None:
+    """Delete the files :data:`WRITTEN_LIST` names in ``out_dir`` (plain files directly inside it)."""
+    listing = out_dir / WRITTEN_LIST
+    if listing.is_symlink() or not listing.is_file():
+        return
+    for name in listing.read_text().splitlines():
+        path = out_dir / name
+        if name and "/" not in name and name not in (".", "..") and (path.is_symlink() or path.is_file()):
+            path.unlink()
+    listing.unlink()
+
+
+def _record_written_files(out_dir: Path, paths: list[Path]) -> None:
+    names = sorted({Path(p).name for p in paths if Path(p).parent == out_dir})
+    if names:
+        atomic_write_text(out_dir / WRITTEN_LIST, "".join(f"{n}\n" for n in names))
+
+
 def _episode_figures(outcome, out_dir: Path, dpi: int) -> list[Path]:
     """Per-episode files: segments CSV, timeline, and the segmenter's own figures if it has any."""
+    _remove_earlier_files(out_dir)
+    paths = _write_episode_files(outcome, out_dir, dpi)
+    _record_written_files(out_dir, paths)
+    return paths
+
+
+def _write_episode_files(outcome, out_dir: Path, dpi: int) -> list[Path]:
     rec, seg = outcome.record, outcome.segmentation
     paths: list[Path] = []
-    if out_dir.exists():  # files of an earlier run (another segmenter's figures) must not linger
-        import shutil
-
-        shutil.rmtree(out_dir)
     if outcome.predicted is None:
         return paths
     pred = outcome.predicted.to_frame()

@@ -1,13 +1,24 @@
-"""Segment stage: run the configured segmenter on an episode, cached by its inputs."""
+"""Segment stage: run the configured segmenter on an episode, cached by its inputs.
+
+Every fit runs in a child process that leads its own process group (on POSIX): whatever it starts
+(joblib's loky workers included) is in that group, and the whole group is killed when the fit
+ends, times out (``segment_timeout_s``), or the run is interrupted. A child whose parent dies
+(``kill -9`` of tumbench) notices at once, through a pipe only the parent holds open, and kills
+its group: no process of a run outlives it.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
-import inspect
+import importlib.metadata
 import logging
-import sys
 import multiprocessing as mp
+import os
+import platform
+import signal
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -47,37 +58,44 @@ class SegmentationRecord:
     summary: dict = field(default_factory=dict)
 
 
-def _project_modules(module) -> set[Path]:
-    """Source files of ``module`` and of every tumbench module it uses, transitively.
+#: The tumbench packages, every module of which a segmenter may execute: a module imported inside
+#: a function, or by name through a config's ``_target_``, is as much the fit's code as one imported
+#: at the top, and no import analysis sees them all. So the key hashes every source file of these
+#: packages; this module (which builds the cached record and its summary) is among them.
+CODE_PACKAGES = (PROJECT_ROOT / "pipeline", PROJECT_ROOT / "evaluation")
+#: Distributions whose version can change what a fit computes (numerics, EM, change-point and HMM
+#: code, the parallel backend); with the Python version they are part of the key.
+FIT_DEPENDENCIES = ("numpy", "scipy", "scikit-learn", "pandas", "ruptures", "hmmlearn", "joblib",
+                    "threadpoolctl", "hydra-core", "omegaconf")
 
-    A module "uses" another when one of its globals is that module or was defined in it. Only
-    files inside the project (pipeline/, evaluation/) count: library versions are recorded in
-    MLflow, not in cache keys.
-    """
-    roots = (PROJECT_ROOT / "pipeline", PROJECT_ROOT / "evaluation")
-    seen: set[str] = set()
-    files: set[Path] = set()
-    todo = [module]
-    while todo:
-        m = todo.pop()
-        if m.__name__ in seen or not getattr(m, "__file__", None):
-            continue
-        seen.add(m.__name__)
-        files.add(Path(m.__file__))
-        for value in vars(m).values():
-            dep = value if inspect.ismodule(value) else sys.modules.get(getattr(value, "__module__", None) or "")
-            f = getattr(dep, "__file__", None)
-            if dep is not None and f and any(Path(f).resolve().is_relative_to(r) for r in roots):
-                todo.append(dep)
-    return files
+
+def _package_sources(packages) -> list[Path]:
+    return sorted(p for root in packages for p in Path(root).rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def _dependency_versions() -> dict:
+    versions = {"python": platform.python_version()}
+    for dist in FIT_DEPENDENCIES:
+        try:
+            versions[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            versions[dist] = None
+    return versions
 
 
 def segmenter_code_version(target: str) -> str:
-    """Hash of the source that decides a segmenter's output: its module (wherever it lives) and
-    the tumbench modules it uses (base class, GMM code, ...), so editing one segmenter does not
-    invalidate the cached fits of another."""
+    """Hash of the code that can decide a segmenter's output.
+
+    Every source file of :data:`CODE_PACKAGES`, the segmenter's own module wherever it lives (a
+    user's segmenter outside the project), and the versions of :data:`FIT_DEPENDENCIES`. Coarser
+    than following imports (editing the report code also refits), but it cannot miss code: a
+    stale cached fit is worse than a refit.
+    """
     module = importlib.import_module(target.rpartition(".")[0])
-    return source_hash(_project_modules(module))
+    files = _package_sources(CODE_PACKAGES)
+    if getattr(module, "__file__", None):
+        files.append(Path(module.__file__))
+    return stable_hash({"sources": source_hash(files, root=PROJECT_ROOT), "libraries": _dependency_versions()})
 
 
 def segmentation_key(episode: Episode, segmenter_cfg: DictConfig, reference=None) -> str:
@@ -131,7 +149,29 @@ class FitError(Exception):
         self.traceback = tb
 
 
-def _fit_in_child(conn, segmenter, X, fps, reference):
+def _kill_group_when_parent_dies(parent_alive_fd: int) -> None:
+    """In the child: a thread that blocks reading a pipe whose only writer is the parent. The read
+    returns (end of file) when the parent exits in any way, ``kill -9`` included; then the whole
+    process group, this process and its workers, is killed. A thread, not a signal handler, so it
+    acts even while the main thread is inside a long C computation."""
+
+    def watch():
+        with contextlib.suppress(OSError):
+            while os.read(parent_alive_fd, 1):
+                pass
+        os.killpg(0, signal.SIGKILL)
+
+    threading.Thread(target=watch, name="tumbench-parent-watch", daemon=True).start()
+
+
+def _fit_in_child(conn, parent_end, parent_alive, segmenter, X, fps, reference):
+    # Close the parent's ends inherited through fork: with them open here the parent's death
+    # would go unnoticed (a pipe with a reader left never reports a dead one, and vice versa).
+    parent_end.close()
+    os.close(parent_alive[1])
+    with contextlib.suppress(OSError):
+        os.setpgid(0, 0)  # lead a group of our own (the parent does the same, whichever runs first)
+    _kill_group_when_parent_dies(parent_alive[0])
     try:
         conn.send(("ok", _fit(segmenter, X, fps, reference)))
     except BaseException as exc:  # report any failure to the parent
@@ -140,18 +180,36 @@ def _fit_in_child(conn, segmenter, X, fps, reference):
         conn.close()
 
 
+def _kill_group(pgid: int) -> None:
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(pgid, signal.SIGKILL)
+
+
 def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
-    """Fit in this process, or in a forked child that is killed after ``timeout_s`` seconds."""
-    if not timeout_s:
+    """Fit in a forked child leading its own process group; return the fitted segmenter.
+
+    The group (the child and every worker it started) is killed once the result is in, after
+    ``timeout_s`` seconds (None or 0: no limit; :class:`TimeoutError`), or when this process is
+    interrupted; if this process dies, the child kills the group itself. Where ``fork`` does not
+    exist (Windows) the fit runs in this process and ``timeout_s`` cannot be enforced.
+    """
+    if not hasattr(os, "fork"):  # pragma: no cover - Windows
         return _fit(segmenter, X, fps, reference)
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
+    parent_alive = os.pipe()
     # Not a daemon: a daemonic process may not start workers, and the paper's sweep uses joblib.
-    proc = ctx.Process(target=_fit_in_child, args=(child, segmenter, X, fps, reference), daemon=False)
-    proc.start()
-    child.close()
+    proc = ctx.Process(target=_fit_in_child, args=(child, parent, parent_alive, segmenter, X, fps, reference),
+                       daemon=False)
     try:
-        if not parent.poll(timeout_s):
+        proc.start()
+        with contextlib.suppress(OSError):
+            os.setpgid(proc.pid, proc.pid)  # no race with a kill below: whichever of the two runs first
+    finally:
+        child.close()
+        os.close(parent_alive[0])
+    try:
+        if not parent.poll(timeout_s or None):
             raise TimeoutError(f"segmenter did not finish within {timeout_s:g} s")
         try:
             status, payload = parent.recv()
@@ -159,9 +217,14 @@ def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
             proc.join()
             raise FitError(f"the fitting process exited with code {proc.exitcode} and no result", "") from None
     finally:
-        if proc.is_alive():
-            proc.kill()
+        # The result is in (or never will be): end the child and every worker it left behind.
+        if proc.pid is not None:
+            _kill_group(proc.pid)
+            if proc.is_alive():  # the group could not be made (setpgid refused): the child at least
+                proc.kill()
         proc.join()
+        os.close(parent_alive[1])
+        parent.close()
     if status == "error":
         raise FitError(*payload)
     return payload
@@ -199,5 +262,5 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     rec = SegmentationRecord(key, name, params, "success", boundaries=np.asarray(fitted.boundaries_),
                              n_frames=episode.n_frames, runtime_s=time.perf_counter() - t0,
                              segmenter=fitted, summary=_summary(fitted))
-    cache.put(key, rec)
+    cache.put(key, rec)  # a failed write is a warning (path named); the fit is kept either way
     return rec
