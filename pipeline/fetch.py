@@ -447,9 +447,14 @@ class _CheckedRedirects(urllib.request.HTTPRedirectHandler):
     def __init__(self, source: SourceFile):
         self.source = source
 
-    def redirect_request(self, req, fp, code, msg, headers, newurl):
-        _check_url(newurl, self.source, redirected_from=req.full_url)
-        return super().redirect_request(req, fp, code, msg, headers, newurl)
+    def http_error_302(self, req, fp, code, msg, headers):
+        # Checked before urllib's own scheme test, so every refusal gives the same clear error.
+        location = headers.get("location") or headers.get("uri")
+        if location:
+            _check_url(urllib.parse.urljoin(req.full_url, location), self.source, redirected_from=req.full_url)
+        return super().http_error_302(req, fp, code, msg, headers)
+
+    http_error_301 = http_error_303 = http_error_307 = http_error_308 = http_error_302
 
 
 def _opener(source: SourceFile) -> urllib.request.OpenerDirector:

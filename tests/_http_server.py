@@ -13,6 +13,11 @@ URLs are ``/<behaviour>/<name>``; ``name`` selects a payload, ``behaviour`` how 
 ``500``            always 500
 ``404``            always 404
 ``slow``           ``good``, sent in 10 pieces with 20 ms pauses
+``drip``           200 with the full Content-Length, then one 100-byte piece every 50 ms (a server
+                   that never trips a socket timeout yet would take minutes)
+``to-host``        302 to the same path under ``good`` at ``localhost`` (another host name, same server)
+``to-same``        302 to the same path under ``good`` at ``127.0.0.1`` (the same host)
+``to-file``        302 to ``file:///etc/hostname``
 """
 
 from __future__ import annotations
@@ -89,6 +94,15 @@ def _make_handler(server: PayloadServer):
                 self.send_error(404, "Not Found")
                 return
             first = server._is_first(self.path)
+            if behaviour in ("to-host", "to-same", "to-file"):
+                port = server._httpd.server_address[1]
+                host = {"to-host": "localhost", "to-same": "127.0.0.1"}.get(behaviour)
+                seen.status = 302
+                self.send_response(302)
+                self.send_header("Location", f"http://{host}:{port}/good/{name}" if host else "file:///etc/hostname")
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return
             if behaviour == "500" or (behaviour == "500-once" and first):
                 seen.status = 500
                 self.send_error(500, "Internal Server Error")
@@ -123,6 +137,11 @@ def _make_handler(server: PayloadServer):
             elif behaviour == "stall-once" and first:
                 self.wfile.flush()
                 time.sleep(1.5)
+            elif behaviour == "drip":
+                for i in range(0, len(body), 100):
+                    if not self._send(seen, body[i: i + 100]):
+                        break  # the client gave up
+                    time.sleep(0.05)
             elif behaviour == "slow":
                 step = -(-len(body) // 10)
                 for i in range(0, len(body), step):
@@ -131,7 +150,7 @@ def _make_handler(server: PayloadServer):
             else:
                 self._send(seen, body)
 
-        def _send(self, seen: Seen, data: bytes) -> None:
+        def _send(self, seen: Seen, data: bytes) -> bool:
             # Counted before the write: the client may have read every byte (and the test may be
             # looking) before this thread runs again after write() returns.
             seen.bytes_sent += len(data)
@@ -139,6 +158,8 @@ def _make_handler(server: PayloadServer):
                 self.wfile.write(data)
             except OSError:  # the client gave up (e.g. timed out); nothing to do
                 self.close_connection = True
+                return False
+            return True
 
         def finish(self):
             try:
