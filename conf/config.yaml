@@ -15,7 +15,7 @@ seed: 0
 # Progress bars over episodes (log lines are written either way).
 progress: true
 # A segmenter that runs longer than this on one episode is stopped and recorded as timed out
-# (null = no limit; the fit then runs in this process).
+# (null = no limit). Either way the fit runs in a child process group, killed as a whole.
 segment_timeout_s: null
 # Where the stage cache (fitted segmentations, keyed by a hash of their inputs) lives.
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
