@@ -184,24 +184,26 @@ def _recorded_sums(record_path: Path, path: Path, source: SourceFile) -> dict | 
     return {"sha256": record["sha256"], "git_blob": record.get("git_blob"), "size": stat.st_size}
 
 
-def _verify_with_record(path: Path, source: SourceFile, record_path: Path) -> dict:
+def _verify_with_record(path: Path, source: SourceFile, record_path: Path | None) -> dict:
     """:func:`verify`, skipped when a record shows the unchanged file already passed; returns the
     checksums (measured now or when the record was written).
 
     On success the record is (re)written; failing to write it (read-only cache) only costs a
     re-hash next time. On failure the stale record is removed.
     """
-    sums = _recorded_sums(record_path, path, source)
+    sums = None if record_path is None else _recorded_sums(record_path, path, source)
     if sums is not None:
         return sums
     try:
         before = path.stat()
         sums = _checksums(path, source)
     except FetchError:
-        with contextlib.suppress(OSError):
-            record_path.unlink()
+        if record_path is not None:
+            with contextlib.suppress(OSError):
+                record_path.unlink()
         raise
-    _write_record(record_path, path, sums, before)
+    if record_path is not None:
+        _write_record(record_path, path, sums, before)
     return sums
 
 
@@ -232,17 +234,24 @@ def _relative_name(source: SourceFile) -> PurePosixPath:
     return PurePosixPath(source.name)
 
 
-def _refuse_symlinked_folders(cache_dir: Path, rel: PurePosixPath) -> None:
-    """Raise if a folder between ``cache_dir`` and the file is a symbolic link (it would lead writes
-    outside the cache). ``cache_dir`` itself may be a link: the user chose it."""
+def _symlinked_folder(cache_dir: Path, rel: PurePosixPath) -> Path | None:
+    """The first folder between ``cache_dir`` and the file ``rel`` that is a symbolic link (it would
+    lead writes outside the cache), or None. ``cache_dir`` itself may be a link: the user chose it."""
     folder = cache_dir
     for part in rel.parts[:-1]:
         folder = folder / part
         if folder.is_symlink():
-            raise FetchError(
-                f"{folder} is a symbolic link inside the download cache; tumbench never writes through "
-                f"links there. Remove the link (rm {folder}) and run again"
-            )
+            return folder
+    return None
+
+
+def _refuse_symlinked_folders(cache_dir: Path, rel: PurePosixPath) -> None:
+    folder = _symlinked_folder(cache_dir, rel)
+    if folder is not None:
+        raise FetchError(
+            f"{folder} is a symbolic link inside the download cache; tumbench never writes through "
+            f"links there. Remove the link (rm {folder}) and run again"
+        )
 
 
 def _remove_if_symlink(path: Path) -> None:
@@ -378,7 +387,9 @@ def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: s
             f"Without a mirror it would be downloaded from {source.url}. To fix: put the file at "
             f"{candidates[0]}, or unset the mirror (dataset.mirror / TUMBENCH_DATA_MIRROR) to download it"
         )
-    record = cache_dir / _MIRROR_RECORDS / (subdir or "") / rel.with_name(rel.name + _VERIFIED_SUFFIX)
+    record_rel = PurePosixPath(_MIRROR_RECORDS, subdir or "", rel.with_name(rel.name + _VERIFIED_SUFFIX))
+    # A record is only worth a re-hash saved: where a folder on its way is a link, go without.
+    record = None if _symlinked_folder(cache_dir, record_rel) else cache_dir / record_rel
     try:
         sums = _verify_with_record(path, source, record)
     except FetchError as exc:

@@ -107,6 +107,19 @@ def test_symlinked_folder_inside_the_cache_is_refused(server, tmp_path):
     assert list(elsewhere.iterdir()) == [] and server.requests == []
 
 
+def test_mirror_records_are_not_written_through_a_symlinked_folder(server, tmp_path):
+    mirror = tmp_path / "mirror"
+    mirror.mkdir()
+    (mirror / "data.bin").write_bytes(PAYLOAD)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / ".mirror-verified").symlink_to(elsewhere, target_is_directory=True)
+    assert fetch(source(server, "good"), cache_dir=cache, mirror=mirror, **FAST) == mirror / "data.bin"
+    assert list(elsewhere.iterdir()) == []  # verified without a record rather than through the link
+
+
 # --- deadline and streaming ----------------------------------------------------------------------------
 
 
