@@ -66,8 +66,6 @@ _RETRYABLE_4XX = {408, 429}
 #: Overall time allowed for one file, all attempts together (seconds). The largest pinned file
 #: (about 200 MB) takes under 7 minutes at 0.5 MB/s; a server slower than that is treated as broken.
 DEFAULT_DEADLINE_S = 1800.0
-#: Local write failures: the disk or the cache's permissions, not the network; never retried.
-_LOCAL_WRITE_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EPERM, errno.EDQUOT, errno.EFBIG}
 
 
 class FileUnavailable(FetchError):
