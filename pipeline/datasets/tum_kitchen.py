@@ -13,6 +13,7 @@ import pandas as pd
 from pipeline.datasets.base import Dataset
 from pipeline.episode import Episode
 from pipeline.errors import DataFormatError, FetchError
+from pipeline.fetch import FileUnavailable
 
 log = logging.getLogger(__name__)
 
@@ -221,7 +222,10 @@ class TumKitchen(Dataset):
         for ref in self.manifest.episode(name).poses:
             try:
                 yield ref, self.fetch(ref["file"]), None
-            except FetchError as exc:
+            except FileUnavailable as exc:
+                # Absent from the mirror: the episode has labels only (or another source serves).
+                # A file that is there but damaged, or cannot be downloaded, is not "no motion":
+                # it propagates, and the episode is a data_error with the reason.
                 yield ref, None, _short_reason(ref["file"], exc)
 
     def _read_source(self, ref: dict, path: Path):
