@@ -8,6 +8,8 @@ and poses_0-0.bvh, by a local HTTP server; a test manifest pins them by their ow
 
 from __future__ import annotations
 
+import hashlib
+
 import json
 import os
 from pathlib import Path
@@ -101,7 +103,8 @@ def test_every_episode_has_motion_from_the_downloaded_headerless_files(synthetic
         assert src["file"] == file and src["format"] == "headerless_bvh_motion"
         assert tuple(src["rows"]) == rows[name] and ep.provenance["rows"]["motion"]["rows"] == list(rows[name])
         assert src["skeleton"].startswith("poses_0-0.bvh (sha256:7e0cfa3a")
-        assert ep.provenance["files"][file] == f"git_blob:{git_blob(payloads[file])}"
+        # Pinned by git blob id only, verified against it; provenance records the measured sha256.
+        assert ep.provenance["files"][file] == f"sha256:{hashlib.sha256(payloads[file]).hexdigest()}"
         subject_rule = [r for r in ep.provenance["rules"] if "performed by another person" in r]
         assert bool(subject_rule) == (name in ("0-11", "0-12")), name
     # Each big file was downloaded once, whatever the number of its episodes.
@@ -140,8 +143,12 @@ def test_two_sources_that_differ_are_an_error_naming_the_first_difference(synthe
 def test_corrupt_download_of_a_blob_only_file_is_rejected(synthetic, server, tmp_path, no_mirror):
     payloads = synthetic[0]
     ds = _dataset(write_manifest(tmp_path / "m", server, payloads, behaviour="corrupt"), tmp_path / "c")
-    ep = ds.get("0-1")
-    assert ep.motion is None and "git blob id mismatch" in ep.motion_unavailable
+    # A file that was downloaded but does not verify is a data error of the episode (never "no
+    # motion", which is for a file that cannot be had), and nothing unverified stays in the cache.
+    from pipeline.errors import FetchError
+
+    with pytest.raises(FetchError, match="git blob id mismatch"):
+        ds.get("0-1")
     assert not (tmp_path / "c" / "poses_train.bvh").exists()
 
 
