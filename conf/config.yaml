@@ -19,15 +19,25 @@ progress: true
 segment_timeout_s: null
 # Where the stage cache (fitted segmentations, keyed by a hash of their inputs) lives.
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
+# Exit non-zero when any episode failed, timed out or had a data error (otherwise only when every
+# episode did). Bad settings always exit non-zero, before any work.
+strict: false
 
 hydra:
   callbacks:
     tumbench_sweep:
       _target_: pipeline.hydra_callbacks.SweepCallback
+  # Every run writes into a folder of its own (the report goes there too: report.dir); the
+  # committed reports/ changes only through `tumbench-publish <run folder>`. The process id makes
+  # the folder unique when several runs start in the same second.
+  run:
+    dir: outputs/${experiment.name}/${tumbench_run_id:}-${tumbench_slug:${hydra.job.override_dirname}}
+  sweep:
+    dir: multirun/${experiment.name}/${tumbench_run_id:}
+    subdir: runs/${hydra.job.num}
   job:
     chdir: false
-  run:
-    dir: outputs/${experiment.name}/${now:%Y-%m-%d_%H-%M-%S}
-  sweep:
-    dir: multirun/${experiment.name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}
+    config:
+      override_dirname:
+        # Paths and switches that do not change the numbers stay out of the folder name.
+        exclude_keys: [hydra.searchpath, cache_dir, progress, dataset.progress, dataset.mirror, tracking.uri]

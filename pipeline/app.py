@@ -1,19 +1,58 @@
-"""The ``tumbench`` command: a Hydra application over conf/."""
+"""The ``tumbench`` command: a Hydra application over conf/.
+
+Exit codes: 0 when the run did its work; 1 when every episode failed (``failed``, ``timeout``
+or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found by
+:mod:`pipeline.validation` before any work (nothing is written then: the run folder Hydra made
+for the run is removed again).
+"""
 
 from __future__ import annotations
 
 import logging
+import shutil
+import sys
+from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
 from pipeline import PROJECT_ROOT
+from pipeline.errors import ConfigError
 
 log = logging.getLogger("tumbench")
 
+#: The exit code of this process, set by the run (or by the sweep callback after every job).
+EXIT = {"code": 0}
+#: Exit code of a bad setting.
+EXIT_BAD_CONFIG = 2
+
+
+def _hydra_context():
+    """(task overrides, config group names, run folder, is a sweep job) of the running job."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+        return (list(hc.overrides.task), set(hc.runtime.choices), Path(hc.runtime.output_dir),
+                hc.mode == RunMode.MULTIRUN)
+    except Exception:
+        return [], set(), None, False
+
 
 def run(cfg: DictConfig):
-    """Run the stage(s) ``cfg.stage`` names. Returns the stage's result table."""
+    """Validate ``cfg``, then run the stage(s) ``cfg.stage`` names. Returns the stage's result."""
+    from pipeline.stages.runner import apply_variant
+    from pipeline.stages.track import git_commit
+    from pipeline.validation import validate_config
+
+    git_commit()  # read the commit before the run writes anything
+    overrides, groups, _, _ = _hydra_context()
+    try:
+        cfg = apply_variant(cfg)
+    except KeyError as exc:
+        raise ConfigError("experiment.variant", str(exc.args[0])) from None
+    validate_config(cfg, overrides=overrides, groups=groups)
     stage = cfg.stage
     if stage == "data":
         from pipeline.stages.data import run_data_stage
@@ -24,11 +63,47 @@ def run(cfg: DictConfig):
     return run_stages(cfg, until=stage)
 
 
+def _discard_run_folder(folder: Path | None) -> None:
+    """Remove the folder Hydra made for a run that failed validation: it holds only Hydra's own
+    files (.hydra/, the log), and a bad setting must leave nothing behind."""
+    if folder is None or not folder.is_dir():
+        return
+    if all(p.name == ".hydra" or p.suffix == ".log" for p in folder.iterdir()):
+        logging.shutdown()  # the job's log file lives there
+        shutil.rmtree(folder, ignore_errors=True)
+        parent = folder.parent
+        try:  # outputs/<experiment>/ too, when this run made it and nothing else is in it
+            parent.rmdir()
+        except OSError:
+            pass
+
+
+def _task(cfg: DictConfig):
+    try:
+        result = run(cfg)
+    except ConfigError as exc:
+        _, _, folder, in_sweep = _hydra_context()
+        print(f"tumbench: bad setting: {exc}", file=sys.stderr)
+        if in_sweep:
+            raise  # the sweep reports the failed job and exits non-zero
+        _discard_run_folder(folder)
+        EXIT["code"] = EXIT_BAD_CONFIG
+        return None
+    code = getattr(result, "exit_code", 0)
+    EXIT["code"] = max(EXIT["code"], code)
+    return result
+
+
 # An absolute path: the console script imports this module from the editable checkout, and
 # Hydra would otherwise look for a Python package named "conf".
-@hydra.main(config_path=str(PROJECT_ROOT / "conf"), config_name="config", version_base="1.3")
-def main(cfg: DictConfig):
-    return run(cfg)
+_hydra_main = hydra.main(config_path=str(PROJECT_ROOT / "conf"), config_name="config", version_base="1.3")(_task)
+
+
+def main():
+    """The console script: Hydra's command line, then the run's exit code."""
+    EXIT["code"] = 0
+    _hydra_main()
+    sys.exit(EXIT["code"])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -38,3 +38,19 @@ class DataFormatError(TumbenchError, ValueError):
 
 class FetchError(TumbenchError, OSError):
     """A source file could not be had from the network or from the mirror."""
+
+
+class ConfigError(TumbenchError, ValueError):
+    """A configuration value is wrong. The message names the key, the value and what is allowed.
+
+    Parameters
+    ----------
+    key : str
+        The dotted config key (``matching.tolerance``), as it is written on the command line.
+    message : str
+        What is wrong with its value and what to do.
+    """
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"{key}: {message}")

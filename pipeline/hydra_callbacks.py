@@ -1,8 +1,9 @@
 """Hydra callback for sweeps (``tumbench -m ...``): one MLflow parent run for the whole sweep,
-created before any job launches, and one aggregated report after all jobs end.
+created before any job launches, and one aggregated report after all jobs end, in the sweep's
+own folder (``hydra.sweep.dir``: ``multirun/<experiment>/<sweep id>/``, jobs under ``runs/``).
 
-Jobs learn the sweep's parent run and report folder through environment variables, which every
-launcher passes on to its workers (joblib's processes, submitit's local or SLURM jobs).
+Jobs learn the sweep's parent run and id through environment variables, which every launcher
+passes on to its workers (joblib's processes, submitit's local or SLURM jobs).
 """
 
 from __future__ import annotations
@@ -23,11 +24,8 @@ log = logging.getLogger("tumbench")
 SWEEP_ENV = "TUMBENCH_SWEEP_ID"
 
 
-def _report_root(config: DictConfig) -> Path:
-    try:
-        return Path(config.report.dir)
-    except Exception:  # ${hydra:runtime.cwd} may not resolve outside a job
-        return Path(os.getcwd()) / "reports" / str(config.experiment.name)
+def _sweep_dir(config: DictConfig) -> Path:
+    return Path(str(config.hydra.sweep.dir)).expanduser().resolve()
 
 
 class SweepCallback(Callback):
@@ -36,13 +34,25 @@ class SweepCallback(Callback):
     def __init__(self) -> None:
         self.tracker = None
         self.parent_id: str | None = None
+        self.sweep_dir: Path | None = None
         self.t0 = 0.0
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         _enable_hydra_resolver(config)
+        from pipeline.run_folder import utc_now, write_status
+        from pipeline.stages.track import git_commit
+
         self.t0 = time.perf_counter()
-        sweep_id = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
+        commit = git_commit()  # before any job writes anything
+        sweep_dir = _sweep_dir(config)
+        sweep_id = sweep_dir.name
         os.environ[SWEEP_ENV] = sweep_id
+        exp = config.experiment
+        write_status(sweep_dir, kind="sweep", experiment=str(exp.name), sweep_experiment=bool(exp.get("aggregate")),
+                     experiment_datasets=sorted((exp.get("episodes") or {}).keys()), git_commit=commit,
+                     strict=bool(config.get("strict", False)), status="running", started_utc=utc_now())
+        self.sweep_dir = sweep_dir
+        atexit.register(self._mark_failed_if_open)
         tcfg = config.get("tracking")
         if tcfg and tcfg.get("enabled", False):
             from pipeline.stages.track import parent_tags
@@ -58,16 +68,14 @@ class SweepCallback(Callback):
             # A job that raises makes Hydra re-raise before on_multirun_end: end the sweep's run
             # FAILED at exit then, rather than leave it RUNNING.
             atexit.register(self._end_if_open, "FAILED")
-        from pipeline.stages.aggregate import sweep_dirs
-
-        log.info("sweep %s: job reports under %s", sweep_id, sweep_dirs(_report_root(config), sweep_id, config.experiment)[1])
+        log.info("sweep %s: aggregate in %s, job reports under %s", sweep_id, sweep_dir, sweep_dir / "runs")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from pipeline.stages.aggregate import aggregate_sweep
 
         _enable_hydra_resolver(config)
         sweep_id = os.environ.get(SWEEP_ENV, "")
-        root = _report_root(config)
+        root = _sweep_dir(config)
         ok = False
         try:
             out = aggregate_sweep(root, sweep_id, config, wall_time_s=time.perf_counter() - self.t0)
@@ -85,8 +93,35 @@ class SweepCallback(Callback):
                     self.tracker.log(self.parent_id, metrics={"wall_time_s": time.perf_counter() - self.t0})
                 finally:
                     self._end_if_open("FINISHED" if ok else "FAILED")
+            self._finish(root, ok, bool(config.get("strict", False)))
             os.environ.pop(PARENT_ENV, None)
             os.environ.pop(SWEEP_ENV, None)
+
+    def _finish(self, sweep_dir: Path, aggregated: bool, strict: bool) -> None:
+        """The sweep's run.json and exit code, from its jobs' run.json files."""
+        from pipeline import app
+        from pipeline.run_folder import exit_code, read_status, utc_now, write_status
+
+        jobs = [read_status(p.parent) or {} for p in sorted(sweep_dir.glob("runs/*/.hydra"))]
+        counts: dict[str, int] = {}
+        for job in jobs:
+            for k, v in (job.get("episodes") or {}).items():
+                counts[k] = counts.get(k, 0) + v
+        unfinished = sum(1 for j in jobs if j.get("status") != "complete")
+        code = 1 if unfinished or not aggregated else exit_code(counts, strict)
+        write_status(sweep_dir, status="complete" if aggregated and not unfinished else "failed",
+                     finished_utc=utc_now(), exit_code=code, episodes=counts, jobs=len(jobs),
+                     jobs_unfinished=unfinished, wall_time_s=round(time.perf_counter() - self.t0, 3))
+        self.sweep_dir = None
+        app.EXIT["code"] = max(app.EXIT["code"], code)
+
+    def _mark_failed_if_open(self) -> None:
+        # A job that raised (Hydra re-raises before on_multirun_end): the sweep did not finish.
+        if getattr(self, "sweep_dir", None) is not None:
+            from pipeline.run_folder import utc_now, write_status
+
+            write_status(self.sweep_dir, status="failed", finished_utc=utc_now(), exit_code=1)
+            self.sweep_dir = None
 
 
     def _end_if_open(self, status: str) -> None:

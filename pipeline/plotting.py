@@ -18,6 +18,9 @@ def save_figure(fig, path, dpi: int = 120) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".png", dir=path.parent)
+    from pipeline.cache import current_umask
+
+    os.fchmod(fd, 0o666 & ~current_umask())  # the mode of an ordinary file, not mkstemp's 0600
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight")

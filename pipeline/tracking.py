@@ -3,7 +3,9 @@
 Everything goes through :class:`mlflow.tracking.MlflowClient` with explicit run ids (no global
 "active run"), so parallel jobs of a sweep and threads cannot mix their runs up. SQLite is the
 default store; its writers lock the whole database, so every call retries on "database is
-locked" with backoff, and the database and experiment are created once before a sweep launches.
+locked" with backoff. Creating and migrating the schema is not safe to race (two processes both
+create ``alembic_version``, or both add a column), so every process opens a SQLite store under
+an exclusive lock on ``<db>.lock`` beside it: the first creates the schema, the others find it.
 """
 
 from __future__ import annotations
@@ -85,8 +87,17 @@ class Tracker:
             db.parent.mkdir(parents=True, exist_ok=True)
             artifact_root = artifact_root or db.parent / "mlartifacts"
         self.artifact_root = Path(artifact_root).resolve().as_uri() if artifact_root else None
-        self.client = _retry(MlflowClient, tracking_uri=uri)
-        self.experiment_id = self._experiment()
+        if uri.startswith("sqlite:///"):
+            from pipeline.locks import file_lock
+
+            with file_lock(Path(str(db) + ".lock")):
+                self.client = _retry(MlflowClient, tracking_uri=uri)
+                # The store (and with it the schema and its migrations) is made on first use.
+                _retry(self.client.search_experiments, max_results=1)
+                self.experiment_id = self._experiment()
+        else:
+            self.client = _retry(MlflowClient, tracking_uri=uri)
+            self.experiment_id = self._experiment()
 
     def _experiment(self) -> str:
         exp = _retry(self.client.get_experiment_by_name, self.experiment_name)

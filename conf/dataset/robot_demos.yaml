@@ -3,15 +3,16 @@
 _target_: pipeline.datasets.robot_demos.RobotDemos
 manifest: robot_demos
 # A local directory holding the source files, used instead of the network (same verification).
-# Either the dataset folder itself or a folder holding robot-demos/. Unset: download.
+# Either the dataset folder itself or a folder holding robot-demos/. Default: TUMBENCH_DATA_MIRROR,
+# else none (download). dataset.mirror=null switches the mirror off, even when the variable is set.
 mirror: ${oc.env:TUMBENCH_DATA_MIRROR,null}
 # Where downloads go; null = datasets/cache/robot_demos/ in the project.
 cache_dir: null
 progress: true
 # Episodes to run (null = all 18: grating-01..12, wiping-1..4, peeling-1..2).
-# An experiment may name them per dataset (experiment.episodes.<manifest>); an override of
-# dataset.episodes wins over both.
-episodes: ${oc.select:experiment.episodes.${dataset.manifest},null}
+# An experiment may name them per dataset (experiment.episodes.<manifest name>, also when
+# dataset.manifest is a path to a manifest); an override of dataset.episodes wins over both.
+episodes: ${oc.select:experiment.episodes.${tumbench_manifest_name:${dataset.manifest}},null}
 # The one label stream: a reference segment is a maximal run of one state.
 reference_streams: state
 # Keep every 10th frame: the recordings run at about 100 Hz, the paper's robot demonstration at

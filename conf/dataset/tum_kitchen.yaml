@@ -2,15 +2,16 @@
 _target_: pipeline.datasets.tum_kitchen.TumKitchen
 manifest: tum_kitchen
 # A local directory holding the source files, used instead of the network (same verification).
-# Either the dataset folder itself or a folder holding tum-kitchen/. Unset: download.
+# Either the dataset folder itself or a folder holding tum-kitchen/. Default: TUMBENCH_DATA_MIRROR,
+# else none (download). dataset.mirror=null switches the mirror off, even when the variable is set.
 mirror: ${oc.env:TUMBENCH_DATA_MIRROR,null}
 # Where downloads go; null = datasets/cache/tum_kitchen/ in the project.
 cache_dir: null
 progress: true
 # Episodes to run (null = all 19 labelled episodes of the manifest).
-# An experiment may name them per dataset (experiment.episodes.<manifest>); an override of
-# dataset.episodes wins over both.
-episodes: ${oc.select:experiment.episodes.${dataset.manifest},null}
+# An experiment may name them per dataset (experiment.episodes.<manifest name>, also when
+# dataset.manifest is a path to a manifest); an override of dataset.episodes wins over both.
+episodes: ${oc.select:experiment.episodes.${tumbench_manifest_name:${dataset.manifest}},null}
 # Which label streams define the reference segments: union | hands | lefthand | righthand | trunk.
 reference_streams: union
 # Motion and labels may differ by this many frames (trailing frames of the longer are dropped,

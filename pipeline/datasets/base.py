@@ -20,9 +20,10 @@ class Dataset:
     ----------
     manifest : str or path
         Dataset name (``datasets/<name>.yaml``) or a manifest path.
-    mirror : path, optional
+    mirror : path, None or False
         A local directory holding the source files, used instead of the network (with the same
-        verification). Defaults to the ``TUMBENCH_DATA_MIRROR`` environment variable. The file
+        verification). None: the ``TUMBENCH_DATA_MIRROR`` environment variable, if set. False: no
+        mirror, whatever the environment. The file
         ``name`` is looked up as ``<mirror>/<mirror_subdir>/<name>``, then ``<mirror>/<name>``.
     cache_dir : path, optional
         Where downloads go; defaults to ``datasets/cache/<dataset>/`` in the project.
@@ -44,7 +45,10 @@ class Dataset:
     def __init__(self, manifest, *, mirror=None, cache_dir=None, progress: bool = True,
                  reference_streams: str = "union", episodes=None, stride: int = 1, **options):
         self.manifest: Manifest = manifest if isinstance(manifest, Manifest) else load_manifest(manifest)
-        mirror = mirror if mirror not in (None, "") else os.environ.get(MIRROR_ENV) or None
+        if mirror is False:
+            mirror = None
+        elif mirror in (None, ""):
+            mirror = os.environ.get(MIRROR_ENV) or None
         self.mirror = Path(mirror).expanduser().resolve() if mirror else None
         self.cache_dir = Path(cache_dir) if cache_dir else PROJECT_ROOT / "datasets" / "cache" / self.manifest.name
         self.progress = progress

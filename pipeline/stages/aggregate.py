@@ -30,22 +30,22 @@ LEADERBOARD_METRICS = {"similarity": "similarity", "boundary_f1": "boundary F1",
                        "runtime_s": "runtime (s)"}
 
 
-def sweep_dirs(root: Path, sweep_id: str, experiment) -> tuple[Path, Path]:
-    """(aggregate folder, folder of the jobs' reports) of one sweep.
+def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
+    """(aggregate folder, folder of the jobs' reports) of one sweep: the sweep's own folder
+    (``multirun/<experiment>/<sweep id>/``) and its ``runs/`` (one ``runs/<job number>/`` per job,
+    Hydra's ``hydra.sweep.subdir``)."""
+    sweep_dir = Path(sweep_dir)
+    return sweep_dir, sweep_dir / "runs"
 
-    An experiment made to be swept (it names ``experiment.aggregate``) aggregates at
-    reports/<experiment>/ with its jobs under runs/<sweep id>/; an ad-hoc sweep of any other
-    experiment keeps both under reports/<experiment>/sweeps/<sweep id>/, so it never replaces the
-    report of a single run.
-    """
-    if experiment.get("aggregate"):
-        return root, root / "runs" / sweep_id
-    return root / "sweeps" / sweep_id, root / "sweeps" / sweep_id / "runs"
+
+def _job_order(path: Path):
+    name = path.parent.name
+    return (0, int(name), "") if name.isdigit() else (1, 0, name)
 
 
 def load_sweep_records(jobs_dir: Path) -> pd.DataFrame:
     rows = []
-    for path in sorted(jobs_dir.glob("*/records.jsonl")):
+    for path in sorted(jobs_dir.glob("*/records.jsonl"), key=_job_order):
         for line in path.read_text().splitlines():
             if line.strip():
                 rec = json.loads(line)
@@ -121,10 +121,10 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
     return save_figure(fig, path, dpi)
 
 
-def aggregate_sweep(root: Path, sweep_id: str, config: DictConfig, *, wall_time_s: float = 0.0) -> Path | None:
+def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_time_s: float = 0.0) -> Path | None:
     """Aggregate the job records of one sweep (folders: :func:`sweep_dirs`). Returns the folder
     written, or None without records."""
-    root, jobs_dir = sweep_dirs(root, sweep_id, config.experiment)
+    root, jobs_dir = sweep_dirs(sweep_dir)
     frame = load_sweep_records(jobs_dir)
     if frame.empty:
         return None

@@ -15,8 +15,13 @@ log = logging.getLogger(__name__)
 
 
 def build_dataset(dataset_cfg) -> Dataset:
-    """The Dataset a ``conf/dataset/*.yaml`` names (its ``_target_``)."""
-    return instantiate(dataset_cfg, _convert_="all")
+    """The Dataset a ``conf/dataset/*.yaml`` names (its ``_target_``).
+
+    In a config, ``mirror: null`` means no mirror: the environment's default reaches the config
+    through its own interpolation, so the class must not fall back to it again.
+    """
+    extra = {"mirror": False} if dataset_cfg.get("mirror") is None else {}
+    return instantiate(dataset_cfg, _convert_="all", **extra)
 
 
 def summarise(episode: Episode, *, streams: str, min_length: int) -> dict:

@@ -1,5 +1,5 @@
-"""Report stage: tables, figures and an index.md under reports/<experiment>/ (or the job's
-folder of a sweep)."""
+"""Report stage: tables, figures and an index.md in the run's folder (``report.dir``; the job's
+folder in a sweep). `tumbench-publish` copies a finished run's report to reports/<experiment>/."""
 
 from __future__ import annotations
 
@@ -130,6 +130,21 @@ def write_report(result, cfg) -> Path:
     return out
 
 
+def report_heading(cfg, records: list[dict]) -> list[str]:
+    """Title and description from the experiment and the dataset the run actually used: an
+    experiment defined for other data (``fig13`` run with ``dataset=mocap6``) says so instead of
+    borrowing the experiment's description."""
+    exp = cfg.experiment
+    dataset = records[0]["dataset"] if records else str(cfg.dataset.get("manifest", "?"))
+    own = sorted((exp.get("episodes") or {}).keys())
+    description = str(exp.get("description", ""))
+    if own and dataset not in own:
+        return [f"# {exp.name} settings on {dataset}", "",
+                f"Not the `{exp.name}` experiment itself: it is defined on {', '.join(own)} "
+                f"({description}); this run applied its settings to {dataset}."]
+    return [f"# {exp.name} on {dataset}", "", description]
+
+
 def _rel(path: Path, root: Path) -> str:
     return str(Path(path).relative_to(root))
 
@@ -138,7 +153,7 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
     from pipeline.stages.track import git_commit
 
     out = result.report_dir
-    lines = [f"# {cfg.experiment.name}", "", str(cfg.experiment.get("description", "")), "",
+    lines = [*report_heading(cfg, result.records), "",
              f"- segmenter: `{cfg.segmenter._target_}`", f"- {settings.describe()}",
              f"- seed: {cfg.seed}; git commit: `{git_commit()}`",
              "- records (one per episode, with parameters, data checksum, status, runtime): "

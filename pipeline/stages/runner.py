@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache, atomic_write_text
+from pipeline.run_folder import exit_code, status_counts, utc_now, write_status
 from pipeline.stages.data import build_dataset
 from pipeline.stages.evaluate import evaluate_segmentation, reference_columns
 from pipeline.stages.segment import SegmentationRecord, run_segment_stage
@@ -47,6 +47,8 @@ class RunResult:
     tracking_uri: str | None = None
     parent_run_id: str | None = None
     wall_time_s: float = 0.0
+    #: The process's exit code for this run (see pipeline.app).
+    exit_code: int = 0
 
     @property
     def records(self) -> list[dict]:
@@ -174,44 +176,24 @@ def _task_overrides() -> list[str]:
         return []
 
 
-def _in_multirun() -> bool:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        return HydraConfig.get().mode == RunMode.MULTIRUN
-    except Exception:
-        return False
-
-
-def _job_report_dir(cfg: DictConfig) -> Path:
-    root = Path(cfg.report.dir)
-    if not _in_multirun():
-        if cfg.experiment.get("aggregate"):
-            # One setting of an experiment made to be swept: beside the sweep's aggregate report,
-            # never over it.
-            return root / "single" / str(cfg.experiment.get("variant") or "default")
-        return root
-    from hydra.core.hydra_config import HydraConfig
-
-    hc = HydraConfig.get()
-    sweep = os.environ.get("TUMBENCH_SWEEP_ID") or Path(hc.runtime.output_dir).parent.name
-    from pipeline.stages.aggregate import sweep_dirs
-
-    return sweep_dirs(root, sweep, cfg.experiment)[1] / f"{hc.job.num:03d}"
-
-
 def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
-    """Run the stages over every selected episode; see the module docstring."""
+    """Run the stages over every selected episode; see the module docstring.
+
+    Everything goes to the run's own folder, ``report.dir`` (Hydra's run directory by default),
+    with ``run.json`` saying what ran and whether it finished (:mod:`pipeline.run_folder`).
+    """
     if until not in STAGES:
         raise ValueError(f"stage={until!r}: choose one of {', '.join(STAGES)}")
+    from pipeline.stages.track import RunTracking, git_commit
+
     t0 = time.perf_counter()
     cfg = apply_variant(cfg)
     dataset = build_dataset(cfg.dataset)
     cache = StageCache(Path(cfg.cache_dir), "segment")
-    result = RunResult(report_dir=_job_report_dir(cfg))
-
-    from pipeline.stages.track import RunTracking
+    result = RunResult(report_dir=Path(cfg.report.dir).expanduser().resolve())
+    strict = bool(cfg.get("strict", False))
+    write_status(result.report_dir, **run_identity(cfg, dataset.name), git_commit=git_commit(),
+                 status="running", started_utc=utc_now())
 
     tracking = RunTracking.open(cfg)
     result.tracking_uri, result.parent_run_id = tracking.uri, tracking.parent_id
@@ -241,9 +223,42 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
         ok = True
     finally:
         result.wall_time_s = time.perf_counter() - t0
-        tracking.close(ok, result)
+        counts = status_counts(result.records)
+        result.exit_code = exit_code(counts, strict) if ok else 1
+        try:
+            tracking.close(ok, result)
+        finally:
+            write_status(result.report_dir, status="complete" if ok else "failed", stage=until,
+                         finished_utc=utc_now(), exit_code=result.exit_code, episodes=counts,
+                         wall_time_s=round(result.wall_time_s, 3))
     _print_summary(result, cfg)
     return result
+
+
+def run_identity(cfg: DictConfig, dataset_name: str) -> dict:
+    """What a run is, for its run.json: what publishing checks before it copies a report."""
+    exp = cfg.experiment
+    return {"experiment": str(exp.name), "dataset": dataset_name,
+            "experiment_datasets": sorted((exp.get("episodes") or {}).keys()),
+            "sweep_experiment": bool(exp.get("aggregate")), "variant": exp.get("variant"),
+            "in_sweep": _in_multirun(), "overrides": _task_overrides(), "strict": bool(cfg.get("strict", False)),
+            "tumbench_version": _version()}
+
+
+def _version() -> str:
+    from pipeline import __version__
+
+    return __version__
+
+
+def _in_multirun() -> bool:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        return HydraConfig.get().mode == RunMode.MULTIRUN
+    except Exception:
+        return False
 
 
 def write_records(path: Path, records: list[dict]) -> None:
@@ -252,13 +267,18 @@ def write_records(path: Path, records: list[dict]) -> None:
 
 
 def _print_summary(result: RunResult, cfg: DictConfig) -> None:
-    statuses = {}
-    for r in result.records:
-        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    statuses = status_counts(result.records)
     print(f"\ntumbench {cfg.experiment.name}: {len(result.records)} episode(s) "
           f"({', '.join(f'{v} {k}' for k, v in sorted(statuses.items()))}) in {result.wall_time_s:.1f} s")
+    if result.report_dir:
+        print(f"  run folder: {result.report_dir}")
     if result.report_dir and (result.report_dir / "index.md").exists():
         print(f"  report:  {result.report_dir / 'index.md'}")
+    if result.exit_code:
+        why = "every episode failed" if not cfg.get("strict") or all(
+            r["status"] in ("failed", "timeout", "data_error") for r in result.records) else \
+            "strict=true and an episode failed"
+        print(f"  exit code {result.exit_code}: {why}")
     if result.tracking_uri:
         print(f"  mlflow:  {result.tracking_uri}  (parent run {result.parent_run_id}); "
               f"browse with: mlflow ui --backend-store-uri {result.tracking_uri}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import subprocess
@@ -25,7 +26,13 @@ METRIC_KEYS = ("similarity", "n_similar", "n_segments", "n_dims", "cumulative_ra
                "n_reference", "n_reference_all", "n_reference_short", "runtime_s", "frames")
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str:
+    """``<sha>`` of the project checkout, ``<sha>-dirty`` when tracked files differ from it.
+
+    Read once per process, at the start of a run (before it writes anything), and reused by
+    every record, tag and report of the run.
+    """
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PROJECT_ROOT, capture_output=True,
                              text=True, timeout=10).stdout.strip()
@@ -117,9 +124,8 @@ class RunTracking:
         t.log(self.parent_id, tags={"data_checksums": " ".join(
             sorted({f"{r['episode']}={r.get('data_checksum', '-')}" for r in result.records}))})
         if result.report_dir and result.report_dir.exists():
-            # This run's report only: not the runs/ and sweeps/ of earlier sweeps kept beside it.
             for path in sorted(result.report_dir.iterdir()):
-                if path.name not in ("runs", "sweeps", "single"):
+                if not path.name.startswith("."):  # not Hydra's .hydra/ (its config is in config.yaml)
                     t.log_artifact(self.parent_id, path, "report" if path.is_file() else f"report/{path.name}")
 
     def close(self, ok: bool, result) -> None:

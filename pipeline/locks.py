@@ -1,0 +1,30 @@
+"""An advisory lock on a file (``fcntl.flock``), held for the duration of a ``with`` block.
+
+The lock belongs to the open file: it is released when the block ends, and by the kernel when
+the process dies (``kill -9`` included), so a crashed holder never leaves a stale lock behind.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
+
+
+@contextlib.contextmanager
+def file_lock(path: Path):
+    """Hold an exclusive lock on ``path`` (created if missing) while the block runs."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+b") as fh:
+        if fcntl is not None:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            if fcntl is not None:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)

@@ -1,0 +1,125 @@
+"""Where a run writes, and the status file that says whether it finished.
+
+Every invocation writes into a folder of its own: Hydra's run directory
+``outputs/<experiment>/<YYYYmmdd-HHMMSS>-<pid>-<override slug>/`` for a plain run, and
+``multirun/<experiment>/<YYYYmmdd-HHMMSS>-<pid>/`` (the sweep's aggregate) with one
+``runs/<job>/`` per job for a sweep. The timestamp and process id make the folder unique per
+invocation on a host, so runs started at the same second never share one. The committed
+``reports/`` changes only through :mod:`pipeline.publish`.
+
+Each run folder holds ``run.json``: what ran (experiment, dataset, overrides, git commit read
+before anything was written) and how it ended (``running``, ``complete`` or ``failed``, with the
+exit code and the count of each episode status). A run killed before it ends keeps ``running``,
+which is how publishing tells a partial run from a finished one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import time
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+#: File name of a run's status record.
+RUN_STATUS = "run.json"
+#: Episode statuses that mean the run did not produce what it was asked for.
+BAD_STATUSES = ("failed", "timeout", "data_error")
+
+_RUN_ID: str | None = None
+_SLUG_MAX = 80
+
+
+def run_id() -> str:
+    """``YYYYmmdd-HHMMSS-<pid>`` of this process, fixed at its first call."""
+    global _RUN_ID
+    if _RUN_ID is None:
+        _RUN_ID = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
+    return _RUN_ID
+
+
+def override_slug(override_dirname: str = "") -> str:
+    """A folder-name-safe summary of the command-line overrides (Hydra's ``override_dirname``).
+
+    Characters other than letters, digits and ``._,=+-`` become ``_``; a long slug is cut and
+    ends with a hash of the whole, so two different override lists never share a name.
+    """
+    text = str(override_dirname or "")
+    slug = re.sub(r"[^A-Za-z0-9._,=+-]+", "_", text).strip("._")
+    if len(slug) > _SLUG_MAX:
+        slug = slug[:_SLUG_MAX - 9].rstrip("._") + "-" + hashlib.sha256(text.encode()).hexdigest()[:8]
+    return slug or "defaults"
+
+
+def _register_resolvers() -> None:
+    # use_cache: Hydra copies the resolver cache into each job's config of a sweep, so every job
+    # resolves the sweep folder to the same name as the process that launched it.
+    if not OmegaConf.has_resolver("tumbench_run_id"):
+        OmegaConf.register_new_resolver("tumbench_run_id", run_id, use_cache=True)
+    if not OmegaConf.has_resolver("tumbench_slug"):
+        OmegaConf.register_new_resolver("tumbench_slug", override_slug, use_cache=True)
+    if not OmegaConf.has_resolver("tumbench_manifest_name"):
+        OmegaConf.register_new_resolver("tumbench_manifest_name", manifest_name)
+
+
+def manifest_name(manifest) -> str:
+    """The ``name:`` of a manifest given by dataset name or by path (for the per-dataset
+    episode lists of an experiment, which are keyed by that name)."""
+    text = str(manifest)
+    if not text.endswith((".yaml", ".yml")) and "/" not in text:
+        return text
+    try:
+        import yaml
+
+        with open(Path(text).expanduser(), encoding="utf-8") as fh:
+            name = (yaml.safe_load(fh) or {}).get("name")
+        return str(name) if name else text
+    except (OSError, ValueError, AttributeError):
+        return text  # the dataset itself reports an unreadable manifest, with its path
+
+
+def write_status(folder: Path, **fields) -> dict:
+    """Write (or update) ``folder/run.json`` atomically; returns the record."""
+    from pipeline.cache import atomic_write_text
+
+    path = Path(folder) / RUN_STATUS
+    record = read_status(folder) or {}
+    record.update(fields)
+    atomic_write_text(path, json.dumps(record, indent=2, sort_keys=True, default=str) + "\n")
+    return record
+
+
+def read_status(folder: Path) -> dict | None:
+    path = Path(folder) / RUN_STATUS
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def status_counts(records: list[dict]) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for r in records:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    return counts
+
+
+def exit_code(counts: dict[str, int], strict: bool) -> int:
+    """0, or 1 when every episode failed (failed, timeout, data_error) or, with ``strict``, any did."""
+    total = sum(counts.values())
+    bad = sum(counts.get(s, 0) for s in BAD_STATUSES)
+    if total and bad == total:
+        return 1
+    if strict and bad:
+        return 1
+    return 0
+
+
+def utc_now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+
+
+_register_resolvers()

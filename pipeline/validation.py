@@ -1,0 +1,252 @@
+"""One pass over the whole configuration before any work: every value a run will use is checked.
+
+A setting that would fail later (after minutes of fitting, in the report stage) or, worse,
+silently run as something else (``matching.tolerance=1.5`` as 1) fails here instead, with the
+key's name, the value and what is allowed. :func:`validate_config` builds the dataset (manifest,
+episode names, options) and the segmenter (its class must import and accept every parameter),
+resolves the reference streams against the manifest's label streams, and type- and range-checks
+every value of ``matching``, ``dataset``, ``report`` and the top-level keys. It writes nothing.
+
+Keys appended with ``+key=value`` that nothing reads (a typo such as ``+matchin.tolerance=3``)
+are reported as warnings, with the nearest known key.
+"""
+
+from __future__ import annotations
+
+import difflib
+import logging
+import math
+import re
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from pipeline import PROJECT_ROOT
+from pipeline.errors import ConfigError
+
+log = logging.getLogger("tumbench")
+
+#: Names that become folder names (experiment names): no separators, no leading dot.
+SAFE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,99}$")
+
+#: Mappings whose keys are open by design (an appended key there is read, not a typo).
+_OPEN_PREFIXES = ("hydra.", "experiment.episodes.", "experiment.variants.", "segmenter.")
+
+
+def _value(cfg, key: str):
+    try:
+        return OmegaConf.select(cfg, key, throw_on_missing=True)
+    except Exception as exc:  # an interpolation that does not resolve
+        raise ConfigError(key, f"cannot be resolved: {exc}") from None
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def check_int(cfg, key: str, *, minimum: int | None = None, optional: bool = False, what: str = "") -> None:
+    """``key`` must hold an integer (not 1.5, not 'abc', not true) of at least ``minimum``."""
+    v = _value(cfg, key)
+    if v is None and optional:
+        return
+    allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "") + (f" ({what})" if what else "")
+    if not _is_int(v):
+        raise ConfigError(key, f"got {v!r} ({type(v).__name__}); it must be {allowed}" +
+                          ("" if not optional else ", or null"))
+    if minimum is not None and v < minimum:
+        raise ConfigError(key, f"got {v}; it must be {allowed}")
+
+
+def check_bool(cfg, key: str) -> None:
+    v = _value(cfg, key)
+    if not isinstance(v, bool):
+        raise ConfigError(key, f"got {v!r}; it must be true or false")
+
+
+def check_choice(cfg, key: str, choices, *, optional: bool = False) -> None:
+    v = _value(cfg, key)
+    if v is None and optional:
+        return
+    if v not in choices:
+        raise ConfigError(key, f"got {v!r}; choose one of {', '.join(map(str, choices))}")
+
+
+def _check_matching(cfg) -> None:
+    from evaluation.matching import RULES
+
+    check_int(cfg, "matching.min_reference_length", minimum=1, what="frames")
+    check_int(cfg, "matching.tolerance", minimum=0, what="frames")
+    check_int(cfg, "matching.boundary_margin", minimum=0, optional=True, what="frames")
+    check_choice(cfg, "matching.rule", RULES)
+    rules = _value(cfg, "matching.curve_rules")
+    if rules is not None:
+        if OmegaConf.is_list(rules) or isinstance(rules, (list, tuple)):
+            for i, r in enumerate(rules):
+                if r not in RULES:
+                    raise ConfigError(f"matching.curve_rules[{i}]", f"got {r!r}; choose from {', '.join(RULES)}")
+        else:
+            raise ConfigError("matching.curve_rules", f"got {rules!r}; it must be a list of rules or null")
+    taus = _value(cfg, "matching.tolerances")
+    if not (OmegaConf.is_list(taus) or isinstance(taus, (list, tuple))) or len(taus) == 0:
+        raise ConfigError("matching.tolerances", f"got {taus!r}; it must be a non-empty list of integers >= 0")
+    for i in range(len(taus)):
+        check_int(cfg, f"matching.tolerances[{i}]", minimum=0, what="frames")
+
+
+def _check_top_level(cfg) -> None:
+    from pipeline.stages.runner import STAGES
+
+    check_choice(cfg, "stage", STAGES)
+    check_int(cfg, "seed", minimum=0)
+    check_bool(cfg, "progress")
+    check_bool(cfg, "strict")
+    t = _value(cfg, "segment_timeout_s")
+    if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0):
+        raise ConfigError("segment_timeout_s", f"got {t!r}; it must be a number of seconds > 0, or null (no limit)")
+
+
+def _check_experiment(cfg) -> None:
+    name = _value(cfg, "experiment.name")
+    if not isinstance(name, str) or not SAFE_NAME.match(name):
+        raise ConfigError("experiment.name", f"got {name!r}; it names folders, so use letters, digits and "
+                          "_ . + - only, not starting with a dot")
+    variant = _value(cfg, "experiment.variant")
+    variants = _value(cfg, "experiment.variants") or {}
+    if variant and variant not in variants:
+        raise ConfigError("experiment.variant", f"got {variant!r}; choose one of {', '.join(variants) or '(none defined)'}")
+
+
+def _check_report(cfg) -> None:
+    check_bool(cfg, "report.figures")
+    check_int(cfg, "report.dpi", minimum=1)
+    out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
+    committed = (PROJECT_ROOT / "reports").resolve()
+    if out == committed or committed in out.parents:
+        raise ConfigError("report.dir", f"{out} is inside the committed reports/ ({committed}). Runs write to "
+                          "their own folder; copy a finished run there with `tumbench-publish <run folder>`")
+
+
+def _check_tracking(cfg) -> None:
+    if _value(cfg, "tracking") is None:
+        return
+    check_bool(cfg, "tracking.enabled")
+    if _value(cfg, "tracking.enabled"):
+        uri = _value(cfg, "tracking.uri")
+        if not isinstance(uri, str) or not uri:
+            raise ConfigError("tracking.uri", f"got {uri!r}; give sqlite:///<path> or http(s)://host:port, or tracking=none")
+
+
+def _check_dataset(cfg):
+    """Check the dataset's values and build it (manifest, episode names). Returns the Dataset."""
+    from evaluation.segments import STREAM_CHOICES
+    from pipeline.stages.data import build_dataset
+
+    episodes = _value(cfg, "dataset.episodes")
+    if episodes is not None:
+        if not (OmegaConf.is_list(episodes) or isinstance(episodes, (list, tuple))):
+            raise ConfigError("dataset.episodes", f"got {episodes!r}; it must be a list of episode names, or null (all)")
+        names = [str(e) for e in episodes]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ConfigError("dataset.episodes", f"lists {', '.join(dupes)} more than once; name each episode once")
+    mirror = _value(cfg, "dataset.mirror")
+    if mirror not in (None, ""):
+        path = Path(str(mirror)).expanduser()
+        if not path.is_dir():
+            raise ConfigError("dataset.mirror", f"{path} is not a directory. Point it (or TUMBENCH_DATA_MIRROR) at "
+                              "the folder holding the data, or set dataset.mirror=null to download")
+    if _value(cfg, "dataset.cache_dir") is not None and not isinstance(_value(cfg, "dataset.cache_dir"), str):
+        raise ConfigError("dataset.cache_dir", "it must be a path, or null")
+    check_bool(cfg, "dataset.progress")
+    if OmegaConf.select(cfg, "dataset.stride") is not None:
+        check_int(cfg, "dataset.stride", minimum=1)
+    if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:
+        check_int(cfg, "dataset.max_length_mismatch", minimum=0, what="frames")
+    streams = _value(cfg, "dataset.reference_streams")
+    if not isinstance(streams, str) or not streams.strip():
+        raise ConfigError("dataset.reference_streams", f"got {streams!r}; name a stream choice or label columns")
+    try:
+        dataset = build_dataset(cfg.dataset)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        text = f"{type(exc).__name__}: {exc}"
+        key = ("dataset.episodes" if "episode" in str(exc) and "is not in" in str(exc)
+               else "dataset.stride" if "stride" in str(exc) else "dataset.manifest"
+               if isinstance(exc, (OSError, KeyError)) or "manifest" in str(exc).lower() else "dataset")
+        raise ConfigError(key, f"the dataset cannot be built: {text}") from None
+    known = dataset.manifest.meta.get("label_streams")
+    cols = STREAM_CHOICES.get(streams) or tuple(s.strip() for s in streams.split(",") if s.strip())
+    if known:
+        unknown = [c for c in cols if c not in known]
+        if unknown:
+            choices = [k for k, v in STREAM_CHOICES.items() if set(v) <= set(known)] + list(known)
+            raise ConfigError("dataset.reference_streams", f"got {streams!r}: {', '.join(unknown)} is not a label "
+                              f"stream of {dataset.name}; choose one of {', '.join(dict.fromkeys(choices))}")
+    return dataset
+
+
+def _check_segmenter(cfg):
+    """Build the segmenter: its class must import and take every configured parameter."""
+    from hydra.utils import instantiate
+
+    target = _value(cfg, "segmenter._target_")
+    if not isinstance(target, str) or "." not in target:
+        raise ConfigError("segmenter._target_", f"got {target!r}; it must name a class as module.Class")
+    try:
+        seg_cfg = OmegaConf.to_container(cfg.segmenter, resolve=True)
+    except Exception as exc:
+        raise ConfigError("segmenter", f"cannot be resolved: {exc}") from None
+    try:
+        return instantiate(seg_cfg, _convert_="all")
+    except Exception as exc:
+        cause = exc
+        while getattr(cause, "__cause__", None) is not None:
+            cause = cause.__cause__
+        if isinstance(cause, (ImportError, AttributeError)) or "Error locating target" in str(exc):
+            raise ConfigError("segmenter._target_", f"{target!r} cannot be imported: {cause}. Is its module on "
+                              "PYTHONPATH (or installed)?") from None
+        raise ConfigError("segmenter", f"{target} cannot be built from its parameters: "
+                          f"{type(cause).__name__}: {cause}") from None
+
+
+def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:
+    """Warnings for ``+key=value`` overrides that add a key nothing reads."""
+    known = [k for k in _flat_keys(OmegaConf.to_container(cfg, resolve=False))]
+    out = []
+    for ov in overrides:
+        if not ov.startswith("+") or ov.startswith("++"):
+            continue
+        key = ov.lstrip("+").split("=", 1)[0].strip()
+        if "." not in key and key in groups:  # +group=option: a config group appended
+            continue
+        if key.startswith(_OPEN_PREFIXES):
+            continue
+        near = difflib.get_close_matches(key, [k for k in known if k != key], n=1, cutoff=0.6)
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        out.append(f"`{ov}` adds the key {key}, which nothing in tumbench reads{hint}; it has no effect")
+    return out
+
+
+def _flat_keys(d, prefix: str = ""):
+    if isinstance(d, dict):
+        for k, v in d.items():
+            yield from _flat_keys(v, f"{prefix}{k}.")
+    else:
+        yield prefix.rstrip(".")
+
+
+def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, groups=()) -> DictConfig:
+    """Check every value a run will use; raise :class:`~pipeline.errors.ConfigError` on the first
+    bad one. Logs a warning for each appended key nothing reads. Returns ``cfg``."""
+    _check_top_level(cfg)
+    _check_experiment(cfg)
+    _check_report(cfg)
+    _check_tracking(cfg)
+    _check_matching(cfg)
+    _check_dataset(cfg)
+    if _value(cfg, "stage") != "data":
+        _check_segmenter(cfg)
+    for message in appended_key_warnings(cfg, overrides or [], groups):
+        log.warning(message)
+    return cfg
