@@ -71,11 +71,19 @@ def _discard_run_folder(folder: Path | None) -> None:
     if all(p.name == ".hydra" or p.suffix == ".log" for p in folder.iterdir()):
         logging.shutdown()  # the job's log file lives there
         shutil.rmtree(folder, ignore_errors=True)
-        parent = folder.parent
-        try:  # outputs/<experiment>/ too, when this run made it and nothing else is in it
-            parent.rmdir()
-        except OSError:
-            pass
+        # The folders Hydra made on the way (outputs/, outputs/<experiment>/), when empty.
+        try:
+            from hydra.core.hydra_config import HydraConfig
+
+            relative = Path(str(HydraConfig.get().run.dir))
+        except Exception:
+            relative = Path(folder.name)
+        for parent in [folder.parent, *relative.parents]:
+            try:
+                if str(parent) not in ("", ".") and not parent.is_absolute() or parent == folder.parent:
+                    parent.rmdir()
+            except OSError:
+                pass
 
 
 def _task(cfg: DictConfig):

@@ -77,3 +77,19 @@ def run_tumbench(cwd: Path, args: list[str], *, mirror: Path, extra_env: dict | 
     if check and out.returncode != 0:
         raise AssertionError(f"tumbench failed ({out.returncode}):\nSTDOUT\n{out.stdout[-4000:]}\nSTDERR\n{out.stderr[-6000:]}")
     return out
+
+
+def run_folder(out: subprocess.CompletedProcess) -> Path:
+    """The run folder a plain run printed (``run folder: <path>``)."""
+    for line in out.stdout.splitlines():
+        if line.strip().startswith("run folder:"):
+            return Path(line.split("run folder:", 1)[1].strip())
+    raise AssertionError(f"no run folder in the output:\n{out.stdout[-3000:]}")
+
+
+def sweep_folder(out: subprocess.CompletedProcess) -> Path:
+    """The sweep folder (its aggregate) a sweep printed (``aggregated report <path>/index.md``)."""
+    for line in out.stdout.splitlines():
+        if "aggregated report" in line:
+            return Path(line.split("aggregated report", 1)[1].strip()).parent
+    raise AssertionError(f"no aggregated report in the output:\n{out.stdout[-3000:]}")

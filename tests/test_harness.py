@@ -1,7 +1,7 @@
 """The harness end to end, through the `tumbench` command, with a segmenter defined only here.
 
-Each test runs the real CLI in a temporary folder (reports/, mlflow.db and the stage cache land
-there), on the real episode 0-0 from the data mirror.
+Each test runs the real CLI in a temporary folder (the run folders under outputs/ and multirun/,
+mlflow.db and the stage cache land there), on the real episode 0-0 from the data mirror.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness_utils import command, make_toy_project, run_tumbench
+from harness_utils import command, make_toy_project, run_folder, run_tumbench, sweep_folder
 
 pytestmark = pytest.mark.slow
 
@@ -49,7 +49,8 @@ def project(tmp_path):
 
 def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
     out = run_tumbench(project, ["segmenter=toy"], mirror=data_mirror)
-    rep = project / "reports" / "fig13"
+    rep = run_folder(out)
+    assert rep.parent == project / "outputs" / "fig13" and not (project / "reports").exists()
     for name in ("index.md", "table.csv", "table.md", "records.jsonl", "results.csv", "config.yaml",
                  "similarity_vs_tolerance.png", "episodes/tum_kitchen_0-0/timeline.png",
                  "episodes/tum_kitchen_0-0/segments.csv"):
@@ -83,13 +84,13 @@ def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
 def test_tolerance_ablation_reuses_fits_and_rerun_is_identical(project, data_mirror, tmp_path_factory):
     log = project / "fits.log"
     env = {"TOY_FIT_LOG": str(log)}
-    run_tumbench(project, ["segmenter=toy", "tracking=none"], mirror=data_mirror, extra_env=env)
-    first = (project / "reports" / "fig13" / "table.csv").read_bytes()
+    out = run_tumbench(project, ["segmenter=toy", "tracking=none"], mirror=data_mirror, extra_env=env)
+    first = (run_folder(out) / "table.csv").read_bytes()
     assert log.read_text().split() == ["20"]
-    run_tumbench(project, ["segmenter=toy", "tracking=none", "experiment=ablation_tolerance"],
-                 mirror=data_mirror, extra_env=env)
+    out = run_tumbench(project, ["segmenter=toy", "tracking=none", "experiment=ablation_tolerance"],
+                       mirror=data_mirror, extra_env=env)
     assert log.read_text().split() == ["20"], "the tolerance ablation refit a segmentation"
-    rep = project / "reports" / "ablation_tolerance"
+    rep = run_folder(out)
     curve = pd.read_csv(rep / "tolerance_curve.csv")
     assert sorted(curve["tolerance"].unique()) == list(range(11))
     assert set(curve["rule"]) == {"optimal", "greedy_reference", "greedy_nearest", "many_to_one", "ruptures"}
@@ -98,22 +99,23 @@ def test_tolerance_ablation_reuses_fits_and_rerun_is_identical(project, data_mir
     # Determinism: a fresh folder (no cache) gives the identical table.
     other = tmp_path_factory.mktemp("again")
     make_toy_project(other)
-    run_tumbench(other, ["segmenter=toy", "tracking=none"], mirror=data_mirror)
-    assert (other / "reports" / "fig13" / "table.csv").read_bytes() == first
+    again = run_tumbench(other, ["segmenter=toy", "tracking=none"], mirror=data_mirror)
+    assert (run_folder(again) / "table.csv").read_bytes() == first
 
 
 def test_failing_segmenter_is_recorded_and_run_goes_on(project, data_mirror):
     out = run_tumbench(project, ["segmenter=toy", "segmenter.fail=true", "tracking=none"], mirror=data_mirror)
-    recs = {r["episode"]: r for r in _records(project / "reports" / "fig13" / "records.jsonl")}
+    recs = {r["episode"]: r for r in _records(run_folder(out) / "records.jsonl")}
     assert recs["0-0"]["status"] == "failed" and "told to fail" in recs["0-0"]["error"]
     assert recs["0-2"]["status"] == "labels_only"
     assert "1 failed" in out.stdout
 
 
 def test_timeout_is_recorded(project, data_mirror):
-    run_tumbench(project, ["segmenter=toy", "segmenter.sleep_s=30", "segment_timeout_s=1", "tracking=none",
-                           "dataset.episodes=[0-0]"], mirror=data_mirror)
-    rec = _records(project / "reports" / "fig13" / "records.jsonl")[0]
+    out = run_tumbench(project, ["segmenter=toy", "segmenter.sleep_s=30", "segment_timeout_s=1", "tracking=none",
+                                 "dataset.episodes=[0-0]"], mirror=data_mirror, check=False)
+    assert out.returncode == 1, "a run whose every episode timed out must exit non-zero"
+    rec = _records(run_folder(out) / "records.jsonl")[0]
     assert rec["status"] == "timeout" and rec["runtime_s"] < 20
 
 
@@ -125,22 +127,23 @@ def _sweep_children(uri, experiment):
 
 
 def test_joblib_multirun_logs_every_child(project, data_mirror):
-    run_tumbench(project, ["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "segmenter=toy",
-                           "segmenter.step=20,30", "dataset.episodes=[0-0,0-2]"], mirror=data_mirror)
+    out = run_tumbench(project, ["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "segmenter=toy",
+                                 "segmenter.step=20,30", "dataset.episodes=[0-0,0-2]"], mirror=data_mirror)
     runs, sweeps, children = _sweep_children(f"sqlite:///{project / 'mlflow.db'}", "tumbench/fig13")
     assert len(sweeps) == 1 and len(children) == 4  # 2 jobs x 2 episodes
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {sweeps[0].info.run_id}
     assert sorted(c.data.params["segmenter.step"] for c in children) == ["20", "20", "30", "30"]
     assert all(r.info.status == "FINISHED" for r in runs)
-    sweeps_dir = project / "reports" / "fig13" / "sweeps"
-    (agg_dir,) = list(sweeps_dir.iterdir())  # an ad-hoc sweep never replaces the single-run report
+    agg_dir = sweep_folder(out)  # the sweep's own folder: multirun/fig13/<sweep>/, jobs under runs/
+    assert agg_dir.parent == project / "multirun" / "fig13" and not (project / "reports").exists()
+    assert sorted(p.name for p in (agg_dir / "runs").iterdir()) == ["0", "1"]
     agg = pd.read_csv(agg_dir / "sweep_results.csv")
     assert len(agg) == 4 and agg["job"].nunique() == 2
     assert sorted(set(agg["setting"])) == ["segmenter.step=20", "segmenter.step=30"]
     # The launcher decides where a job runs, not what it computes: a plain run gives the same numbers.
-    run_tumbench(project, ["segmenter=toy", "segmenter.step=20", "dataset.episodes=[0-0,0-2]", "tracking=none"],
-                 mirror=data_mirror)
-    single = pd.read_csv(project / "reports" / "fig13" / "results.csv").set_index("episode")
+    plain = run_tumbench(project, ["segmenter=toy", "segmenter.step=20", "dataset.episodes=[0-0,0-2]", "tracking=none"],
+                         mirror=data_mirror)
+    single = pd.read_csv(run_folder(plain) / "results.csv").set_index("episode")
     swept = agg[agg["setting"] == "segmenter.step=20"].set_index("episode")
     for col in ("n_segments", "n_similar", "similarity", "boundary_f1", "covering"):
         assert swept.loc["0-0", col] == single.loc["0-0", col], col
@@ -224,29 +227,28 @@ def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mi
     """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 40): the report has
     its figures, and a second run from scratch gives a byte-identical table."""
     args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=40", "tracking=none", "dataset.episodes=[0-0]"]
-    run_tumbench(project, args, mirror=data_mirror)
-    ep_dir = project / "reports" / "fig13" / "episodes" / "tum_kitchen_0-0"
+    out = run_tumbench(project, args, mirror=data_mirror)
+    ep_dir = run_folder(out) / "episodes" / "tum_kitchen_0-0"
     for fig in ("bic_sweep.png", "bic_curve.png", "gmm_time.png", "timeline.png"):
         assert (ep_dir / fig).stat().st_size > 10_000, fig
-    rec = _records(project / "reports" / "fig13" / "records.jsonl")[0]
+    rec = _records(run_folder(out) / "records.jsonl")[0]
     assert rec["segmenter"] == "pca_bic_gmm" and rec["n_dims"] in (2, 3)
     assert rec["n_segments"] == len(rec["boundaries"]) + 1 <= 40
-    table = pd.read_csv(project / "reports" / "fig13" / "table.csv").set_index("episode")
+    table = pd.read_csv(run_folder(out) / "table.csv").set_index("episode")
     assert table.loc["0-0", "pca_dims"] == rec["n_dims"]
     assert table.loc["0-0", "basis_skills"] == rec["n_segments"]
     other = tmp_path_factory.mktemp("again")
     make_toy_project(other)
-    run_tumbench(other, args, mirror=data_mirror)
-    assert (other / "reports" / "fig13" / "table.csv").read_bytes() == \
-        (project / "reports" / "fig13" / "table.csv").read_bytes()
+    again = run_tumbench(other, args, mirror=data_mirror)
+    assert (run_folder(again) / "table.csv").read_bytes() == (run_folder(out) / "table.csv").read_bytes()
 
 
 def test_leaderboard_on_a_reduced_comparison(project, data_mirror):
     """compare_segmenters on mocap6 with three segmenters, one of which always fails."""
-    run_tumbench(project, ["experiment=compare_segmenters", "hydra.sweeper.params.dataset=mocap6",
-                           "hydra.sweeper.params.segmenter='uniform,toy,toy_fail'", "tracking=none"],
-                 mirror=data_mirror)
-    rep = project / "reports" / "compare_segmenters"
+    out = run_tumbench(project, ["experiment=compare_segmenters", "hydra.sweeper.params.dataset=mocap6",
+                                 "hydra.sweeper.params.segmenter='uniform,toy,toy_fail'", "tracking=none"],
+                       mirror=data_mirror)
+    rep = sweep_folder(out)
     board = pd.read_csv(rep / "leaderboard.csv")
     assert set(board["segmenter"]) == {"uniform", "toy", "toy_fail"} and set(board["dataset"]) == {"mocap6"}
     b = board.set_index("segmenter")

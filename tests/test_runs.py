@@ -1,0 +1,265 @@
+"""Run folders, publishing, bad settings, exit codes and concurrent runs, through the CLI.
+
+The runs use the toy segmenter of harness_utils (a boundary every `step` frames) on the real
+episode 0-0, so each takes seconds; what is tested is where runs write, what they refuse, and
+what survives running several at once.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from harness_utils import make_toy_project, run_folder, run_tumbench
+from conftest import compose_config
+
+pytestmark = pytest.mark.slow
+
+FAST = ["segmenter=toy", "dataset.episodes=[0-0]"]
+
+
+@pytest.fixture()
+def project(tmp_path):
+    make_toy_project(tmp_path)
+    return tmp_path
+
+
+# -- bad settings: found before any work, named, non-zero, nothing written ----------------------
+@pytest.mark.parametrize("override, key", [
+    ("matching.tolerance=abc", "matching.tolerance"),
+    ("matching.tolerance=1.5", "matching.tolerance"),
+    ("matching.tolerance=-1", "matching.tolerance"),
+    ("matching.rule=bogus", "matching.rule"),
+    ("matching.min_reference_length=true", "matching.min_reference_length"),
+    ("dataset.mirror=/nonexistent/mirror", "dataset.mirror"),
+    ("segmenter._target_=no_such_module.Segmenter", "segmenter._target_"),
+    ("+segmenter.no_such_parameter=3", "segmenter"),
+    ("dataset.episodes=[0-0,0-0]", "dataset.episodes"),
+    ("dataset.episodes=[9-9]", "dataset.episodes"),
+    ("dataset.reference_streams=feet", "dataset.reference_streams"),
+    ("segment_timeout_s=abc", "segment_timeout_s"),
+    ("experiment.name=../escape", "experiment.name"),
+])
+def test_bad_setting_fails_before_any_work_naming_the_key(project, data_mirror, override, key):
+    fits = project / "fits.log"
+    out = run_tumbench(project, ["segmenter=toy", override], mirror=data_mirror, check=False,
+                       extra_env={"TOY_FIT_LOG": str(fits)})
+    assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
+    assert f"bad setting: {key}" in out.stderr, out.stderr[-2000:]
+    assert "Traceback" not in out.stderr
+    assert not fits.exists(), "a segmenter was fitted before the setting was checked"
+    # Nothing written: no run folder, no MLflow store, no stage cache.
+    for name in ("outputs", "multirun", "mlflow.db", ".cache", "reports"):
+        assert not (project / name).exists(), name
+
+
+def test_report_dir_inside_committed_reports_is_refused(project, data_mirror):
+    from pipeline import PROJECT_ROOT
+
+    out = run_tumbench(project, [*FAST, f"report.dir={PROJECT_ROOT / 'reports' / 'fig13'}"], mirror=data_mirror,
+                       check=False)
+    assert out.returncode == 2 and "bad setting: report.dir" in out.stderr and "tumbench-publish" in out.stderr
+
+
+def test_unknown_appended_key_is_warned_about(project, data_mirror):
+    out = run_tumbench(project, [*FAST, "tracking=none", "+matchin.tolerance=3"], mirror=data_mirror)
+    text = out.stdout + out.stderr
+    assert "+matchin.tolerance=3" in text and "did you mean matching.tolerance" in text
+
+
+# -- exit codes ----------------------------------------------------------------------------------
+def test_every_episode_failed_exits_nonzero_and_strict_makes_any_failure_fatal(project, data_mirror):
+    failing = ["segmenter=toy", "segmenter.fail=true", "tracking=none"]
+    out = run_tumbench(project, [*failing, "dataset.episodes=[0-0]"], mirror=data_mirror, check=False)
+    assert out.returncode == 1 and "every episode failed" in out.stdout
+    status = json.loads((run_folder(out) / "run.json").read_text())
+    assert status["status"] == "complete" and status["exit_code"] == 1 and status["episodes"] == {"failed": 1}
+    # One failure beside an episode without motion: the run did what it could, exit 0 ...
+    mixed = run_tumbench(project, [*failing, "dataset.episodes=[0-0,0-2]"], mirror=data_mirror, check=False)
+    assert mixed.returncode == 0
+    # ... unless strict=true.
+    strict = run_tumbench(project, [*failing, "dataset.episodes=[0-0,0-2]", "strict=true"], mirror=data_mirror,
+                          check=False)
+    assert strict.returncode == 1 and "strict=true" in strict.stdout
+
+
+# -- dataset settings that used to be ignored ----------------------------------------------------
+def test_mirror_null_switches_the_mirror_off_even_with_the_variable_set(monkeypatch, tmp_path):
+    from pipeline.stages.data import build_dataset
+
+    monkeypatch.setenv("TUMBENCH_DATA_MIRROR", str(tmp_path))
+    assert build_dataset(compose_config().dataset).mirror == tmp_path.resolve()
+    assert build_dataset(compose_config("dataset.mirror=null").dataset).mirror is None
+
+
+def test_manifest_given_by_path_keeps_the_experiment_episode_list():
+    from pipeline import PROJECT_ROOT
+    from pipeline.stages.data import build_dataset
+
+    by_name = build_dataset(compose_config().dataset).episode_names()
+    by_path = build_dataset(compose_config(f"dataset.manifest={PROJECT_ROOT / 'datasets' / 'tum_kitchen.yaml'}").dataset)
+    assert by_name == ["0-0", "0-2", "0-11", "0-12"]
+    assert by_path.episode_names() == by_name
+
+
+# -- concurrency ---------------------------------------------------------------------------------
+def test_four_plain_runs_at_once_in_a_fresh_directory(project, data_mirror):
+    """Four runs of one experiment start together on a fresh directory (no mlflow.db yet): each
+    gets its own folder with a consistent report, all are in MLflow, and the store still works."""
+    from harness_utils import command
+    from mlflow.tracking import MlflowClient
+
+    env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), MPLBACKEND="Agg")
+    base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
+            f"cache_dir={project / '.cache'}", "segmenter=toy", "dataset.episodes=[0-0,0-2]"]
+    procs = {tol: subprocess.Popen(command(base, [f"matching.tolerance={tol}"]), cwd=project, env=env,
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for tol in (2, 3, 4, 5)}
+    outs = {tol: p.communicate(timeout=600) for tol, p in procs.items()}
+    for tol, (stdout, stderr) in outs.items():
+        assert procs[tol].returncode == 0, stderr[-4000:]
+    folders = {tol: run_folder(subprocess.CompletedProcess([], 0, stdout, "")) for tol, (stdout, _) in outs.items()}
+    assert len(set(folders.values())) == 4
+    for tol, folder in folders.items():  # each report is one run's, whole
+        assert f"tolerance: {tol} frames" in (folder / "table.md").read_text()
+        assert f"tolerance: {tol} frames" in (folder / "index.md").read_text()
+        assert f"tolerance: {tol}\n" in (folder / "config.yaml").read_text()
+        recs = [json.loads(line) for line in (folder / "records.jsonl").read_text().splitlines()]
+        assert {r["matching"]["tolerance"] for r in recs} == {tol} and len(recs) == 2
+        assert (folder / "episodes" / "tum_kitchen_0-0" / "segments.csv").exists()
+    uri = f"sqlite:///{project / 'mlflow.db'}"
+    client = MlflowClient(tracking_uri=uri)
+    exp = client.get_experiment_by_name("tumbench/fig13")
+    runs = client.search_runs([exp.experiment_id], max_results=1000)
+    parents = [r for r in runs if r.data.tags.get("tumbench.kind") == "parent"]
+    children = [r for r in runs if r.data.tags.get("tumbench.kind") == "child"]
+    assert len(parents) == 4 and len(children) == 8
+    assert all(r.info.status == "FINISHED" for r in runs)
+    assert sorted(c.data.params["matching.tolerance"] for c in children) == sorted(["2", "3", "4", "5"] * 2)
+    # The store still works: another run logs into it.
+    run_tumbench(project, ["segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror)
+    assert len(client.search_runs([exp.experiment_id], max_results=1000)) == len(runs) + 2
+
+
+# -- a clean clone: run folders, provenance, file modes, publishing ------------------------------
+def _git(repo: Path, *args: str) -> str:
+    out = subprocess.run(["git", "-c", "user.email=t@example.org", "-c", "user.name=test", *args], cwd=repo,
+                         capture_output=True, text=True, check=True)
+    return out.stdout
+
+
+@pytest.fixture(scope="module")
+def clone(tmp_path_factory):
+    """A git repository holding this checkout's tracked files (as they are now), committed."""
+    from pipeline import PROJECT_ROOT
+
+    repo = tmp_path_factory.mktemp("clone")
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=PROJECT_ROOT, capture_output=True, check=True).stdout
+    for rel in filter(None, files.decode().split("\0")):
+        src = PROJECT_ROOT / rel
+        if src.is_file():
+            (repo / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, repo / rel)
+    _git(repo, "init", "-q")
+    _git(repo, "add", "-A")
+    _git(repo, "commit", "-qm", "snapshot")
+    toy = tmp_path_factory.mktemp("toy")
+    make_toy_project(toy)
+    return repo, toy
+
+
+def _in_clone(clone, args, mirror, check=True, module="pipeline.app"):
+    repo, toy = clone
+    env = dict(os.environ, PYTHONPATH=f"{repo}{os.pathsep}{toy}", MPLBACKEND="Agg")
+    if mirror is not None:
+        env["TUMBENCH_DATA_MIRROR"] = str(mirror)
+    cmd = [sys.executable, "-m", module]
+    if module == "pipeline.app":
+        cmd += [f"hydra.searchpath=[file://{toy / 'conf'}]", "progress=false", "dataset.progress=false"]
+    out = subprocess.run(cmd + args, cwd=repo, env=env, capture_output=True, text=True, timeout=600,
+                         preexec_fn=lambda: os.umask(0o022))
+    if check and out.returncode != 0:
+        raise AssertionError(f"{cmd + args} failed ({out.returncode}):\n{out.stdout[-3000:]}\n{out.stderr[-4000:]}")
+    return out
+
+
+def _porcelain(repo: Path) -> str:
+    return _git(repo, "status", "--porcelain", "--untracked-files=all")
+
+
+def test_readme_runs_leave_a_clean_clone_clean_and_record_its_commit(clone, data_mirror):
+    repo, _ = clone
+    head = _git(repo, "rev-parse", "HEAD").strip()
+    committed = (repo / "reports" / "fig13" / "index.md").read_bytes()
+    out = _in_clone(clone, ["matching.tolerance=3", *FAST], data_mirror)
+    other = _in_clone(clone, ["dataset=mocap6", "segmenter=toy", "tracking=none"], data_mirror)
+    assert _porcelain(repo) == "", "a run changed the checkout"
+    assert (repo / "reports" / "fig13" / "index.md").read_bytes() == committed
+    folder = run_folder(out)
+    assert folder.parent == repo / "outputs" / "fig13" and "matching.tolerance=3" in folder.name
+    status = json.loads((folder / "run.json").read_text())
+    assert status["git_commit"] == head, "a clean checkout must not be recorded as dirty"
+    assert f"git commit: `{head}`" in (folder / "index.md").read_text()
+    for rel in ("index.md", "records.jsonl", "run.json", "similarity_vs_tolerance.png",
+                "episodes/tum_kitchen_0-0/segments.csv"):
+        assert (folder / rel).stat().st_mode & 0o777 == 0o644, rel
+    for pkl in (repo / ".cache" / "tumbench" / "segment").glob("*.pkl"):
+        assert pkl.stat().st_mode & 0o777 == 0o644
+    # A run on another dataset says so in its title, not "Reproduction of Fig. 13".
+    title = (run_folder(other) / "index.md").read_text().splitlines()[0]
+    assert title == "# fig13 settings on mocap6"
+
+
+def _publish(clone, folder, *extra):
+    return _in_clone(clone, [str(folder), *extra], None, check=False, module="pipeline.publish")
+
+
+def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_what_is(clone, data_mirror):
+    repo, _ = clone
+    good = run_folder(_in_clone(clone, ["matching.tolerance=3", *FAST, "tracking=none"], data_mirror))
+    mocap = run_folder(_in_clone(clone, ["dataset=mocap6", "segmenter=toy", "tracking=none"], data_mirror))
+    failed_run = _in_clone(clone, [*FAST, "segmenter.fail=true", "tracking=none"], data_mirror, check=False)
+    assert failed_run.returncode == 1
+    failed = run_folder(failed_run)
+    partial = good.with_name(good.name + "-killed")
+    shutil.copytree(good, partial)
+    status = json.loads((partial / "run.json").read_text())
+    (partial / "run.json").write_text(json.dumps({**status, "status": "running"}))
+    before = _porcelain(repo)
+
+    refusals = {
+        "mocap6": (mocap, "defined on tum_kitchen"),
+        "failed": (failed, "failed (exit code 1)"),
+        "partial": (partial, "did not finish"),
+        "not a run": (repo / "conf", "no readable run.json"),
+    }
+    for what, (folder, reason) in refusals.items():
+        out = _publish(clone, folder)
+        assert out.returncode == 2 and reason in out.stderr, (what, out.stderr)
+    readme = repo / "README.md"
+    readme.write_text(readme.read_text() + "\nlocal edit\n")
+    out = _publish(clone, good)
+    assert out.returncode == 2 and "not clean outside reports/" in out.stderr
+    _git(repo, "checkout", "README.md")
+    assert _porcelain(repo) == before == "", "a refused publish changed the checkout"
+
+    out = _publish(clone, good)
+    assert out.returncode == 0, out.stderr
+    published = repo / "reports" / "fig13"
+    assert "tolerance: 3 frames" in (published / "table.md").read_text()
+    assert not (published / ".hydra").exists() and not list(published.glob("*.log"))
+    assert (published / "run.json").exists() and (published / "episodes" / "tum_kitchen_0-0" / "timeline.png").exists()
+    assert not [p for p in (repo / "reports").iterdir() if p.name.startswith(".fig13")], "staging left behind"
+    changed = [line[3:] for line in _porcelain(repo).splitlines()]
+    assert changed and all(p.startswith("reports/fig13/") for p in changed), changed
+    # Only the published report's files remain: the old report's extra episodes are gone.
+    assert sorted(p.name for p in (published / "episodes").iterdir()) == ["tum_kitchen_0-0"]
+    table = pd.read_csv(published / "table.csv")
+    assert list(table["episode"]) == ["0-0"]
