@@ -97,8 +97,8 @@ def _task(cfg: DictConfig):
         _discard_run_folder(folder)
         EXIT["code"] = EXIT_BAD_CONFIG
         return None
-    code = getattr(result, "exit_code", 0)
-    EXIT["code"] = max(EXIT["code"], code)
+    if not _hydra_context()[3]:  # a sweep's exit code comes from all its jobs (SweepCallback)
+        EXIT["code"] = max(EXIT["code"], getattr(result, "exit_code", 0))
     return result
 
 

@@ -263,3 +263,33 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
     assert sorted(p.name for p in (published / "episodes").iterdir()) == ["tum_kitchen_0-0"]
     table = pd.read_csv(published / "table.csv")
     assert list(table["episode"]) == ["0-0"]
+
+
+def test_publish_a_sweep_and_refuse_an_ad_hoc_one(clone, data_mirror):
+    from harness_utils import sweep_folder
+
+    repo, _ = clone
+    _git(repo, "checkout", "--", "reports")
+    _git(repo, "clean", "-fdq", "reports")
+    sweep = sweep_folder(_in_clone(clone, ["experiment=compare_segmenters", "hydra.sweeper.params.dataset=mocap6",
+                                           "hydra.sweeper.params.segmenter='uniform,toy'", "tracking=none"], data_mirror))
+    assert sweep.parent == repo / "multirun" / "compare_segmenters"
+    assert json.loads((sweep / "run.json").read_text())["status"] == "complete"
+    ad_hoc = sweep_folder(_in_clone(clone, ["-m", *FAST, "segmenter.step=20,30", "tracking=none"], data_mirror))
+    out = _publish(clone, ad_hoc)
+    assert out.returncode == 2 and "ad-hoc sweep" in out.stderr
+    out = _publish(clone, sweep / "runs" / "0")
+    assert out.returncode == 2 and "one job of a sweep" in out.stderr
+    assert _porcelain(repo) == ""
+    out = _publish(clone, sweep)
+    assert out.returncode == 0, out.stderr
+    published = repo / "reports" / "compare_segmenters"
+    board = pd.read_csv(published / "leaderboard.csv")
+    assert set(board["segmenter"]) == {"uniform", "toy"}
+    assert sorted(p.name for p in (published / "runs").iterdir()) == ["0", "1"]
+    assert "[runs/](runs/)" in (published / "index.md").read_text()
+    # What git sees of it: the aggregate and each job's records and tables, not the jobs' figures.
+    changed = [line[3:] for line in _porcelain(repo).splitlines()]
+    assert changed and all(p.startswith("reports/compare_segmenters/") for p in changed)
+    listed = _git(repo, "status", "--porcelain", "--untracked-files=all", "reports/compare_segmenters/runs")
+    assert "runs/0/records.jsonl" in listed and ".png" not in listed and "episodes/" not in listed
