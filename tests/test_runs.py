@@ -180,7 +180,9 @@ def _in_clone(clone, args, mirror, check=True, module="pipeline.app"):
     env = dict(os.environ, PYTHONPATH=f"{repo}{os.pathsep}{toy}", MPLBACKEND="Agg")
     if mirror is not None:
         env["TUMBENCH_DATA_MIRROR"] = str(mirror)
-    cmd = [sys.executable, "-m", module]
+    flags = [a for a in args if a.startswith("-")]  # argparse takes no flag between overrides
+    args = [a for a in args if not a.startswith("-")]
+    cmd = [sys.executable, "-m", module, *flags]
     if module == "pipeline.app":
         cmd += [f"hydra.searchpath=[file://{toy / 'conf'}]", "progress=false", "dataset.progress=false"]
     out = subprocess.run(cmd + args, cwd=repo, env=env, capture_output=True, text=True, timeout=600,
