@@ -3,7 +3,8 @@
 Exit codes: 0 when the run did its work; 1 when every episode failed (``failed``, ``timeout``
 or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found by
 :mod:`pipeline.validation` before any work (nothing is written then: the run folder Hydra made
-for the run is removed again).
+for the run is removed again; in a sweep, the job's folder keeps a run.json that says why, and
+the other jobs go on).
 """
 
 from __future__ import annotations
@@ -93,7 +94,13 @@ def _task(cfg: DictConfig):
         _, _, folder, in_sweep = _hydra_context()
         print(f"tumbench: bad setting: {exc}", file=sys.stderr)
         if in_sweep:
-            raise  # the sweep reports the failed job and exits non-zero
+            # The other jobs go on; the sweep's aggregate lists this one as failed and the sweep
+            # exits with this code (SweepCallback).
+            from pipeline.run_folder import utc_now, write_status
+
+            write_status(folder, status="failed", exit_code=EXIT_BAD_CONFIG, error=f"bad setting: {exc}",
+                         in_sweep=True, finished_utc=utc_now())
+            return None
         _discard_run_folder(folder)
         EXIT["code"] = EXIT_BAD_CONFIG
         return None

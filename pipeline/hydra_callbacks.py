@@ -108,7 +108,8 @@ class SweepCallback(Callback):
             for k, v in (job.get("episodes") or {}).items():
                 counts[k] = counts.get(k, 0) + v
         unfinished = sum(1 for j in jobs if j.get("status") != "complete")
-        code = 1 if unfinished or not aggregated else exit_code(counts, strict)
+        code = max([exit_code(counts, strict), 1 if unfinished or not aggregated else 0]
+                   + [int(j.get("exit_code") or 0) for j in jobs if j.get("status") != "complete"])
         write_status(sweep_dir, status="complete" if aggregated and not unfinished else "failed",
                      finished_utc=utc_now(), exit_code=code, episodes=counts, jobs=len(jobs),
                      jobs_unfinished=unfinished, wall_time_s=round(time.perf_counter() - self.t0, 3))

@@ -295,3 +295,18 @@ def test_publish_a_sweep_and_refuse_an_ad_hoc_one(clone, data_mirror):
     assert changed and all(p.startswith("reports/compare_segmenters/") for p in changed)
     listed = _git(repo, "status", "--porcelain", "--untracked-files=all", "reports/compare_segmenters/runs")
     assert "runs/0/records.jsonl" in listed and ".png" not in listed and "episodes/" not in listed
+
+
+def test_sweep_job_with_a_bad_setting_fails_before_fitting_and_the_sweep_exits_nonzero(project, data_mirror):
+    from harness_utils import sweep_folder
+
+    fits = project / "fits.log"
+    out = run_tumbench(project, ["-m", *FAST, "tracking=none", "matching.tolerance=3,abc"], mirror=data_mirror,
+                       check=False, extra_env={"TOY_FIT_LOG": str(fits)})
+    assert out.returncode == 2, out.stderr[-3000:]
+    assert "bad setting: matching.tolerance" in out.stderr
+    sweep = sweep_folder(out)
+    bad = json.loads((sweep / "runs" / "1" / "run.json").read_text())
+    assert bad["status"] == "failed" and "bad setting" in bad["error"]
+    assert json.loads((sweep / "run.json").read_text())["status"] == "failed"
+    assert fits.read_text().split() == ["20"], "only the good job fits"
