@@ -7,8 +7,8 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
 - the project's git tree has changes outside ``reports/`` (modified or untracked files), or the
   run was made from another commit than HEAD, or from a dirty tree: the published provenance must
   be the clean commit the report is committed on top of;
-- the run did not finish (``run.json`` says ``running``: killed or still going) or failed (a
-  non-zero exit code), or, without ``--allow-failures``, an episode failed, timed out or had a
+- the run did not finish (``run.json`` says ``running``: killed or still going), failed (a
+  non-zero exit code) or stopped before the report stage, or, without ``--allow-failures``, an episode failed, timed out or had a
   data error;
 - what ran is not the experiment: a dataset the experiment is not defined on (``fig13`` run with
   ``dataset=mocap6``), one setting of a sweep experiment, an ad-hoc sweep of a single-run
@@ -72,6 +72,9 @@ def _check_finished(status: dict, where: Path) -> None:
                              "failed or still running); rerun it")
     if status.get("exit_code"):
         raise PublishRefused(f"{where} failed (exit code {status['exit_code']}); fix it and rerun")
+    if status.get("kind") != "sweep" and status.get("stage", "all") not in ("all", "report"):
+        raise PublishRefused(f"{where} ran only up to stage={status.get('stage')}, so it has no report; "
+                             "rerun with stage=all")
 
 
 def _check_dataset(status: dict, where: Path) -> None:

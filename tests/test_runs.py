@@ -230,6 +230,7 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
     failed_run = _in_clone(clone, [*FAST, "segmenter.fail=true", "tracking=none"], data_mirror, check=False)
     assert failed_run.returncode == 1
     failed = run_folder(failed_run)
+    unreported = run_folder(_in_clone(clone, [*FAST, "stage=segment", "tracking=none"], data_mirror))
     partial = good.with_name(good.name + "-killed")
     shutil.copytree(good, partial)
     status = json.loads((partial / "run.json").read_text())
@@ -240,6 +241,7 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
         "mocap6": (mocap, "defined on tum_kitchen"),
         "failed": (failed, "failed (exit code 1)"),
         "partial": (partial, "did not finish"),
+        "no report": (unreported, "ran only up to stage=segment"),
         "not a run": (repo / "conf", "no readable run.json"),
     }
     for what, (folder, reason) in refusals.items():
