@@ -39,5 +39,6 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        # Paths and switches that do not change the numbers stay out of the folder name.
-        exclude_keys: [hydra.searchpath, cache_dir, progress, dataset.progress, dataset.mirror, tracking.uri]
+        # The experiment (already in the path), and paths and switches that do not change the
+        # numbers stay out of the folder name.
+        exclude_keys: [experiment, hydra.searchpath, cache_dir, progress, dataset.progress, dataset.mirror, tracking.uri]
