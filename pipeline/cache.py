@@ -45,12 +45,24 @@ def source_hash(paths: Iterable[Path], root: Path | None = None) -> str:
     return h.hexdigest()[:20]
 
 
+def current_umask() -> int:
+    """The process's umask, read without changing it (``os.umask`` sets it, racing other threads)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    with _UMASK_LOCK:  # reading the umask means setting it: keep other threads out meanwhile
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
 def umask_file_mode() -> int:
     """The mode a new file gets from ``open()`` under the current umask (``0o666 & ~umask``)."""
-    with _UMASK_LOCK:  # reading the umask means setting it: keep other threads out meanwhile
-        umask = os.umask(0o022)
-        os.umask(umask)
-    return 0o666 & ~umask
+    return 0o666 & ~current_umask()
 
 
 def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
@@ -64,7 +76,11 @@ def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory, then rename."""
+    """Write ``data`` to ``path`` through a temporary file in the same directory, then rename.
+
+    The file gets the mode an ordinary ``open`` would give it (0666 less the umask), not the
+    0600 of :func:`tempfile.mkstemp` (see :func:`make_temp_file`).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = make_temp_file(path)
