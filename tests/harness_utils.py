@@ -93,3 +93,10 @@ def sweep_folder(out: subprocess.CompletedProcess) -> Path:
         if "aggregated report" in line:
             return Path(line.split("aggregated report", 1)[1].strip()).parent
     raise AssertionError(f"no aggregated report in the output:\n{out.stdout[-3000:]}")
+
+
+def only_run_folder(cwd: Path, experiment: str = "fig13") -> Path:
+    """The run folder of the one plain run made in ``cwd`` (``outputs/<experiment>/<run>/``)."""
+    runs = sorted(p for p in (Path(cwd) / "outputs" / experiment).glob("*") if p.is_dir())
+    assert len(runs) == 1, f"expected one run folder under {cwd}/outputs/{experiment}, found {runs}"
+    return runs[0]

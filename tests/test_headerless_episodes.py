@@ -263,10 +263,12 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
     manifest = write_manifest(tmp_path / "m", server, payloads)
     mine = tmp_path / "my_poses_test.bvh"
     mine.write_bytes(payloads["poses_test.bvh"] + b"\n")
+    from harness_utils import only_run_folder
+
     _cli(tmp_path, [f"dataset.manifest={manifest}", "dataset.episodes=[0-0,0-2,0-11,0-12]",
                     "segmenter.n_dims=[2]", "segmenter.k_max=30", f"tracking.uri=sqlite:///{tmp_path / 'mlflow.db'}",
                     f"dataset.local_files={{poses_test.bvh: {mine}}}"])
-    rep = tmp_path / "reports" / "fig13"
+    rep = only_run_folder(tmp_path)
     recs = {r["episode"]: r for r in map(json.loads, (rep / "records.jsonl").read_text().splitlines())}
     assert set(recs) == {"0-0", "0-2", "0-11", "0-12"}
     for name, r in recs.items():
@@ -292,12 +294,12 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
 @pytest.mark.slow
 def test_angles_representation_runs_on_real_0_0(data_mirror, tmp_path):
     """`tumbench dataset.representation=angles` on the real poses_0-0.bvh (reduced sweep)."""
-    from harness_utils import make_toy_project, run_tumbench
+    from harness_utils import make_toy_project, only_run_folder, run_tumbench
 
     make_toy_project(tmp_path)
     run_tumbench(tmp_path, ["dataset.representation=angles", "dataset.episodes=[0-0]", "segmenter.n_dims=[2,3]",
                             "segmenter.k_max=40", "tracking=none"], mirror=data_mirror)
-    rep = tmp_path / "reports" / "fig13"
+    rep = only_run_folder(tmp_path)
     (rec,) = map(json.loads, (rep / "records.jsonl").read_text().splitlines())
     assert rec["status"] == "success" and rec["provenance"]["representation"] == "angles"
     assert rec["provenance"]["motion_source"]["skeleton"] is None

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness_utils import make_toy_project, run_tumbench
+from harness_utils import make_toy_project, only_run_folder, run_tumbench
 from pipeline import PROJECT_ROOT
 from pipeline.cache import StageCache, atomic_write_text
 from pipeline.errors import DataFormatError
@@ -29,7 +29,7 @@ def project(tmp_path):
 
 
 def _records(project: Path) -> list[dict]:
-    path = project / "reports" / "fig13" / "records.jsonl"
+    path = only_run_folder(project) / "records.jsonl"
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 

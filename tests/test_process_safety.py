@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from harness_utils import command, make_toy_project
+from harness_utils import command, make_toy_project, only_run_folder
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path("/proc/self/environ").exists(),
                                                    reason="needs /proc to list processes")]
@@ -116,9 +116,10 @@ def test_timeout_kills_the_fitter_its_loky_workers_and_its_programs(project, dat
     proc = start_tumbench(project, ["segmenter=loky_sleeper", "segment_timeout_s=8", "tracking=none",
                                     "dataset.episodes=[0-0]"], data_mirror, marker)
     try:
-        assert proc.wait(timeout=300) == 0, (project / "stderr.txt").read_text()[-3000:]
+        # Exit 1: the run's only episode timed out (every episode failed).
+        assert proc.wait(timeout=300) == 1, (project / "stderr.txt").read_text()[-3000:]
         alive = wait_until_gone(marker, 5)
-        rec = json.loads((project / "reports" / "fig13" / "records.jsonl").read_text().splitlines()[0])
+        rec = json.loads((only_run_folder(project) / "records.jsonl").read_text().splitlines()[0])
         assert rec["status"] == "timeout"
         started = json.loads((project / "pids.json").read_text())
         assert started["workers"], "the segmenter started no loky worker: the test proves nothing"
