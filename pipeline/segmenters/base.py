@@ -53,15 +53,21 @@ class Segmenter:
         -------
         self
         """
+        names = None
         if hasattr(X, "X") and hasattr(X, "fps"):
             fps = X.fps
+            names = None if X.motion is None else list(X.motion.columns)
             X = X.X
+        elif hasattr(X, "columns"):  # a DataFrame: keep its column names, as scikit-learn does
+            names = list(X.columns)
         X = np.asarray(X, dtype=np.float64)
         if X.ndim != 2:
             raise ValueError(f"X must be 2-D (n_frames, n_features), got shape {X.shape}")
         if not np.all(np.isfinite(X)):
             raise ValueError("X contains NaN or inf")
         self.n_frames_, self.n_features_in_ = X.shape
+        if names is not None:
+            self.feature_names_in_ = np.asarray([str(c) for c in names], dtype=object)
         self.fps_ = float(fps)
         self._fit(X, self.fps_, reference=reference)
         b = np.unique(np.asarray(self.boundaries_, dtype=np.int64))

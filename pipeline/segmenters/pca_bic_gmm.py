@@ -384,8 +384,8 @@ class PcaBicGmmSegmenter(Segmenter):
         from pipeline.gmm.plots import plot_bic_curve, plot_bic_sweep, plot_gmm_time
 
         out = Path(out_dir)
-        return [plot_bic_sweep(self, out / "bic_sweep.png"), plot_bic_curve(self, out / "bic_curve.png"),
-                plot_gmm_time(self, out / "gmm_time.png")]
+        return [plot_bic_sweep(self, out / "bic_sweep.png", dpi=dpi), plot_bic_curve(self, out / "bic_curve.png", dpi=dpi),
+                plot_gmm_time(self, out / "gmm_time.png", dpi=dpi)]
 
     # -- using the model ----------------------------------------------------------------------
     def gmr(self, t):

@@ -11,39 +11,104 @@ import numpy as np
 from pipeline.plotting import plt, save_figure
 
 
+def _frames_axis(ax, fps: float):
+    """A frame axis on top of a seconds axis (the reference and the tolerances are in frames)."""
+    sec = ax.secondary_xaxis("top", functions=(lambda s: s * fps, lambda f: f / fps))
+    sec.set_xlabel("frame")
+    return sec
+
+
 def plot_timeline(reference, predicted, pairs, fps: float, title: str, path: Path, dpi: int = 120) -> Path:
     """Reference segments (top) and predicted segments (bottom) over time; matched pairs share a
-    colour and are joined, unmatched ones are grey; short reference segments are hatched."""
-    fig, ax = plt.subplots(figsize=(14, 3.2))
+    colour, are joined by a line from start to start and carry the same pair number (so a pair
+    is never confused with another of the same colour when the palette repeats); unmatched ones
+    are grey; short reference segments are hatched. Seconds below, frames on top."""
+    fig, ax = plt.subplots(figsize=(14, 3.6))
     pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
     ref_match = {int(i): k for k, (i, _) in enumerate(pairs)}
     pred_match = {int(j): k for k, (_, j) in enumerate(pairs)}
     cmap = plt.get_cmap("tab20")
     kept = {(int(s), int(e)) for s, e in zip(reference.kept.starts, reference.kept.ends)}
     kept_index = {se: i for i, se in enumerate(zip(reference.kept.starts.tolist(), reference.kept.ends.tolist()))}
+    n_frames = reference.all.n_frames
+    # A pair number is written inside a bar only where it fits (about 1/150 of the axis per digit).
+    min_width = n_frames / 150.0
+
+    def bar(s, e, y, k, hatch=None):
+        ax.broken_barh([(s / fps, (e - s) / fps)], (y, 0.8), facecolors=cmap(k % 20) if k is not None else "0.85",
+                       edgecolors="k", linewidth=0.4, hatch=hatch)
+        if k is not None and (e - s) >= min_width * len(str(k + 1)):
+            ax.text(0.5 * (s + e) / fps, y + 0.4, str(k + 1), ha="center", va="center", fontsize=5)
+
     for s, e in zip(reference.all.starts, reference.all.ends):
         k = ref_match.get(kept_index.get((int(s), int(e)), -1))
-        short = (int(s), int(e)) not in kept
-        ax.broken_barh([(s / fps, (e - s) / fps)], (1.1, 0.8), facecolors=cmap(k % 20) if k is not None else "0.85",
-                       edgecolors="k", linewidth=0.4, hatch="///" if short else None)
+        bar(s, e, 1.1, k, hatch="///" if (int(s), int(e)) not in kept else None)
     for j, (s, e) in enumerate(zip(predicted.starts, predicted.ends)):
-        k = pred_match.get(j)
-        ax.broken_barh([(s / fps, (e - s) / fps)], (0.1, 0.8), facecolors=cmap(k % 20) if k is not None else "0.85",
-                       edgecolors="k", linewidth=0.4)
+        bar(s, e, 0.1, pred_match.get(j))
     for i, j in pairs:
         r0 = reference.kept.starts[i] / fps
         p0 = predicted.starts[j] / fps
         ax.plot([p0, r0], [0.9, 1.1], color="k", linewidth=0.5)
     ax.set_yticks([0.5, 1.5], ["predicted", "reference"])
     ax.set_xlabel("time (s)")
-    ax.set_xlim(0, reference.all.n_frames / fps)
+    ax.set_xlim(0, n_frames / fps)
+    _frames_axis(ax, fps)
     ax.set_title(title)
     from matplotlib.patches import Patch
 
-    ax.legend(handles=[Patch(facecolor=cmap(0), edgecolor="k", label="matched (same colour = pair)"),
+    ax.legend(handles=[Patch(facecolor=cmap(0), edgecolor="k", label="matched (same colour and number = pair)"),
                        Patch(facecolor="0.85", edgecolor="k", label="unmatched"),
                        Patch(facecolor="white", edgecolor="k", hatch="///", label="short reference (dropped)")],
               loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=3, frameon=False)
+    return save_figure(fig, path, dpi)
+
+
+def principal_scores(X, n_scores: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``n_scores`` principal-component scores of ``X`` (n_frames, D), centred, and the
+    share of variance each explains. The sign of each component is fixed so that its largest
+    loading is positive, so the figure does not flip between runs or machines."""
+    X = np.asarray(X, dtype=np.float64)
+    Xc = X - X.mean(axis=0)
+    u, sv, vt = np.linalg.svd(Xc, full_matrices=False)
+    n = min(n_scores, len(sv))
+    sign = np.sign(vt[np.arange(n), np.abs(vt[:n]).argmax(axis=1)])
+    sign[sign == 0] = 1.0
+    scores = u[:, :n] * sv[:n] * sign
+    total = float(np.sum(sv ** 2)) or 1.0
+    return scores, sv[:n] ** 2 / total
+
+
+def plot_display(X, reference, predicted, fps: float, title: str, path: Path, *, n_scores: int = 3,
+                 dpi: int = 120) -> Path:
+    """The change-point display (after ruptures' ``display``): the motion over time, as its first
+    ``n_scores`` principal-component scores (one panel each), the reference segments as
+    alternating shaded bands and the predicted boundaries as dashed vertical lines. The motion is
+    summarised by PCA of the episode itself, the same for every segmenter, so figures of two
+    segmenters on one episode compare directly."""
+    scores, share = principal_scores(X, n_scores)
+    frames = np.arange(len(scores))
+    fig, axes = plt.subplots(scores.shape[1], 1, figsize=(14, 1.9 * scores.shape[1] + 0.8), sharex=True,
+                             squeeze=False, layout="constrained")
+    axes = axes[:, 0]
+    for k, ax in enumerate(axes):
+        for n, (s, e) in enumerate(zip(reference.all.starts, reference.all.ends)):
+            ax.axvspan(s, e, color="#4c72b0" if n % 2 else "#dd8452", alpha=0.18, lw=0)
+        ax.plot(frames, scores[:, k], color="0.15", lw=0.8)
+        for b in predicted.boundaries:
+            ax.axvline(b, color="k", ls="--", lw=0.7)
+        ax.set_ylabel(f"PC {k + 1}\n({100 * share[k]:.0f}% var.)")
+        ax.grid(alpha=0.2)
+    axes[-1].set_xlabel("frame")
+    axes[-1].set_xlim(0, len(scores))
+    sec = axes[0].secondary_xaxis("top", functions=(lambda f: f / fps, lambda s: s * fps))
+    sec.set_xlabel("time (s)")
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    axes[0].set_title(title)
+    axes[-1].legend(handles=[Patch(facecolor="#dd8452", alpha=0.35, label="reference segments (alternating)"),
+                             Line2D([], [], color="k", ls="--", lw=0.7, label="predicted boundaries")],
+                    loc="upper center", bbox_to_anchor=(0.5, -0.45), ncol=2, frameon=False)
     return save_figure(fig, path, dpi)
 
 

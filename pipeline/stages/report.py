@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 from evaluation.tables import TableSettings, build_fig13_table, format_table_markdown, write_table_csv, write_table_markdown
 from pipeline.cache import atomic_write_text
-from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
+from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
 
 log = logging.getLogger("tumbench")
 
@@ -80,6 +80,11 @@ def _episode_figures(outcome, out_dir: Path, dpi: int) -> list[Path]:
              f"{rec.get('n_reference')} reference segments matched within {rec.get('tolerance')} frames")
     paths.append(plot_timeline(outcome.reference, outcome.predicted, pairs, outcome.episode.fps, title,
                                out_dir / "timeline.png", dpi))
+    if outcome.episode.has_motion:
+        paths.append(plot_display(outcome.episode.X, outcome.reference, outcome.predicted, outcome.episode.fps,
+                                  f"{rec['dataset']} {rec['episode']}, {rec['segmenter']}: motion (first principal "
+                                  "components), reference segments shaded, predicted boundaries dashed",
+                                  out_dir / "display.png", dpi=dpi))
     fitted = seg.segmenter if seg is not None else None
     # A segmenter with figures of its own (the paper's: BIC sweep, BIC curve, GMM over time)
     # offers them as report_figures(out_dir, dpi=...) -> list of paths.

@@ -1,0 +1,148 @@
+"""Figures a researcher opens: the change-point display, the timeline, the GMM over time.
+
+Each test checks what the figure is for (what is drawn, where, at which resolution), on small
+synthetic data so that it runs in well under a second per figure.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
+
+from evaluation.segments import Segments, reference_segments  # noqa: E402
+from pipeline.gmm import plots  # noqa: E402
+from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter  # noqa: E402
+from pipeline.stages import figures  # noqa: E402
+
+
+def png_size(path) -> tuple[int, int]:
+    """Width and height of a PNG, from its IHDR chunk."""
+    head = open(path, "rb").read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return struct.unpack(">II", head[16:24])
+
+
+def toy_episode(n=300, seed=0):
+    rng = np.random.default_rng(seed)
+    cuts = [0, 60, 140, 220, n]
+    vel = rng.normal(size=(len(cuts) - 1, 5)) * 3
+    steps = np.concatenate([np.repeat(vel[i][None], cuts[i + 1] - cuts[i], axis=0) for i in range(len(vel))])
+    X = np.cumsum(steps, axis=0) + rng.normal(scale=0.05, size=(n, 5))
+    labels = pd.DataFrame({"trunk": np.repeat(["a", "b", "a", "b"], np.diff(cuts))})
+    return X, reference_segments(labels, streams="trunk", min_length=3)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    X, _ = toy_episode()
+    return PcaBicGmmSegmenter(k_max=8, n_jobs=1).fit(X, 25.0)
+
+
+def test_principal_scores_are_centred_ordered_and_sign_fixed():
+    X, _ = toy_episode()
+    scores, share = figures.principal_scores(X, 3)
+    assert scores.shape == (len(X), 3)
+    np.testing.assert_allclose(scores.mean(axis=0), 0, atol=1e-9)
+    assert np.all(np.diff(share) <= 0) and 0 < share.sum() <= 1
+    # Flipping the data's axes must not flip the figure: the sign is fixed by the loadings.
+    flipped, _ = figures.principal_scores(-X, 3)
+    np.testing.assert_allclose(np.abs(flipped), np.abs(scores), atol=1e-8)
+    again, _ = figures.principal_scores(X.copy(), 3)
+    np.testing.assert_array_equal(again, scores)
+
+
+def test_display_draws_reference_bands_and_predicted_boundaries(tmp_path, monkeypatch):
+    X, ref = toy_episode()
+    pred = Segments.from_boundaries([58, 150, 221], len(X))
+    seen = {}
+    real_save = figures.save_figure
+
+    def spy(fig, path, dpi=120):
+        ax = fig.axes[0]
+        seen["bands"] = sum(1 for p in ax.patches)
+        seen["lines"] = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+        seen["n_panels"] = sum(1 for a in fig.axes if a.get_ylabel().startswith("PC"))
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(figures, "save_figure", spy)
+    path = figures.plot_display(X, ref, pred, 25.0, "toy", tmp_path / "display.png", n_scores=2, dpi=50)
+    assert path.exists() and png_size(path)[0] > 0
+    assert seen["n_panels"] == 2
+    assert seen["bands"] == len(ref.all)                       # one shaded band per reference segment
+    assert sorted(ln.get_xdata()[0] for ln in seen["lines"]) == [58, 150, 221]
+
+
+def test_dpi_is_honoured_by_every_figure(tmp_path, fitted):
+    X, ref = toy_episode()
+    pred = fitted.segments_
+    sizes = {}
+    for dpi in (40, 80):
+        d = tmp_path / str(dpi)
+        out = [figures.plot_display(X, ref, pred, 25.0, "t", d / "display.png", dpi=dpi),
+               figures.plot_timeline(ref, pred, [[0, 0]], 25.0, "t", d / "timeline.png", dpi),
+               plots.plot_gmm_time(fitted, d / "gmm_time.png", dpi=dpi),
+               plots.plot_bic_sweep(fitted, d / "bic_sweep.png", dpi=dpi),
+               plots.plot_bic_curve(fitted, d / "bic_curve.png", dpi=dpi),
+               plots.plot_reorganisation(fitted, [1, 0], d / "reorg.png", dpi=dpi)]
+        sizes[dpi] = [png_size(p)[0] for p in out]
+    for small, large in zip(sizes[40], sizes[80]):
+        assert 1.8 < large / small < 2.2, sizes                # twice the dpi, twice the pixels
+
+
+def test_zoom_windows_lie_inside_the_episode_and_have_the_asked_width():
+    wins = plots.zoom_windows(1241, 25.0, n_windows=2, seconds=4.0)
+    assert wins == [(364, 464), (777, 877)]
+    assert plots.zoom_windows(50, 25.0, n_windows=3, seconds=4.0) == [(0, 50)] * 3   # shorter than a window
+    for lo, hi in plots.zoom_windows(1000, 10.0, n_windows=4, seconds=7.3):
+        assert 0 <= lo < hi <= 1000 and hi - lo == 73
+
+
+def test_gmm_time_has_an_overview_and_zoomed_windows(tmp_path, fitted, monkeypatch):
+    seen = {}
+    real_save = plots.save_figure
+
+    def spy(fig, path, dpi=120):
+        seen["titles"] = [a.get_title() for a in fig.axes]
+        seen["xlims"] = [a.get_xlim() for a in fig.axes if a.get_title().startswith("window")]
+        seen["seconds_axes"] = sum(1 for a in fig.axes for c in a.child_axes if c.get_xlabel() == "time (s)")
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(plots, "save_figure", spy)
+    plots.plot_gmm_time(fitted, tmp_path / "g.png", n_windows=2, window_s=2.0)
+    windows = [t for t in seen["titles"] if t.startswith("window")]
+    assert len(windows) == 2
+    for lo, hi in seen["xlims"]:
+        assert 0 < hi - lo <= 2.0 * 25                         # a 2-second window, in frames
+    assert seen["seconds_axes"] >= 1                           # seconds above the frame axis
+
+
+def test_timeline_has_a_frame_axis_and_numbers_each_pair(tmp_path, monkeypatch):
+    X, ref = toy_episode()
+    pred = Segments.from_boundaries([58, 150, 221], len(X))
+    seen = {}
+    real_save = figures.save_figure
+
+    def spy(fig, path, dpi=120):
+        seen["axis_labels"] = [a.get_xlabel() for a in fig.axes] + [c.get_xlabel() for c in fig.axes[0].child_axes]
+        seen["texts"] = [t.get_text() for t in fig.axes[0].texts]
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(figures, "save_figure", spy)
+    figures.plot_timeline(ref, pred, [[0, 0], [1, 1], [3, 3]], 25.0, "t", tmp_path / "t.png", 40)
+    assert "frame" in seen["axis_labels"] and "time (s)" in seen["axis_labels"]
+    # Pair k carries the number k+1 in both its reference and its predicted bar.
+    assert sorted(seen["texts"]) == ["1", "1", "2", "2", "3", "3"]
+
+
+def test_feature_names_are_kept_from_a_dataframe():
+    X, _ = toy_episode()
+    frame = pd.DataFrame(X, columns=[f"J{i}X" for i in range(X.shape[1])])
+    seg = PcaBicGmmSegmenter(k_max=4, n_jobs=1).fit(frame, 25.0)
+    assert list(seg.feature_names_in_) == list(frame.columns)
+    assert not hasattr(PcaBicGmmSegmenter(k_max=4, n_jobs=1).fit(X, 25.0), "feature_names_in_")
