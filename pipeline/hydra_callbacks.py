@@ -21,6 +21,26 @@ from pipeline.tracking import PARENT_ENV
 
 log = logging.getLogger("tumbench")
 SWEEP_ENV = "TUMBENCH_SWEEP_ID"
+#: The keys a sweep varies (comma-separated), so that each job's runs are named by its setting.
+SWEEP_KEYS_ENV = "TUMBENCH_SWEEP_KEYS"
+
+
+def swept_keys(config: DictConfig) -> list[str]:
+    """The keys a sweep varies: those of ``hydra.sweeper.params`` and every command-line override
+    with several values (``segmenter.step=20,30``, ``range(...)``, ``choice(...)``)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    keys: list[str] = []
+    hydra = config.get("hydra") if "hydra" in config else None
+    params = (hydra.get("sweeper") or {}).get("params") if hydra is not None else None
+    keys += [str(k) for k in (params or {})]
+    task = list(hydra.overrides.task) if hydra is not None else []
+    try:
+        parsed = OverridesParser.create().parse_overrides(task)
+    except Exception:  # Hydra has already parsed them; never fail a sweep over a name
+        parsed = []
+    keys += [o.key_or_group for o in parsed if o.is_sweep_override()]
+    return list(dict.fromkeys(keys))
 
 
 def _report_root(config: DictConfig) -> Path:
@@ -43,17 +63,19 @@ class SweepCallback(Callback):
         self.t0 = time.perf_counter()
         sweep_id = time.strftime("%Y%m%d-%H%M%S") + f"-{os.getpid()}"
         os.environ[SWEEP_ENV] = sweep_id
+        os.environ[SWEEP_KEYS_ENV] = ",".join(swept_keys(config))
         tcfg = config.get("tracking")
         if tcfg and tcfg.get("enabled", False):
-            from pipeline.stages.track import parent_tags
+            from pipeline.stages.track import experiment_description, invocation_name, parent_tags
             from pipeline.tracking import Tracker
 
             # Creating the database, its schema and the experiment here, once, keeps parallel
             # jobs from racing to create them.
-            self.tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name))
+            self.tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name), description=experiment_description(config))
             self.tracker.reap_dead_runs()
-            self.parent_id = self.tracker.start_run(f"{config.experiment.name} sweep {sweep_id}", kind="sweep",
-                                                    tags={**parent_tags(config), "sweep_id": sweep_id})
+            overrides = list(config.hydra.overrides.task) if "hydra" in config else []
+            self.parent_id = self.tracker.start_run(f"{invocation_name(str(config.experiment.name), overrides)} (sweep)",
+                                                    kind="sweep", tags={**parent_tags(config), "sweep_id": sweep_id})
             os.environ[PARENT_ENV] = self.parent_id
             # A job that raises makes Hydra re-raise before on_multirun_end: end the sweep's run
             # FAILED at exit then, rather than leave it RUNNING.
@@ -87,6 +109,7 @@ class SweepCallback(Callback):
                     self._end_if_open("FINISHED" if ok else "FAILED")
             os.environ.pop(PARENT_ENV, None)
             os.environ.pop(SWEEP_ENV, None)
+            os.environ.pop(SWEEP_KEYS_ENV, None)
 
 
     def _end_if_open(self, status: str) -> None:

@@ -19,7 +19,16 @@ log = logging.getLogger(__name__)
 
 #: Tags tumbench sets on its runs.
 TAG_PID, TAG_HOST, TAG_KIND = "tumbench.pid", "tumbench.host", "tumbench.kind"
+#: MLflow's own tags (mlflow.utils.mlflow_tags): the UI reads these.
 PARENT_TAG = "mlflow.parentRunId"
+NOTE_TAG = "mlflow.note.content"            # a run's or an experiment's description (Markdown)
+GIT_COMMIT_TAG = "mlflow.source.git.commit"
+SOURCE_NAME_TAG = "mlflow.source.name"
+SOURCE_TYPE_TAG = "mlflow.source.type"
+USER_TAG = "mlflow.user"
+#: The experiment's kind: MLflow 3's UI opens a "custom_model_development" experiment on its
+#: training runs, not on the GenAI onboarding page it shows for an experiment without a kind.
+EXPERIMENT_KIND_TAG, EXPERIMENT_KIND = "mlflow.experimentKind", "custom_model_development"
 #: Environment variable through which a sweep's jobs learn their parent run.
 PARENT_ENV = "TUMBENCH_MLFLOW_PARENT_RUN"
 
@@ -73,9 +82,12 @@ class Tracker:
     artifact_root : path, optional
         Artifact location of a new experiment with a local store; defaults to ``mlartifacts/``
         beside the SQLite file. Ignored for a server (the server decides).
+    description : str, optional
+        The experiment's description (its ``mlflow.note.content``), shown on its page.
     """
 
-    def __init__(self, uri: str, experiment_name: str, artifact_root: str | Path | None = None):
+    def __init__(self, uri: str, experiment_name: str, artifact_root: str | Path | None = None,
+                 description: str | None = None):
         from mlflow.tracking import MlflowClient
 
         self.uri = uri
@@ -87,6 +99,7 @@ class Tracker:
         self.artifact_root = Path(artifact_root).resolve().as_uri() if artifact_root else None
         self.client = _retry(MlflowClient, tracking_uri=uri)
         self.experiment_id = self._experiment()
+        self._describe_experiment(description)
 
     def _experiment(self) -> str:
         exp = _retry(self.client.get_experiment_by_name, self.experiment_name)
@@ -101,19 +114,37 @@ class Tracker:
                 raise
             return exp.experiment_id
 
+    def _describe_experiment(self, description: str | None) -> None:
+        """Set the experiment's kind (and description) once; a no-op when already set."""
+        exp = _retry(self.client.get_experiment, self.experiment_id)
+        wanted = {EXPERIMENT_KIND_TAG: EXPERIMENT_KIND}
+        if description:
+            wanted[NOTE_TAG] = description
+        for key, value in wanted.items():
+            if exp.tags.get(key) != value:
+                _retry(self.client.set_experiment_tag, self.experiment_id, key, value)
+
     # -- runs ------------------------------------------------------------------------------------
     def start_run(self, name: str, *, parent_id: str | None = None, kind: str = "child",
-                  tags: Mapping[str, str] | None = None) -> str:
-        """Create a RUNNING run and return its id."""
+                  tags: Mapping[str, str] | None = None, start_time: float | None = None) -> str:
+        """Create a RUNNING run and return its id.
+
+        ``start_time`` (seconds since the epoch) is when the work began, when the run is created
+        after it (a child logged at the end of an invocation): the UI's duration is then the
+        work's, not the logging's. Empty tags are dropped: an empty value says nothing.
+        """
         all_tags = {TAG_PID: str(os.getpid()), TAG_HOST: socket.gethostname(), TAG_KIND: kind}
         if parent_id:
             all_tags[PARENT_TAG] = parent_id
         all_tags.update(tags or {})
-        run = _retry(self.client.create_run, self.experiment_id, tags=all_tags, run_name=name)
+        all_tags = {k: str(v) for k, v in all_tags.items() if v is not None and str(v) != ""}
+        run = _retry(self.client.create_run, self.experiment_id, tags=all_tags, run_name=name,
+                     start_time=None if start_time is None else int(start_time * 1000))
         return run.info.run_id
 
-    def end_run(self, run_id: str, status: str = "FINISHED") -> None:
-        _retry(self.client.set_terminated, run_id, status=status)
+    def end_run(self, run_id: str, status: str = "FINISHED", end_time: float | None = None) -> None:
+        _retry(self.client.set_terminated, run_id, status=status,
+               end_time=None if end_time is None else int(end_time * 1000))
 
     def log(self, run_id: str, *, params: Mapping | None = None, metrics: Mapping | None = None,
             tags: Mapping | None = None, step: int = 0) -> None:
@@ -130,7 +161,7 @@ class Tracker:
                 continue
             if fv == fv and abs(fv) != float("inf"):
                 m.append(Metric(str(k), fv, now, step))
-        t = [RunTag(str(k), str(v)[:5000]) for k, v in (tags or {}).items()]
+        t = [RunTag(str(k), str(v)[:8000]) for k, v in (tags or {}).items() if v is not None and str(v) != ""]
         for i in range(0, max(len(p), 1), 100):
             _retry(self.client.log_batch, run_id, metrics=m if i == 0 else [], params=p[i:i + 100],
                    tags=t if i == 0 else [])

@@ -65,17 +65,20 @@ def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
     table = pd.read_csv(rep / "table.csv")
     assert table.set_index("episode").loc["0-2", "reference_segments"] == 56
     assert table.set_index("episode").loc["0-2", "paper_reference_segments"] == 56
-    # MLflow: one parent, one child per episode, all finished, children point at the parent.
+    # MLflow: one parent, one child per episode, children point at the parent; the episode that
+    # was segmented is FINISHED, the labels-only ones are not shown as successes.
     runs = _runs(f"sqlite:///{project / 'mlflow.db'}", "tumbench/fig13")
     parents = [r for r in runs if r.data.tags.get("tumbench.kind") == "parent"]
     children = [r for r in runs if r.data.tags.get("tumbench.kind") == "child"]
     assert len(parents) == 1 and len(children) == 4
     assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
-    assert all(r.info.status == "FINISHED" for r in runs)
+    assert {r.data.tags["episode"]: r.info.status for r in children} == {
+        "0-0": "FINISHED", "0-2": "KILLED", "0-11": "KILLED", "0-12": "KILLED"}
+    assert parents[0].info.status == "FINISHED"
     child00 = next(r for r in children if r.data.tags["episode"] == "0-0")
     assert child00.data.params["segmenter.step"] == "20"
     assert child00.data.metrics["similarity"] == pytest.approx(recs["0-0"]["similarity"])
-    assert "git_commit" in parents[0].data.tags and "version.numpy" in parents[0].data.tags
+    assert "mlflow.source.git.commit" in parents[0].data.tags and "version.numpy" in parents[0].data.tags
     hist = _client(f"sqlite:///{project / 'mlflow.db'}").get_metric_history(child00.info.run_id, "similarity_at_tolerance")
     assert sorted(m.step for m in hist) == list(range(11))
 
@@ -131,7 +134,12 @@ def test_joblib_multirun_logs_every_child(project, data_mirror):
     assert len(sweeps) == 1 and len(children) == 4  # 2 jobs x 2 episodes
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {sweeps[0].info.run_id}
     assert sorted(c.data.params["segmenter.step"] for c in children) == ["20", "20", "30", "30"]
-    assert all(r.info.status == "FINISHED" for r in runs)
+    assert sorted((c.data.tags["episode"], c.info.status) for c in children) == [
+        ("0-0", "FINISHED"), ("0-0", "FINISHED"), ("0-2", "KILLED"), ("0-2", "KILLED")]  # 0-2: labels only
+    # Children of a sweep are named by episode and setting, so the UI tells them apart.
+    assert sorted(c.info.run_name for c in children if c.data.tags["episode"] == "0-0") == [
+        "0-0 · toy · segmenter.step=20", "0-0 · toy · segmenter.step=30"]
+    assert sweeps[0].info.status == "FINISHED" and sweeps[0].info.run_name.endswith("(sweep)")
     sweeps_dir = project / "reports" / "fig13" / "sweeps"
     (agg_dir,) = list(sweeps_dir.iterdir())  # an ad-hoc sweep never replaces the single-run report
     agg = pd.read_csv(agg_dir / "sweep_results.csv")
@@ -190,7 +198,23 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _rest(url: str, endpoint: str, payload: dict | None = None, **query) -> dict:
+    """One call of MLflow's REST API (what the UI itself calls): GET with a query, or POST JSON."""
+    import urllib.parse
+
+    full = f"{url}/api/2.0/mlflow/{endpoint}" + (f"?{urllib.parse.urlencode(query)}" if query else "")
+    data = None if payload is None else json.dumps(payload).encode()
+    req = urllib.request.Request(full, data=data, headers={"Content-Type": "application/json"})
+    with urllib.request.urlopen(req, timeout=30) as resp:
+        return json.loads(resp.read() or b"{}")
+
+
 def test_real_mlflow_server(project, data_mirror):
+    """What a researcher sees in the MLflow UI, read back through the server's REST API: the
+    experiment opens on its runs and says what it is; runs are named by what differs; the
+    parent has the headline and the Fig. 13 table; MLflow's own source tags; no empty tags; a
+    labels-only episode does not look like a success; one curve per matching rule; the report
+    as a page MLflow renders."""
     port = _free_port()
     mlflow_exe = Path(sys.executable).parent / "mlflow"
     server = subprocess.Popen(
@@ -208,13 +232,56 @@ def test_real_mlflow_server(project, data_mirror):
                 if time.time() > deadline or server.poll() is not None:
                     pytest.fail("mlflow server did not start")
                 time.sleep(0.5)
-        run_tumbench(project, ["segmenter=toy", f"tracking.uri={url}", "dataset.episodes=[0-0,0-2]"], mirror=data_mirror)
-        runs = _runs(url, "tumbench/fig13")
-        assert len(runs) == 3 and all(r.info.status == "FINISHED" for r in runs)
-        child = next(r for r in runs if r.data.tags.get("episode") == "0-0")
-        arts = [a.path for a in _client(url).list_artifacts(child.info.run_id, "episode")]
-        assert "episode/timeline.png" in arts
+        run_tumbench(project, ["segmenter=toy", f"tracking.uri={url}", "dataset.episodes=[0-0,0-2]",
+                               "segmenter.step=25", "matching.curve_rules=[optimal,greedy_reference]"],
+                     mirror=data_mirror)
         assert not (project / "mlflow.db").exists(), "the local store was used instead of the server"
+
+        exp = _rest(url, "experiments/get-by-name", experiment_name="tumbench/fig13")["experiment"]
+        exp_tags = {t["key"]: t["value"] for t in exp.get("tags", [])}
+        assert exp_tags["mlflow.experimentKind"] == "custom_model_development"
+        assert "Fig. 13" in exp_tags["mlflow.note.content"]
+        runs = _rest(url, "runs/search", {"experiment_ids": [exp["experiment_id"]], "max_results": 100})["runs"]
+        assert len(runs) == 3
+        by_name = {r["info"]["run_name"]: r for r in runs}
+        tags = {n: {t["key"]: t["value"] for t in r["data"].get("tags", [])} for n, r in by_name.items()}
+        parent_name = next(n for n, t in tags.items() if "mlflow.parentRunId" not in t)
+        assert parent_name.startswith("fig13 ") and "segmenter.step=25" in parent_name, parent_name
+        assert "hydra.searchpath" not in parent_name and "progress" not in parent_name
+        assert set(by_name) == {parent_name, "0-0 · toy", "0-2 · toy · [labels only: no motion]"}, set(by_name)
+        for name, t in tags.items():
+            assert t["mlflow.source.git.commit"] and not t["mlflow.source.git.commit"].endswith("-dirty"), name
+            assert t["mlflow.source.name"] == "tumbench experiment=fig13" and t["mlflow.user"], name
+            assert all(v != "" for v in t.values()), f"{name}: empty tags {[k for k, v in t.items() if v == '']}"
+        assert by_name["0-0 · toy"]["info"]["status"] == "FINISHED"
+        assert by_name["0-2 · toy · [labels only: no motion]"]["info"]["status"] == "KILLED"
+
+        parent = by_name[parent_name]
+        metrics = {m["key"]: m["value"] for m in parent["data"]["metrics"]}
+        assert metrics["n_success"] == 1 and metrics["n_labels_only"] == 1 and metrics["n_failed"] == 0
+        child = by_name["0-0 · toy"]
+        child_metrics = {m["key"]: m["value"] for m in child["data"]["metrics"]}
+        assert metrics["mean.similarity"] == pytest.approx(child_metrics["similarity"])
+        note = tags[parent_name]["mlflow.note.content"]
+        assert "| similarity % |" in note and "1 of 2 episode(s) segmented" in note
+
+        child_id = child["info"]["run_id"]
+        for key in ("similarity_at_tolerance", "similarity_at_tolerance.optimal",
+                    "similarity_at_tolerance.greedy_reference"):
+            hist = _rest(url, "metrics/get-history", run_id=child_id, metric_key=key)["metrics"]
+            assert sorted(int(m["step"]) for m in hist) == list(range(11)), key
+        # The child's duration is the episode's work, logged with its real start and end.
+        rec = next(r for r in _records(project / "reports" / "fig13" / "records.jsonl") if r["episode"] == "0-0")
+        assert int(child["info"]["start_time"]) == int(rec["started_at"] * 1000)
+        assert int(child["info"]["end_time"]) == int(rec["finished_at"] * 1000)
+
+        arts = [a["path"] for a in _rest(url, "artifacts/list", run_id=child_id, path="episode").get("files", [])]
+        assert "episode/timeline.png" in arts and "episode/display.png" in arts
+        report = [a["path"] for a in _rest(url, "artifacts/list", run_id=parent["info"]["run_id"],
+                                             path="report").get("files", [])]
+        assert "report/index.html" in report and "report/index.md" in report
+        page = (project / "reports" / "fig13" / "index.html").read_text()
+        assert "<table>" in page and 'src="data:image/png;base64,' in page
     finally:
         os.killpg(server.pid, signal.SIGTERM)
         server.wait(timeout=30)

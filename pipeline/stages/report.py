@@ -12,6 +12,7 @@ from omegaconf import OmegaConf
 from evaluation.tables import TableSettings, build_fig13_table, format_table_markdown, write_table_csv, write_table_markdown
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
+from pipeline.stages.report_html import write_report_html
 
 log = logging.getLogger("tumbench")
 
@@ -132,6 +133,8 @@ def write_report(result, cfg) -> Path:
                 by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps,
                 title=f"{cfg.experiment.name}: similarity against tolerance ({rules})", dpi=dpi)]
     atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures))
+    # The same report as one self-contained page: MLflow's artifact viewer renders HTML, not Markdown.
+    write_report_html(out / "index.md", f"tumbench {cfg.experiment.name}")
     return out
 
 

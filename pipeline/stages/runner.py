@@ -100,7 +100,16 @@ def dump_json(obj) -> str:
 def run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: str) -> EpisodeOutcome:
     """Data, segment and (unless ``until='segment'``) evaluate one episode. Never raises: the
     record says what happened (``data_error`` or ``failed``, with the error) and the run goes
-    on, so one bad episode or setting cannot cost a sweep its other results."""
+    on, so one bad episode or setting cannot cost a sweep its other results. The record carries
+    the wall-clock start and end of the episode's work (``started_at``, ``finished_at``, seconds
+    since the epoch), so a tracking run logged afterwards spans the work itself."""
+    started = time.time()
+    outcome = _run_episode_safely(dataset, name, cfg, cache, until)
+    outcome.record.update(started_at=started, finished_at=time.time())
+    return outcome
+
+
+def _run_episode_safely(dataset, name: str, cfg: DictConfig, cache: StageCache, until: str) -> EpisodeOutcome:
     try:
         return _run_episode(dataset, name, cfg, cache, until)
     except Exception as exc:

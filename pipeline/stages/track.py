@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import getpass
 import logging
 import os
 import subprocess
 import sys
+import time
 
 from omegaconf import DictConfig, OmegaConf
 
 from pipeline import PROJECT_ROOT
-from pipeline.tracking import PARENT_ENV, Tracker, flatten
+from pipeline.tracking import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
+                               Tracker, flatten)
 
 log = logging.getLogger("tumbench")
 
@@ -23,6 +26,19 @@ METRIC_KEYS = ("similarity", "n_similar", "n_segments", "n_dims", "cumulative_ra
                "n_never_dominant", "n_dims_at_k_cap", "n_dims_tried", "boundary_f1", "boundary_precision", "boundary_recall", "covering",
                "hausdorff", "mean_offset", "mean_start_offset", "mean_end_offset", "n_predicted",
                "n_reference", "n_reference_all", "n_reference_short", "runtime_s", "frames")
+
+
+#: Statuses of a record that are not a finished segmentation, and how a child run shows them:
+#: its MLflow status (the UI's icon) and a marker in its name, so that none looks like a success.
+STATUS_DISPLAY = {
+    "success": ("FINISHED", ""),
+    "labels_only": ("KILLED", "labels only: no motion"),
+    "failed": ("FAILED", "failed"),
+    "timeout": ("FAILED", "timed out"),
+    "data_error": ("FAILED", "data error"),
+}
+#: Record statuses counted as failures in a parent run's headline.
+FAILURE_STATUSES = ("failed", "timeout", "data_error")
 
 
 def git_commit() -> str:
@@ -45,6 +61,86 @@ def package_versions() -> dict[str, str]:
             out[p] = version(p)
         except PackageNotFoundError:
             out[p] = "not installed"
+    return out
+
+
+def source_tags(experiment: str) -> dict[str, str]:
+    """MLflow's own source tags: the commit (``-dirty`` dropped: MLflow's tag is a commit id;
+    ``tumbench.git_dirty`` says whether the tree had uncommitted changes), the program and the user."""
+    commit = git_commit()
+    try:
+        user = getpass.getuser()
+    except Exception:  # no user name in this environment (some containers)
+        user = ""
+    return {GIT_COMMIT_TAG: commit.removesuffix("-dirty") if commit != "unknown" else "",
+            "tumbench.git_dirty": "true" if commit.endswith("-dirty") else "",
+            SOURCE_NAME_TAG: f"tumbench experiment={experiment}", SOURCE_TYPE_TAG: "LOCAL", USER_TAG: user}
+
+
+def invocation_name(experiment: str, overrides) -> str:
+    """A run name that says what differs: the experiment and the command line's overrides
+    (infrastructure overrides such as paths and progress bars left out)."""
+    shown = [o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith(_UNSHOWN_OVERRIDES)]
+    name = " ".join([experiment, *shown])
+    return name if len(name) <= 250 else name[:247] + "..."
+
+
+#: Override keys that change where or how a run works, not what it computes.
+_UNSHOWN_OVERRIDES = ("hydra.", "progress", "dataset.progress", "cache_dir", "dataset.cache_dir", "dataset.mirror",
+                      "tracking.", "report.", "experiment=")
+
+
+def swept_overrides(overrides) -> list[str]:
+    """The overrides of a sweep job that set a key the sweep varies (all of them when unknown)."""
+    from pipeline.hydra_callbacks import SWEEP_KEYS_ENV
+
+    keys = [k for k in os.environ.get(SWEEP_KEYS_ENV, "").split(",") if k]
+    if not keys:
+        return list(overrides)
+    return [o for o in overrides if o.split("=", 1)[0].lstrip("+~") in keys]
+
+
+def child_name(rec: dict, overrides=()) -> str:
+    """``<episode> · <segmenter>``, then the setting (the variant or the job's overrides) and,
+    for anything but a success, what happened."""
+    parts = [f"{rec['episode']} · {rec['segmenter']}"]
+    setting = rec.get("variant") or " ".join(
+        o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith(_UNSHOWN_OVERRIDES + ("segmenter=",)))
+    if setting:
+        parts.append(str(setting))
+    marker = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))[1]
+    if marker:
+        parts.append(f"[{marker}]")
+    name = " · ".join(parts)
+    return name if len(name) <= 250 else name[:247] + "..."
+
+
+def curve_series(rec: dict) -> dict[str, dict[int, float]]:
+    """The similarity-against-tolerance curves of a record as MLflow metric series, step =
+    tolerance: ``similarity_at_tolerance`` for the configured rule (and reading) and one
+    ``similarity_at_tolerance.<reading>.<rule>`` (or ``.<rule>``) per curve, so that runs can be
+    compared on every curve in the UI's charts."""
+    out: dict[str, dict[int, float]] = {}
+    for row in rec.get("curve", []):
+        rule, reading = row.get("rule", rec.get("rule")), row.get("reading")
+        key = "similarity_at_tolerance." + (f"{reading}.{rule}" if reading else f"{rule}")
+        out.setdefault(key, {})[int(row["tolerance"])] = row["similarity"]
+        if rule == rec.get("rule") and reading in (None, rec.get("reading")):
+            out.setdefault("similarity_at_tolerance", {})[int(row["tolerance"])] = row["similarity"]
+    return out
+
+
+def headline_metrics(records: list[dict]) -> dict[str, float]:
+    """A parent run's headline: how many episodes succeeded, failed or had no motion, and the
+    mean over the successful ones of every metric a child logs (``mean.<metric>``)."""
+    ok = [r for r in records if r["status"] == "success"]
+    out = {"n_episodes": len(records), "n_success": len(ok),
+           "n_failed": sum(r["status"] in FAILURE_STATUSES for r in records),
+           "n_labels_only": sum(r["status"] == "labels_only" for r in records)}
+    for key in METRIC_KEYS:
+        values = [float(r[key]) for r in ok if isinstance(r.get(key), (int, float)) and r[key] == r[key]]
+        if values:
+            out[f"mean.{key}"] = sum(values) / len(values)
     return out
 
 
@@ -73,39 +169,44 @@ class RunTracking:
         tcfg = cfg.get("tracking")
         if not tcfg or not tcfg.get("enabled", False):
             return cls()
-        tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name))
+        tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name),
+                          description=experiment_description(cfg))
         parent = os.environ.get(PARENT_ENV)
         if parent:  # a job of a sweep: the sweep's callback made the parent run
             return cls(tracker, parent, owns_parent=False)
         tracker.reap_dead_runs()
-        parent = tracker.start_run(str(cfg.experiment.name), kind="parent", tags=parent_tags(cfg))
+        parent = tracker.start_run(invocation_name(str(cfg.experiment.name), _overrides()), kind="parent",
+                                   tags=parent_tags(cfg))
         return cls(tracker, parent, owns_parent=True)
 
     def log_outcomes(self, result, cfg: DictConfig) -> None:
         if not self.tracker:
             return
         params = run_params(cfg)
+        source = source_tags(str(cfg.experiment.name))
         for outcome in result.outcomes:
             rec = outcome.record
-            name = f"{rec['dataset']}/{rec['episode']}:{rec['segmenter']}"
-            run_id = self.tracker.start_run(name, parent_id=self.parent_id, tags={
-                "dataset": rec["dataset"], "episode": rec["episode"], "segmenter": rec["segmenter"],
-                "status": rec["status"], "error": rec.get("error") or "", "data_checksum": rec.get("data_checksum", ""),
-                "cache_key": rec.get("cache_key", ""), "overrides": " ".join(rec.get("overrides", [])),
-                "git_commit": git_commit(),
+            status, _ = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))
+            # The run spans the episode's own work (recorded by the runner), not the logging.
+            # A plain invocation's overrides are its parent's name; a sweep job is named by the
+            # values of the keys the sweep varies.
+            setting = [] if self.owns_parent else swept_overrides(rec.get("overrides", []))
+            run_id = self.tracker.start_run(child_name(rec, setting), parent_id=self.parent_id,
+                                            start_time=rec.get("started_at"), tags={
+                **source, "dataset": rec["dataset"], "episode": rec["episode"], "segmenter": rec["segmenter"],
+                "status": rec["status"], "error": rec.get("error"), "data_checksum": rec.get("data_checksum"),
+                "cache_key": rec.get("cache_key"), "cached": "true" if rec.get("cached") else "",
+                "overrides": " ".join(rec.get("overrides", [])),
             })
             try:
                 self.tracker.log(run_id, params=params,
                                  metrics={k: rec[k] for k in METRIC_KEYS if rec.get(k) is not None})
-                curve = {row["tolerance"]: row["similarity"] for row in rec.get("curve", [])
-                         if row.get("rule", rec.get("rule")) == rec.get("rule")}
-                if curve:
-                    self.tracker.log_metric_series(run_id, "similarity_at_tolerance", curve)
+                for key, series in curve_series(rec).items():
+                    self.tracker.log_metric_series(run_id, key, series)
                 ep_dir = result.report_dir / "episodes" / f"{rec['dataset']}_{rec['episode']}"
                 self.tracker.log_artifact(run_id, ep_dir, "episode")
             finally:
-                ok = rec["status"] in ("success", "labels_only")
-                self.tracker.end_run(run_id, "FINISHED" if ok else "FAILED")
+                self.tracker.end_run(run_id, status, end_time=rec.get("finished_at"))
         if self.owns_parent:
             self._log_parent(result, cfg)
 
@@ -113,7 +214,10 @@ class RunTracking:
         t = self.tracker
         t.log(self.parent_id, params=run_params(cfg),
               tags={f"version.{k}": v for k, v in package_versions().items()},
-              metrics={"wall_time_s": result.wall_time_s, "n_episodes": len(result.outcomes)})
+              metrics={"wall_time_s": result.wall_time_s, **headline_metrics(result.records)})
+        note = run_note(result, cfg)
+        if note:
+            t.log(self.parent_id, tags={NOTE_TAG: note})
         t.log(self.parent_id, tags={"data_checksums": " ".join(
             sorted({f"{r['episode']}={r.get('data_checksum', '-')}" for r in result.records}))})
         if result.report_dir and result.report_dir.exists():
@@ -131,9 +235,44 @@ class RunTracking:
 
 
 def parent_tags(cfg: DictConfig) -> dict:
-    """Tags of a parent run (an invocation's or a sweep's): git commit, experiment, config."""
+    """Tags of a parent run (an invocation's or a sweep's): MLflow's source tags, the experiment
+    and the resolved config."""
     try:
         text = OmegaConf.to_yaml(cfg, resolve=True)
     except Exception:  # before a job, some interpolations (e.g. of the launcher) may not resolve
         text = OmegaConf.to_yaml(cfg)
-    return {"git_commit": git_commit(), "experiment": str(cfg.experiment.name), "config_yaml": text[:5000]}
+    return {**source_tags(str(cfg.experiment.name)), "experiment": str(cfg.experiment.name),
+            "config_yaml": text[:8000]}
+
+
+def experiment_description(cfg: DictConfig) -> str:
+    """The MLflow experiment's description: what tumbench is and what each run holds."""
+    return ("tumbench: segmentations of motion-capture episodes scored against the label segments "
+            "(Lee, Suh, Calinon & Johansson, Humanoids 2012, Fig. 13). One parent run per invocation or sweep "
+            "(its description holds the Fig. 13 table; headline metrics n_success, n_failed, mean.similarity); "
+            "one child run per episode and setting (metrics, similarity_at_tolerance curves, the episode's "
+            "figures under Artifacts > episode).")
+
+
+def run_note(result, cfg: DictConfig) -> str:
+    """A parent run's description (Markdown, shown on its page): the headline and the Fig. 13
+    table of this run's report."""
+    head = headline_metrics(result.records)
+    lines = [f"**{cfg.experiment.name}**: {head['n_success']} of {head['n_episodes']} episode(s) segmented, "
+             f"{head['n_failed']} failed, {head['n_labels_only']} labels only."]
+    if "mean.similarity" in head:
+        lines[0] += f" Mean similarity {100 * head['mean.similarity']:.2f}%."
+    table = result.report_dir / "table.md" if result.report_dir else None
+    if table is not None and table.exists():
+        lines += ["", table.read_text()]
+    lines += ["", "The full report is under Artifacts > report (index.html)."]
+    return "\n".join(lines)[:8000]
+
+
+def _overrides() -> list[str]:
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return list(HydraConfig.get().overrides.task)
+    except Exception:
+        return []

@@ -1,0 +1,63 @@
+"""The report as one self-contained HTML page, for viewers that do not render Markdown.
+
+``index.md`` renders on GitHub (and in any Markdown viewer) with its figures, which it links by
+relative path. MLflow's artifact viewer shows a ``.md`` file as plain text, but renders an
+``.html`` file; its pages cannot follow relative links, so every figure is embedded in the page
+as a ``data:`` URI. The Markdown is converted by Python-Markdown (with its ``tables`` extension),
+not by hand.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import re
+from pathlib import Path
+
+from pipeline.cache import atomic_write_text
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 1em 0; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+img { max-width: 100%; }
+code { background: #f4f4f4; padding: 0 0.2em; }
+"""
+
+_IMG_SRC = re.compile(r'(<img\b[^>]*?\bsrc=")([^"]+)(")')
+
+
+def _inline_images(body: str, root: Path) -> str:
+    """Replace the ``src`` of every ``<img>`` that names a PNG under ``root`` with its bytes."""
+    root = root.resolve()
+
+    def repl(m: re.Match) -> str:
+        src = html.unescape(m.group(2))
+        if "://" in src or src.startswith("data:"):
+            return m.group(0)
+        path = (root / src).resolve()
+        if not path.is_file() or root not in path.parents or path.suffix.lower() != ".png":
+            return m.group(0)
+        data = base64.b64encode(path.read_bytes()).decode("ascii")
+        return f"{m.group(1)}data:image/png;base64,{data}{m.group(3)}"
+
+    return _IMG_SRC.sub(repl, body)
+
+
+def markdown_to_html(markdown_text: str, root: Path, title: str) -> str:
+    """A standalone HTML page of ``markdown_text``, its PNG figures (relative to ``root``) inlined."""
+    import markdown
+
+    body = markdown.markdown(markdown_text, extensions=["tables"], output_format="html")
+    return ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\">"
+            f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head>\n<body>\n"
+            f"{_inline_images(body, root)}\n</body></html>\n")
+
+
+def write_report_html(index_md: Path, title: str) -> Path:
+    """Write ``index.html`` beside ``index.md`` (atomically) and return its path."""
+    index_md = Path(index_md)
+    out = index_md.with_suffix(".html")
+    atomic_write_text(out, markdown_to_html(index_md.read_text(), index_md.parent, title))
+    return out

@@ -1,0 +1,91 @@
+"""What the MLflow UI shows, as pure functions: run names, curves, headline, the HTML report."""
+
+from __future__ import annotations
+
+import base64
+
+import pytest
+
+from pipeline.stages import track
+from pipeline.stages.report_html import markdown_to_html
+
+PNG = base64.b64decode(b"iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNkYPhfDwAChwGA60e6kgAAAABJRU5ErkJggg==")
+
+
+def test_invocation_name_says_what_differs_and_hides_plumbing():
+    name = track.invocation_name("fig13", ["matching.tolerance=3", "hydra.searchpath=[file:///x]", "progress=false",
+                                           "cache_dir=/tmp/c", "dataset.mirror=/m", "+segmenter.tol=1e-4"])
+    assert name == "fig13 matching.tolerance=3 +segmenter.tol=1e-4"
+    assert track.invocation_name("fig13", []) == "fig13"
+    assert len(track.invocation_name("fig13", [f"segmenter.x{i}={'9' * 40}" for i in range(20)])) <= 250
+
+
+@pytest.mark.parametrize("status,marker", [("success", ""), ("labels_only", " · [labels only: no motion]"),
+                                           ("failed", " · [failed]"), ("timeout", " · [timed out]"),
+                                           ("data_error", " · [data error]")])
+def test_child_name_marks_everything_but_a_success(status, marker):
+    rec = {"episode": "0-0", "segmenter": "pca_bic_gmm", "status": status}
+    assert track.child_name(rec) == "0-0 · pca_bic_gmm" + marker
+    mlflow_status = track.STATUS_DISPLAY[status][0]
+    assert (mlflow_status == "FINISHED") == (status == "success")
+
+
+def test_child_name_names_the_setting_of_a_sweep_job():
+    rec = {"episode": "0-0", "segmenter": "pca_bic_gmm", "status": "success"}
+    assert track.child_name(rec, ["segmenter.reg_covar=1", "progress=false"]) == "0-0 · pca_bic_gmm · segmenter.reg_covar=1"
+    assert track.child_name({**rec, "variant": "fixed_d8"}, ["experiment.variant=fixed_d8"]) == "0-0 · pca_bic_gmm · fixed_d8"
+
+
+def test_curve_series_gives_one_curve_per_rule_and_the_headline():
+    rec = {"rule": "optimal", "curve": [
+        {"tolerance": t, "similarity": s, "rule": r} for r, base in (("optimal", 0.1), ("greedy_reference", 0.2))
+        for t, s in ((0, base), (1, base + 0.1))]}
+    series = track.curve_series(rec)
+    assert series == {"similarity_at_tolerance": {0: 0.1, 1: pytest.approx(0.2)},
+                      "similarity_at_tolerance.optimal": {0: 0.1, 1: pytest.approx(0.2)},
+                      "similarity_at_tolerance.greedy_reference": {0: 0.2, 1: pytest.approx(0.3)}}
+    with_reading = {"rule": "optimal", "reading": "averaged", "curve": [
+        {"tolerance": 0, "similarity": 0.5, "rule": "optimal", "reading": "averaged"},
+        {"tolerance": 0, "similarity": 0.4, "rule": "optimal", "reading": "both_ends"}]}
+    assert track.curve_series(with_reading) == {"similarity_at_tolerance.averaged.optimal": {0: 0.5},
+                                                "similarity_at_tolerance": {0: 0.5},
+                                                "similarity_at_tolerance.both_ends.optimal": {0: 0.4}}
+
+
+def test_headline_counts_statuses_and_averages_successes_only():
+    recs = [{"status": "success", "similarity": 0.5, "n_segments": 10},
+            {"status": "success", "similarity": 0.7, "n_segments": 20},
+            {"status": "labels_only", "n_reference": 50},
+            {"status": "timeout"}, {"status": "data_error"}]
+    head = track.headline_metrics(recs)
+    assert head["n_episodes"] == 5 and head["n_success"] == 2 and head["n_failed"] == 2 and head["n_labels_only"] == 1
+    assert head["mean.similarity"] == pytest.approx(0.6) and head["mean.n_segments"] == 15
+    assert "mean.n_reference" not in head                     # labels-only rows do not enter the means
+
+
+def test_html_report_renders_tables_and_inlines_only_its_own_figures(tmp_path):
+    (tmp_path / "episodes").mkdir()
+    (tmp_path / "episodes" / "t.png").write_bytes(PNG)
+    (tmp_path.parent / "outside.png").write_bytes(PNG)
+    md = ("# fig13\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\n![timeline](episodes/t.png)\n\n"
+          "![missing](episodes/none.png)\n\n![outside](../outside.png)\n")
+    page = markdown_to_html(md, tmp_path, "t")
+    assert "<table>" in page and "<td>1</td>" in page
+    assert page.count('src="data:image/png;base64,') == 1
+    assert 'src="episodes/none.png"' in page and 'src="../outside.png"' in page   # left as links, never read
+
+
+def test_a_sweep_job_is_named_by_the_keys_the_sweep_varies(monkeypatch):
+    from omegaconf import OmegaConf
+
+    from pipeline.hydra_callbacks import SWEEP_KEYS_ENV, swept_keys
+
+    cfg = OmegaConf.create({"hydra": {"sweeper": {"params": {"experiment.variant": "a,b"}},
+                                      "overrides": {"task": ["segmenter.step=20,30", "dataset.episodes=[0-0,0-2]",
+                                                             "segmenter=toy"]}}})
+    assert swept_keys(cfg) == ["experiment.variant", "segmenter.step"]
+    monkeypatch.setenv(SWEEP_KEYS_ENV, "experiment.variant,segmenter.step")
+    assert track.swept_overrides(["segmenter=toy", "segmenter.step=20", "dataset.episodes=[0-0,0-2]"]) == [
+        "segmenter.step=20"]
+    monkeypatch.delenv(SWEEP_KEYS_ENV)
+    assert track.swept_overrides(["a=1"]) == ["a=1"]
