@@ -141,7 +141,10 @@ def test_four_plain_runs_at_once_in_a_fresh_directory(project, data_mirror):
     parents = [r for r in runs if r.data.tags.get("tumbench.kind") == "parent"]
     children = [r for r in runs if r.data.tags.get("tumbench.kind") == "child"]
     assert len(parents) == 4 and len(children) == 8
-    assert all(r.info.status == "FINISHED" for r in runs)
+    assert all(r.info.status == "FINISHED" for r in parents)
+    # 0-0 was segmented; 0-2 has labels only, shown as such (KILLED), not as a success.
+    assert sorted((c.data.tags["episode"], c.info.status) for c in children) == sorted(
+        [("0-0", "FINISHED"), ("0-2", "KILLED")] * 4)
     assert sorted(c.data.params["matching.tolerance"] for c in children) == sorted(["2", "3", "4", "5"] * 2)
     # The store still works: another run logs into it.
     run_tumbench(project, ["segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror)

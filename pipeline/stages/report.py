@@ -11,7 +11,8 @@ from omegaconf import OmegaConf
 
 from evaluation.tables import TableSettings, build_fig13_table, format_table_markdown, write_table_csv, write_table_markdown
 from pipeline.cache import atomic_write_text
-from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
+from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
+from pipeline.stages.report_html import write_report_html
 
 log = logging.getLogger("tumbench")
 
@@ -107,6 +108,11 @@ def _write_episode_files(outcome, out_dir: Path, dpi: int) -> list[Path]:
              f"{rec.get('n_reference')} reference segments matched within {rec.get('tolerance')} frames")
     paths.append(plot_timeline(outcome.reference, outcome.predicted, pairs, outcome.episode.fps, title,
                                out_dir / "timeline.png", dpi))
+    if outcome.episode.has_motion:
+        paths.append(plot_display(outcome.episode.X, outcome.reference, outcome.predicted, outcome.episode.fps,
+                                  f"{rec['dataset']} {rec['episode']}, {rec['segmenter']}: motion (first principal "
+                                  "components), reference segments shaded, predicted boundaries dashed",
+                                  out_dir / "display.png", dpi=dpi))
     fitted = seg.segmenter if seg is not None else None
     # A segmenter with figures of its own (the paper's: BIC sweep, BIC curve, GMM over time)
     # offers them as report_figures(out_dir, dpi=...) -> list of paths.
@@ -154,6 +160,8 @@ def write_report(result, cfg) -> Path:
                 by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps,
                 title=f"{cfg.experiment.name}: similarity against tolerance ({rules})", dpi=dpi)]
     atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures))
+    # The same report as one self-contained page: MLflow's artifact viewer renders HTML, not Markdown.
+    write_report_html(out / "index.md", f"tumbench {cfg.experiment.name}")
     return out
 
 
