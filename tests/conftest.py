@@ -66,4 +66,6 @@ def segmenter_config(name: str) -> dict:
     """conf/segmenter/<name>.yaml as the harness resolves it (``${seed}`` filled in)."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.to_container(compose_config(f"segmenter={name}").segmenter, resolve=True)
+    # cache_dir names the Hydra job's cwd, which exists only inside a job: give it a plain path.
+    return OmegaConf.to_container(compose_config(f"segmenter={name}", "cache_dir=.cache/tumbench").segmenter,
+                                  resolve=True)

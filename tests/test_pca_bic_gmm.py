@@ -178,6 +178,9 @@ def test_hydra_config_lists_every_parameter_with_its_default():
         if k == "n_jobs":  # a resource setting (results do not depend on it): the YAML uses 2 cores
             assert conf[k] == 2
             continue
+        if k == "sweep_cache":  # where fits are stored (results do not depend on it): the harness's cache
+            assert str(conf[k]).endswith("pca_bic_gmm_sweep")
+            continue
         assert (list(v) if isinstance(v, tuple) else v) == conf[k], k
 
 

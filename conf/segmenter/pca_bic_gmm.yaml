@@ -17,16 +17,34 @@ k_max: null
 k_search: coarse_to_fine
 # Coarse-grid size of coarse_to_fine.
 coarse_points: 16
-# EM initialisation: time (equal time bins, pbdlib) or kmeans.
+# Every choice below is one the paper leaves open; each default follows a stated principle that
+# uses neither the labels nor the paper's numbers (README, "The unstated choices").
+# EM initialisation: time (equal time bins, as the method authors' pbdlib; deterministic) or kmeans.
 init: time
-# Added to every covariance diagonal, in frames^2 (t) and input units^2 (Psi': mm^2 on TUM Kitchen).
-reg_covar: 1.0e-6
-# EM convergence: change of the mean log-likelihood per frame.
+# PCA of the variables as measured (covariance: every TUM variable is in mm) or standardised (correlation).
+standardize: covariance
+# Noise floor on the covariance diagonal of Psi', in the data's units^2 (mm^2 on TUM Kitchen): a
+# number, or estimated per D' from the motion: ppca (probabilistic PCA's noise variance, the mean
+# discarded eigenvalue; Tipping & Bishop 1999), resolution (second-difference white-noise
+# variance), or ppca_or_resolution (the larger of the two).
+reg_covar: ppca_or_resolution
+# The time coordinate's regulariser in frames^2: 1/12 = variance of rounding an instant to its
+# frame. null = the same number as the spatial floor.
+time_reg_covar: 0.08333333333333333
+# Time units per frame (1 = frames, 0.04 = seconds at 25 Hz); the time regulariser scales with it.
+time_scale: 1.0
+# EM stopping: change of the mean log-likelihood per frame (nats), and the iteration budget.
 tol: 1.0e-3
 max_iter: 100
 n_init: 1
 # Seeds k-means (init: kmeans; the time-based init is deterministic): the run's seed (top-level `seed`).
 random_state: ${seed}
+# Which D' is kept among the BIC-optimal GMMs of every D': most_gaussians (the paper's) or
+# lowest_bic. Applied after the sweep: changing it refits nothing (see sweep_cache).
+selection: most_gaussians
+# Per-D' sweep results, keyed by their exact EM input and settings: an identical (data, settings)
+# pair is never fitted twice. null = keep nothing.
+sweep_cache: ${cache_dir}/pca_bic_gmm_sweep
 # D' candidates fitted in parallel (joblib; both cores of the reference machine); results do not
 # depend on it. Use 1 inside a parallel sweep (hydra/launcher=joblib) to avoid oversubscription.
 n_jobs: 2

@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 from typing import Callable
 
+import numpy as np
+
 
 STRATEGIES = ("exhaustive", "coarse_to_fine")
 
@@ -38,18 +40,21 @@ def bic(log_likelihood: float, n_components: int, n_features: int, n_samples: in
     return -2.0 * float(log_likelihood) + n_parameters(n_components, n_features) * math.log(n_samples)
 
 
-def loglik_upper_bound(n_samples: int, n_features: int, reg_covar: float) -> float:
-    """Largest total log-likelihood any mixture with every covariance ``>= reg_covar * I`` can reach.
+def loglik_upper_bound(n_samples: int, n_features: int, reg_covar) -> float:
+    """Largest total log-likelihood any mixture with every covariance ``>= diag(reg_covar)`` can reach.
 
-    Every component density is at most ``(2 pi)^{-d/2} det(Sigma)^{-1/2} <= (2 pi reg_covar)^{-d/2}``,
+    ``reg_covar`` is one number or one per feature. ``Sigma = S + diag(r)`` with ``S`` positive
+    semi-definite has ``det(Sigma) >= prod(r)``, so every component density is at most
+    ``(2 pi)^{-d/2} det(Sigma)^{-1/2} <= prod_j (2 pi r_j)^{-1/2}``,
     and so is any mixture of them, at every sample. The bound holds for every K, so
     ``BIC(K) >= -2 * bound + n_p(K) log N``, and once the right side exceeds the best BIC found,
     no larger K can win (the penalty grows with K). It is loose: it credits every sample with a
-    collapsed component of its own. ``inf`` when ``reg_covar`` is 0 (no stop is provable).
+    collapsed component of its own. ``inf`` when any ``reg_covar`` is 0 (no stop is provable).
     """
-    if reg_covar <= 0:
+    reg = np.broadcast_to(np.asarray(reg_covar, dtype=np.float64), (int(n_features),))
+    if np.any(reg <= 0):
         return math.inf
-    return -0.5 * n_samples * n_features * math.log(2 * math.pi * reg_covar)
+    return float(-0.5 * n_samples * np.sum(np.log(2 * math.pi * reg)))
 
 
 def max_components(n_samples: int, n_dims: int) -> int:

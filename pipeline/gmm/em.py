@@ -209,9 +209,11 @@ def fit_mixture(
     init : {"time", "kmeans"}
         See the module docstring. ``"time"`` is deterministic, so ``n_init > 1`` repeats it
         identically and only costs time.
-    reg_covar : float
+    reg_covar : float or ndarray (d,)
         Added to every covariance diagonal (units of the data squared) so covariances stay
-        positive definite when a component collapses on a few samples.
+        positive definite when a component collapses on a few samples: one number for every
+        feature, or one per feature (the time column has its own unit; see
+        :mod:`pipeline.gmm.noise`).
     tol : float
         Convergence when the mean log-likelihood per sample changes by less than this.
     max_iter, n_init : int
@@ -233,8 +235,10 @@ def fit_mixture(
         raise ValueError(f"n_components must be >= 1, got {n_components}")
     if n_components > n:
         raise ValueError(f"n_components={n_components} exceeds the {n} samples: every component needs a sample")
-    if not reg_covar >= 0:
-        raise ValueError(f"reg_covar must be >= 0, got {reg_covar}")
+    reg = np.asarray(reg_covar, dtype=np.float64)
+    if reg.ndim > 1 or (reg.ndim == 1 and len(reg) != data.n_features) or not np.all(reg >= 0):
+        raise ValueError(f"reg_covar must be >= 0, one number or one per feature ({data.n_features}), got {reg_covar}")
+    reg_covar = float(reg) if reg.ndim == 0 else reg
     rng = check_random_state(random_state)
     best = None
     for _ in range(max(1, int(n_init))):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -13,6 +13,7 @@ import pandas as pd
 from pipeline.gmm.bic import STRATEGIES, bic, loglik_upper_bound, max_components, n_parameters, search_k
 from pipeline.gmm.em import INITS, CovarianceError, PackedData, fit_mixture
 from pipeline.gmm.gmr import TimeGMM, reorganise
+from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
 from pipeline.segmenters.base import Segmenter
 
 #: Fewest frames a demonstration must have: PCA needs 2, a time variance needs 2, and the
@@ -57,9 +58,65 @@ class Reorganisation:
         return mean_x, np.sqrt(np.maximum(var_x, 0.0))
 
 
-def _sweep_dims(scores, t, n_dims, k_range, settings):
-    """BIC sweep over K for one D': the rows of the sweep table and the BIC-optimal fit."""
+#: How the D' whose GMM is kept is chosen among the BIC-optimal GMMs of every D'.
+SELECTION_RULES = ("most_gaussians", "lowest_bic")
+#: PCA on the covariance matrix (variables as measured) or on the correlation matrix (standardised).
+STANDARDIZE = ("covariance", "correlation")
+
+
+def select_dims(summary: pd.DataFrame, rule: str) -> int:
+    """The D' kept after the sweep, from the per-D' summary (``n_dims``, ``best_K``, ``best_bic``).
+
+    ``most_gaussians`` (the paper's): the BIC-optimal GMM with the most Gaussians; ties go to
+    the smallest D' (the most compressed representation that explains the motion with as many
+    skills). ``lowest_bic``: the smallest BIC over every D' (ties: the smallest D'); BIC values
+    of different D' score different data (more variables), so this compares unlike things, and
+    is offered as the usual model-selection alternative, not as a better reading of the paper.
+    Rows whose fits all failed (``best_K`` 0) never win.
+    """
+    if rule not in SELECTION_RULES:
+        raise ValueError(f"selection must be one of {SELECTION_RULES}, got {rule!r}")
+    ok = summary[summary["best_K"] > 0].sort_values("n_dims", kind="stable")
+    if ok.empty:
+        raise ValueError("no D' has a successful fit to select from")
+    if rule == "most_gaussians":
+        return int(ok.loc[ok["best_K"] == ok["best_K"].max(), "n_dims"].iloc[0])
+    return int(ok.loc[ok["best_bic"] == ok["best_bic"].min(), "n_dims"].iloc[0])
+
+
+def _sweep_code_version() -> str:
+    """Hash of the code a per-D' sweep result depends on (EM, BIC, K search, this module)."""
+    from pathlib import Path
+
+    from pipeline.cache import source_hash
+    from pipeline.gmm import bic as bic_module, em as em_module
+
+    return source_hash([Path(__file__), Path(em_module.__file__), Path(bic_module.__file__)])
+
+
+def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_version=""):
+    """BIC sweep over K for one D': the rows of the sweep table and the BIC-optimal fit.
+
+    With ``cache_dir``, the result is stored under a hash of the exact EM input ``[t, Psi']``,
+    the K range, the EM settings (with this D''s noise floor) and the code, and re-used by any
+    later fit with the same (data, settings) pair, whatever else of the segmenter differs (the
+    selection rule across D', the D' range, the evaluation).
+    """
     psi = np.column_stack([t, scores[:, :n_dims]])
+    cache = key = None
+    if cache_dir is not None:
+        import hashlib
+
+        from pipeline.cache import StageCache, stable_hash
+
+        cache = StageCache(cache_dir, "per_dims")
+        fit_settings = {k: v for k, v in settings.items() if k != "n_jobs"}
+        key = stable_hash({"psi": hashlib.sha256(np.ascontiguousarray(psi).tobytes()).hexdigest(),
+                           "shape": list(psi.shape), "k_range": list(k_range), "settings": fit_settings,
+                           "code": code_version})
+        hit = cache.get(key)
+        if hit is not None:
+            return hit
     data = PackedData(psi)
     n, d = psi.shape
     # Only the best fit so far is kept: a fit holds its N x K responsibilities, and a sweep tries
@@ -71,7 +128,7 @@ def _sweep_dims(scores, t, n_dims, k_range, settings):
     def bic_of(k):
         try:
             fit = fit_mixture(
-                data, k, init=settings["init"], reg_covar=settings["reg_covar"], tol=settings["tol"],
+                data, k, init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
                 max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"],
             )
         except CovarianceError as exc:
@@ -80,10 +137,12 @@ def _sweep_dims(scores, t, n_dims, k_range, settings):
         value = bic(fit.log_likelihood, k, d, n)
         stats[k] = (fit.log_likelihood, bool(fit.converged), fit.n_iter)
         if math.isfinite(value) and (best["key"] is None or (value, k) < best["key"]):
-            best.update(key=(value, k), fit=fit)  # equal BICs go to the smaller K
+            # Equal BICs go to the smaller K. The responsibilities are not needed after the
+            # sweep (eq. 7 uses the time marginals) and would make the kept fits N x K each.
+            best.update(key=(value, k), fit=replace(fit, responsibilities=None))
         return value
 
-    bound = loglik_upper_bound(n, d, settings["reg_covar"])
+    bound = loglik_upper_bound(n, d, np.asarray(settings["reg_covar"]))
     floor = None if math.isinf(bound) else (lambda k: -2.0 * bound + n_parameters(k, d) * math.log(n))
     with _single_threaded_blas(settings["n_jobs"]):
         tried = search_k(bic_of, k_range[0], k_range[1], strategy=settings["k_search"],
@@ -95,7 +154,13 @@ def _sweep_dims(scores, t, n_dims, k_range, settings):
             "n_dims": n_dims, "K": k, "bic": tried[k], "log_likelihood": loglik,
             "n_params": n_parameters(k, d), "converged": converged, "n_iter": n_iter, "error": errors.get(k, ""),
         })
-    return rows, best["fit"], len(tried), k_range
+    result = (rows, best["fit"], len(tried), tuple(k_range))
+    if cache is not None:
+        try:
+            cache.put(key, result)
+        except OSError:  # a full disk costs the re-use, never the fit
+            pass
+    return result
 
 
 class _single_threaded_blas:
@@ -119,9 +184,11 @@ class _single_threaded_blas:
 class PcaBicGmmSegmenter(Segmenter):
     """Lee, Suh, Calinon & Johansson (2012): PCA, BIC-selected GMM over [t, Psi'], basis skills.
 
-    Time is the frame index ``t = 0 .. N-1``, unscaled; Psi' are the PCA scores in the units of
-    the input (mm for TUM Kitchen), unscaled. BIC, crossing times and basis skills are in frames.
-    ``reg_covar`` is therefore in those units squared (frames^2 on t, input units^2 on Psi').
+    Time is the frame index ``t = 0 .. N-1`` times ``time_scale``; Psi' are the PCA scores in
+    the units of the input (mm for TUM Kitchen), or in standard deviations with
+    ``standardize="correlation"``. Crossing times and basis skills are in frames whatever the
+    scale. Every choice the paper leaves open is a parameter below; each default is chosen by a
+    principle that uses neither the labels nor the paper's numbers (the README lists them).
 
     Parameters
     ----------
@@ -147,17 +214,39 @@ class PcaBicGmmSegmenter(Segmenter):
     coarse_points : int
         Coarse-grid size of ``coarse_to_fine``.
     init : {"time", "kmeans"}
-        EM initialisation: equal time bins (pbdlib) or k-means (see :mod:`pipeline.gmm.em`).
-    reg_covar, tol, max_iter, n_init, random_state
-        EM settings, as in scikit-learn's GaussianMixture.
+        EM initialisation: equal time bins (pbdlib, the toolbox of the method's authors;
+        deterministic) or k-means (see :mod:`pipeline.gmm.em`).
+    standardize : {"covariance", "correlation"}
+        PCA of the variables as measured (covariance PCA; right when every variable has the same
+        unit, as TUM Kitchen's mm) or of the variables divided by their standard deviations
+        (correlation PCA). The noise floors below are computed in the space PCA sees.
+    reg_covar : float or {"ppca", "resolution", "ppca_or_resolution"}
+        The noise floor added to the covariance diagonal of the spatial variables Psi', in the
+        data's units squared: a number, or estimated from the motion at each D' (see
+        :mod:`pipeline.gmm.noise`; default: the larger of probabilistic PCA's noise variance and
+        the second-difference resolution).
+    time_reg_covar : float or None
+        The time coordinate's regulariser, in frames^2 (converted with ``time_scale``). Default
+        1/12, the variance of rounding an instant to its frame. ``None``: the spatial number
+        (one regulariser for every variable, whatever their units).
+    time_scale : float
+        Units of the time coordinate per frame (1: frames; ``1/fps``: seconds). A full-covariance
+        GMM is equivariant to scaling one variable, and the time regulariser is scaled with it,
+        so with ``init="time"`` this changes nothing but rounding; k-means, which weighs
+        distances, does see it.
+    tol, max_iter, n_init, random_state
+        EM stopping (change of the mean log-likelihood per frame, in nats; iteration budget),
+        restarts and k-means seed, as in scikit-learn's GaussianMixture.
+    selection : {"most_gaussians", "lowest_bic"}
+        Which D' is kept among the BIC-optimal GMMs of every D' (:func:`select_dims`; the
+        paper's is ``most_gaussians``). Within one D', equal BICs go to the smaller K. It is
+        applied after the sweep: with ``sweep_cache`` set, changing it refits nothing.
+    sweep_cache : path or None
+        Folder where each D''s sweep is stored, keyed by its exact EM input and settings, so an
+        identical (data, settings) pair is never fitted twice (across selection rules, D'
+        ranges and runs). ``None``: no store.
     n_jobs : int
         D' candidates fitted in parallel (joblib); results do not depend on it.
-
-    Selection rule (the paper's): among the BIC-optimal GMMs of every D', the one with the most
-    Gaussians. Tie-break: the smallest D' among those with that many Gaussians — the most
-    compressed representation that explains the motion with as many skills; BIC values of
-    different D' are not comparable (they score different data), so "lowest BIC" is not a fair
-    tie-break. Within one D', equal BICs go to the smaller K.
 
     Boundaries: ``boundaries_`` are frame indices where a new basis skill begins. Between
     frames ``f - 1`` and ``f`` where the dominant Gaussian changes, the real crossing time ``c``
@@ -167,6 +256,10 @@ class PcaBicGmmSegmenter(Segmenter):
     Attributes
     ----------
     pca_ : sklearn.decomposition.PCA
+        Fitted on ``X / scale_``.
+    scale_ : ndarray (D,)
+        What each variable was divided by before PCA (1 for covariance PCA, its standard
+        deviation for correlation PCA).
     dim_candidates_ : ndarray of int
     sweep_ : pandas.DataFrame
         One row per (D', K) tried: ``n_dims``, ``cumulative_ratio``, ``K``, ``bic``,
@@ -174,7 +267,9 @@ class PcaBicGmmSegmenter(Segmenter):
         ``bic_optimal`` (True on the BIC-optimal K of each D').
     sweep_summary_ : pandas.DataFrame
         One row per D': ``n_dims``, ``cumulative_ratio``, ``k_max`` (the K range's top),
-        ``n_tried``, ``best_K``, ``best_bic``, ``at_k_max`` (the optimum is the top of the range).
+        ``n_tried``, ``best_K``, ``best_bic``, ``at_k_max`` (the optimum is the top of the range:
+        the cap, not BIC, decided K there), ``reg_covar`` (the noise floor used at that D'),
+        ``n_unconverged`` (fits that ran out of ``max_iter``).
     n_dims_, n_components_ : int
         Selected D' and K.
     psi_ : ndarray (n_frames, 1 + n_dims_)
@@ -208,11 +303,16 @@ class PcaBicGmmSegmenter(Segmenter):
         k_search="coarse_to_fine",
         coarse_points=16,
         init="time",
-        reg_covar=1e-6,
+        standardize="covariance",
+        reg_covar="ppca_or_resolution",
+        time_reg_covar=TIME_QUANTISATION_VARIANCE,
+        time_scale=1.0,
         tol=1e-3,
         max_iter=100,
         n_init=1,
         random_state=0,
+        selection="most_gaussians",
+        sweep_cache=None,
         n_jobs=1,
     ):
         self.ratio_range = ratio_range
@@ -223,11 +323,16 @@ class PcaBicGmmSegmenter(Segmenter):
         self.k_search = k_search
         self.coarse_points = coarse_points
         self.init = init
+        self.standardize = standardize
         self.reg_covar = reg_covar
+        self.time_reg_covar = time_reg_covar
+        self.time_scale = time_scale
         self.tol = tol
         self.max_iter = max_iter
         self.n_init = n_init
         self.random_state = random_state
+        self.selection = selection
+        self.sweep_cache = sweep_cache
         self.n_jobs = n_jobs
 
     # -- fitting ------------------------------------------------------------------------------
@@ -239,8 +344,24 @@ class PcaBicGmmSegmenter(Segmenter):
         lo, hi = (float(v) for v in self.ratio_range)
         if not 0.0 <= lo <= hi <= 1.0:
             raise ValueError(f"ratio_range must satisfy 0 <= low <= high <= 1, got {self.ratio_range}")
-        if not (isinstance(self.reg_covar, (int, float)) and self.reg_covar >= 0):
-            raise ValueError(f"reg_covar must be a number >= 0, got {self.reg_covar!r}")
+        if isinstance(self.reg_covar, str):
+            if self.reg_covar not in NOISE_RULES:
+                raise ValueError(f"reg_covar must be a number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
+        elif not (isinstance(self.reg_covar, (int, float)) and self.reg_covar >= 0):
+            raise ValueError(f"reg_covar must be a number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
+        if self.time_reg_covar is not None and not (
+                isinstance(self.time_reg_covar, (int, float)) and self.time_reg_covar >= 0):
+            raise ValueError(f"time_reg_covar must be a number >= 0 (frames^2) or null, got {self.time_reg_covar!r}")
+        if not (isinstance(self.time_scale, (int, float)) and math.isfinite(self.time_scale) and self.time_scale > 0):
+            raise ValueError(f"time_scale must be a positive number (time units per frame), got {self.time_scale!r}")
+        if self.standardize not in STANDARDIZE:
+            raise ValueError(f"standardize must be one of {STANDARDIZE}, got {self.standardize!r}")
+        if self.selection not in SELECTION_RULES:
+            raise ValueError(f"selection must be one of {SELECTION_RULES}, got {self.selection!r}")
+        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
+            raise ValueError(f"tol must be a positive number (nats per frame), got {self.tol!r}")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
         if n_frames < MIN_FRAMES:
             raise ValueError(
                 f"the motion has {n_frames} frames; the PCA+BIC+GMM segmenter needs at least {MIN_FRAMES}"
@@ -312,25 +433,40 @@ class PcaBicGmmSegmenter(Segmenter):
         lo, hi = self._check_params(n_frames)
         if not np.any(X.std(axis=0) > 0):
             raise ValueError("every variable of the motion is constant: there is nothing to segment")
-        self.pca_ = PCA(svd_solver="full").fit(X)
+        if self.standardize == "correlation":
+            std = X.std(axis=0)
+            # A constant variable stays constant (0), rather than dividing by 0.
+            self.scale_ = np.where(std > 0, std, 1.0)
+        else:
+            self.scale_ = np.ones(X.shape[1])
+        X_in = X / self.scale_
+        self.pca_ = PCA(svd_solver="full").fit(X_in)
         cumulative = np.minimum(np.cumsum(self.pca_.explained_variance_ratio_), 1.0)
         self.dim_candidates_ = self._candidates(cumulative, lo, hi)
-        scores = self.pca_.transform(X)[:, : int(self.dim_candidates_.max())]
-        t = np.arange(n_frames, dtype=np.float64)
-        settings = dict(init=self.init, reg_covar=float(self.reg_covar), tol=self.tol, max_iter=self.max_iter,
-                        n_init=self.n_init, random_state=self.random_state, k_search=self.k_search,
-                        coarse_points=self.coarse_points, n_jobs=self.n_jobs)
-        jobs = [(int(d), self._k_range(n_frames, int(d))) for d in self.dim_candidates_]
+        scores = self.pca_.transform(X_in)[:, : int(self.dim_candidates_.max())]
+        frames = np.arange(n_frames, dtype=np.float64)
+        scale = float(self.time_scale)
+        base = dict(init=self.init, tol=self.tol, max_iter=self.max_iter, n_init=self.n_init,
+                    random_state=self.random_state, k_search=self.k_search, coarse_points=self.coarse_points,
+                    n_jobs=self.n_jobs)
+        jobs = []
+        for d in (int(v) for v in self.dim_candidates_):
+            spatial = noise_floor(self.reg_covar, self.pca_.explained_variance_, X_in, d)
+            time_reg = spatial if self.time_reg_covar is None else float(self.time_reg_covar) * scale**2
+            jobs.append((d, self._k_range(n_frames, d), {**base, "reg_covar": [time_reg] + [spatial] * d}))
+        cache_dir = None if self.sweep_cache in (None, "") else str(self.sweep_cache)
+        code = _sweep_code_version() if cache_dir else ""
         results = Parallel(n_jobs=self.n_jobs)(
-            delayed(_sweep_dims)(scores, t, d, k_range, settings) for d, k_range in jobs
+            delayed(_sweep_dims)(scores, frames * scale, d, k_range, settings, cache_dir, code)
+            for d, k_range, settings in jobs
         )
-        self._collect(results, cumulative)
-        self.psi_ = np.column_stack([t, scores[:, : self.n_dims_]])
+        self._collect(results, cumulative, [settings["reg_covar"][1] for _, _, settings in jobs])
+        self.psi_ = np.column_stack([frames, scores[:, : self.n_dims_]])
         self._set_model(n_frames)
 
-    def _collect(self, results, cumulative):
+    def _collect(self, results, cumulative, floors):
         rows, summary, best_fits = [], [], {}
-        for rows_d, best_fit, n_tried, (_, k_top) in results:
+        for (rows_d, best_fit, n_tried, (_, k_top)), floor in zip(results, floors):
             d = rows_d[0]["n_dims"]
             for r in rows_d:
                 r["cumulative_ratio"] = float(cumulative[d - 1])
@@ -341,6 +477,8 @@ class PcaBicGmmSegmenter(Segmenter):
                 "best_K": best_fit.n_components if best_fit else 0,
                 "best_bic": min(r["bic"] for r in rows_d),
                 "at_k_max": bool(best_fit and best_fit.n_components == k_top),
+                "reg_covar": float(floor),
+                "n_unconverged": int(sum(1 for r in rows_d if not r["converged"] and not r["error"])),
             })
         sweep = pd.DataFrame(rows)
         sweep = sweep[["n_dims", "cumulative_ratio", "K", "bic", "log_likelihood", "n_params", "converged",
@@ -355,11 +493,21 @@ class PcaBicGmmSegmenter(Segmenter):
                 "every EM fit failed (covariances not positive definite): increase reg_covar; first error: "
                 + next(e for e in sweep["error"] if e)
             )
-        # The paper's rule: most Gaussians; ties -> smallest D' (summary rows are in increasing D').
-        top = self.sweep_summary_["best_K"].max()
-        self.n_dims_ = int(self.sweep_summary_.loc[self.sweep_summary_["best_K"] == top, "n_dims"].iloc[0])
-        self._best_fit = best_fits[self.n_dims_]
+        self.n_dims_ = select_dims(self.sweep_summary_, self.selection)
+        self._best_fit = self._fit_in_frames(best_fits[self.n_dims_])
         self.cumulative_ratio_ = float(cumulative[self.n_dims_ - 1])
+
+    def _fit_in_frames(self, fit):
+        """The fit with its time coordinate back in frames (undo ``time_scale``): exact, as a
+        Gaussian's parameters transform linearly with a scaled variable."""
+        scale = float(self.time_scale)
+        if scale == 1.0:
+            return fit
+        means, cov = fit.means.copy(), fit.covariances.copy()
+        means[:, 0] /= scale
+        cov[:, 0, :] /= scale
+        cov[:, :, 0] /= scale
+        return replace(fit, means=means, covariances=cov)
 
     def _set_model(self, n_frames):
         fit = self._best_fit
@@ -395,15 +543,16 @@ class PcaBicGmmSegmenter(Segmenter):
     def inverse_transform(self, psi):
         """Map Psi' scores (n, D') back to the original variables (n, D)."""
         psi = np.atleast_2d(np.asarray(psi, dtype=np.float64))
-        return psi @ self.pca_.components_[: self.n_dims_] + self.pca_.mean_
+        return (psi @ self.pca_.components_[: self.n_dims_] + self.pca_.mean_) * self.scale_
 
     def inverse_transform_cov(self, cov):
         """Map covariances over Psi' (..., D', D') to the original variables (..., D, D)."""
-        a = self.pca_.components_[: self.n_dims_]
+        a = self.pca_.components_[: self.n_dims_] * self.scale_
         return np.einsum("id,...ij,je->...de", a, np.asarray(cov, dtype=np.float64), a)
 
     def reorganise(self, skill_sequence) -> Reorganisation:
         """Build the GMM of a new sequence of basis skills (rows of ``basis_skills_``); see
         :func:`pipeline.gmm.gmr.reorganise`."""
         gmm, timeline = reorganise(self.gmm_, self.basis_skills_, skill_sequence)
-        return Reorganisation(gmm, timeline, self.pca_.components_[: self.n_dims_], self.pca_.mean_)
+        return Reorganisation(gmm, timeline, self.pca_.components_[: self.n_dims_] * self.scale_,
+                              self.pca_.mean_ * self.scale_)
