@@ -1,34 +1,76 @@
 """Tolerance matching of predicted segments (or change points) against reference ones.
 
 The paper's "similarity" (Lee et al., Humanoids 2012, Sec. V): a reference segment is *similar*
-to a predicted segment when both their starts and both their ends differ by at most a tolerance
-of ``tau`` frames; similarity = similar / (reference segments kept after dropping short ones).
-The paper does not say how a prediction that is within tolerance of two references (or the
-reverse) is counted. That choice moves the number, so it is a named ``rule`` here:
+to a predicted segment when their timing agrees within a tolerance of ``tau`` frames;
+similarity = similar / (reference segments kept after dropping short ones). Two things the paper
+leaves open move the number, so each is a named choice here, and the two are orthogonal:
+
+* the **reading** of "similar" decides which (reference, predicted) pairs are *candidates* and
+  what each candidate costs (its offset);
+* the **rule** decides which candidates are counted when one segment is a candidate of several.
+
+Every rule works with every reading: the reading builds the bipartite graph of candidates with
+integer costs, the rule picks pairs in it. ``matching.reading`` and ``matching.rule`` are the two
+config keys.
+
+Readings
+--------
+The sentence they read: "similar when timing differences of starting and ending points in the
+basis skills are allowed the averaged 3.24 frames", and elsewhere "an average of 3-4 frames".
+With ``ds = start_pred - start_ref`` and ``de = end_pred - end_ref`` of a pair:
+
+``"both_ends"`` (default)
+    ``|ds| <= tau`` and ``|de| <= tau``. Reads "timing differences of starting and ending points
+    are allowed tau": each of the two differences is allowed ``tau``; "averaged 3.24" is then the
+    mean of these differences over the matched pairs (:attr:`MatchResult.mean_offset`), which the
+    tolerance bounds. Cost ``|ds| + |de|``, an integer in ``[0, 2 tau]``.
+``"averaged"``
+    ``(|ds| + |de|) / 2 <= tau``, i.e. ``|ds| + |de| <= 2 tau`` (exact in integers). Reads
+    "allowed the averaged ... frames" as the average of the start and the end difference of
+    one pair. Every ``both_ends`` candidate is one, so under a maximum matching this reading
+    never counts fewer. Cost ``|ds| + |de|`` in ``[0, 2 tau]``.
+``"start_points"``
+    ``|ds| <= tau``: the boundary-level reading. A skill is delimited by its segmentation points
+    (in the paper, a basis skill is the piece between two consecutive segmentation points), so
+    the reference segments' start points are matched one-to-one to the predicted segments'
+    start points within ``tau``; the end is not checked. Cost ``|ds|`` in ``[0, tau]``. Unlike
+    :func:`evaluation.metrics.boundary_scores` (interior change points of the full reference
+    partition, precision/recall/F1), the count is over the kept reference segments, so the
+    fraction is comparable with the other readings.
+
+A reading not implemented, and why: "the averaged 3.24 frames" as a bound on the *mean* offset
+over the matched set (no bound on one pair). Nothing then stops a pair whose ends are hundreds of
+frames apart from counting as similar when the other pairs are exact, so it is not a criterion
+of one skill being similar to another.
+
+Rules
+-----
+The paper does not say how a prediction that is a candidate of two references (or the
+reverse) is counted:
 
 ``"optimal"``
-    A maximum-cardinality one-to-one matching among the pairs within tolerance; among all
-    maximum matchings, one with the smallest total offset (sum of ``|ds| + |de|``). This is the
-    default and the only rule that never undercounts.
+    A maximum-cardinality one-to-one matching among the candidates; among all maximum
+    matchings, one with the smallest total cost. This is the default and the only rule that
+    never undercounts.
 ``"greedy_reference"``
     References in order (by start); each takes its closest still-unused prediction. This is
     TCPDBench's ``true_positives`` rule (van den Burg & Williams 2020, analysis/scripts/metrics.py).
 ``"greedy_nearest"``
-    All pairs within tolerance, globally closest first; a pair is kept when neither member is
-    already used.
+    All candidates, globally closest first; a pair is kept when neither member is already used.
 ``"many_to_one"``
-    A reference is similar if *any* prediction is within tolerance; predictions may be reused.
+    A reference is similar if *any* prediction is a candidate; predictions may be reused.
     An upper bound of every one-to-one rule (not a matching).
 ``"ruptures"``
     ruptures' ``precision_recall`` rule (ruptures 1.1.x, metrics/precisionrecall.py): references
-    in order, each *consumes every* still-unused prediction within tolerance and counts once if
-    it consumed any. One reference can use up several predictions, so it can undercount.
+    in order, each *consumes every* still-unused candidate prediction and counts once if it
+    consumed any. One reference can use up several predictions, so it can undercount.
 
 In every rule, ties are broken deterministically (smaller offset, then smaller reference index,
 then smaller prediction index). Tolerances are inclusive (``<= tau``); ruptures itself uses a
 strict ``< margin``.
 
-Exactness of ``"optimal"``: candidate pairs ``(i, j)`` have integer cost ``c_ij`` in ``[0, 2 tau]``.
+Exactness of ``"optimal"``: under every reading, candidate pairs ``(i, j)`` have integer cost
+``c_ij`` in ``[0, 2 tau]``.
 We give every candidate the weight ``c_ij - B`` with ``B = 1 + max(c) min(n_ref, n_pred)`` (counting
 only rows and columns with a candidate) and every non-candidate weight 0, and solve the rectangular assignment problem (scipy's
 ``linear_sum_assignment``, which assigns every row of the smaller side). The candidate pairs of
@@ -38,7 +80,9 @@ one more pair always has a strictly smaller objective: cardinality dominates, an
 matchings the total cost is minimal. All weights are small integers, exact in float64.
 
 Speed: predictions are sorted by start (a :class:`~evaluation.segments.Segments` invariant), so
-the candidates of every reference are found with ``np.searchsorted`` in ``O(n log n)``. Pairs
+the candidates of every reference are found with ``np.searchsorted`` on the starts in
+``O(n log n)`` (a window of ``tau`` for ``both_ends`` and ``start_points``, ``2 tau`` for
+``averaged``, since ``|ds| <= |ds| + |de| <= 2 tau``), then filtered by the reading. Pairs
 whose reference and prediction have no other candidate are taken directly (such an isolated
 edge is in every maximum matching, and at the least cost); the assignment is solved only on the
 rows and columns of the remaining, contested candidates.
@@ -59,6 +103,8 @@ from evaluation.segments import Segments
 RULES: tuple[str, ...] = ("optimal", "greedy_reference", "greedy_nearest", "many_to_one", "ruptures")
 #: The rules that return a one-to-one matching.
 ONE_TO_ONE_RULES: tuple[str, ...] = ("optimal", "greedy_reference", "greedy_nearest")
+#: The readings of "similar", in the order the docs describe them; the first is the default.
+READINGS: tuple[str, ...] = ("both_ends", "averaged", "start_points")
 
 
 def check_tolerance(tolerance, name: str = "tolerance") -> int:
@@ -74,6 +120,12 @@ def check_rule(rule: str) -> str:
     if rule not in RULES:
         raise ValueError(f"unknown matching rule {rule!r}; choose one of {', '.join(RULES)}")
     return rule
+
+
+def check_reading(reading: str) -> str:
+    if reading not in READINGS:
+        raise ValueError(f"unknown reading of 'similar' {reading!r}; choose one of {', '.join(READINGS)}")
+    return reading
 
 
 def window_pairs(reference_keys: np.ndarray, predicted_keys_sorted: np.ndarray, tolerance: int):
@@ -198,6 +250,8 @@ class MatchResult:
         Signed ``predicted - reference`` start and end of each pair.
     rule : str
     tolerance : int
+    reading : str
+        The reading of "similar" (one of :data:`READINGS`).
     """
 
     pairs: np.ndarray
@@ -207,6 +261,7 @@ class MatchResult:
     end_offsets: np.ndarray
     rule: str
     tolerance: int
+    reading: str = "both_ends"
 
     @property
     def n_similar(self) -> int:
@@ -242,28 +297,43 @@ class MatchResult:
         return float((np.abs(self.start_offsets) + np.abs(self.end_offsets)).mean() / 2)
 
 
-def _segment_candidates(reference: Segments, predicted: Segments, tolerance: int):
-    """Candidate pairs within ``tolerance`` on both ends, with signed start/end offsets."""
-    ri, pj = window_pairs(reference.starts, predicted.starts, tolerance)
+def _segment_candidates(reference: Segments, predicted: Segments, tolerance: int, reading: str):
+    """Candidate pairs of ``reading`` at ``tolerance``: ``(ri, pj, ds, de, cost, reach)``.
+
+    ``ri, pj`` are ordered by ``ri`` then ``pj``; ``ds, de`` the signed start/end offsets;
+    ``cost`` the integer offset the rules minimise; ``reach`` the smallest tolerance at which the
+    pair is a candidate (so the candidates at any ``tau <= tolerance`` are those with
+    ``reach <= tau``).
+    """
+    window = 2 * tolerance if reading == "averaged" else tolerance
+    ri, pj = window_pairs(reference.starts, predicted.starts, window)
     ds = predicted.starts[pj] - reference.starts[ri]
     de = predicted.ends[pj] - reference.ends[ri]
-    ok = np.abs(de) <= tolerance
-    return ri[ok], pj[ok], ds[ok], de[ok]
+    if reading == "both_ends":
+        cost, reach = np.abs(ds) + np.abs(de), np.maximum(np.abs(ds), np.abs(de))
+    elif reading == "averaged":
+        cost = np.abs(ds) + np.abs(de)
+        reach = (cost + 1) // 2  # (|ds| + |de|) / 2 <= tau  <=>  ceil((|ds| + |de|) / 2) <= tau
+    else:  # start_points
+        cost = reach = np.abs(ds)
+    ok = reach <= tolerance
+    return ri[ok], pj[ok], ds[ok], de[ok], cost[ok], reach[ok]
 
 
-def _result(ri, pj, ds, de, reference, predicted, tolerance, rule) -> MatchResult:
-    pairs = assign(ri, pj, np.abs(ds) + np.abs(de), rule)
+def _result(ri, pj, ds, de, cost, reference, predicted, tolerance, rule, reading) -> MatchResult:
+    pairs = assign(ri, pj, cost, rule)
     # Offsets of the chosen pairs: look them up by pair key (ri, pj are sorted by ri then pj).
     key = ri * max(len(predicted), 1) + pj
     where = np.searchsorted(key, pairs[:, 0] * max(len(predicted), 1) + pairs[:, 1])
     return MatchResult(
         pairs=pairs, n_reference=len(reference), n_predicted=len(predicted),
-        start_offsets=ds[where], end_offsets=de[where], rule=rule, tolerance=tolerance,
+        start_offsets=ds[where], end_offsets=de[where], rule=rule, tolerance=tolerance, reading=reading,
     )
 
 
-def match_segments(reference: Segments, predicted: Segments, tolerance: int, rule: str = "optimal") -> MatchResult:
-    """Match predicted segments to reference segments, start and end each within ``tolerance``.
+def match_segments(reference: Segments, predicted: Segments, tolerance: int, rule: str = "optimal",
+                   reading: str = "both_ends") -> MatchResult:
+    """Match predicted segments to reference segments within ``tolerance``.
 
     Parameters
     ----------
@@ -272,10 +342,13 @@ def match_segments(reference: Segments, predicted: Segments, tolerance: int, rul
     predicted : Segments
         The predicted segments (basis skills).
     tolerance : int
-        Largest allowed ``|start_pred - start_ref|`` and ``|end_pred - end_ref|``, in frames.
+        The tolerance ``tau`` in frames; what it bounds depends on ``reading``.
     rule : str
         How pairs are chosen; one of :data:`RULES` (see the module docstring). ``"optimal"``
         maximises the number of similar segments, then minimises the total offset.
+    reading : str
+        Which pairs are similar; one of :data:`READINGS`. ``"both_ends"``: start and end each
+        within ``tolerance``.
 
     Returns
     -------
@@ -283,12 +356,14 @@ def match_segments(reference: Segments, predicted: Segments, tolerance: int, rul
     """
     tolerance = check_tolerance(tolerance)
     check_rule(rule)
-    ri, pj, ds, de = _segment_candidates(reference, predicted, tolerance)
-    return _result(ri, pj, ds, de, reference, predicted, tolerance, rule)
+    check_reading(reading)
+    ri, pj, ds, de, cost, _ = _segment_candidates(reference, predicted, tolerance, reading)
+    return _result(ri, pj, ds, de, cost, reference, predicted, tolerance, rule, reading)
 
 
 def similarity_curve(
-    reference: Segments, predicted: Segments, tolerances: Iterable[int] = range(11), rule: str = "optimal"
+    reference: Segments, predicted: Segments, tolerances: Iterable[int] = range(11), rule: str = "optimal",
+    reading: str = "both_ends",
 ) -> pd.DataFrame:
     """Similarity at every tolerance: one row per tolerance, for ablations.
 
@@ -302,13 +377,13 @@ def similarity_curve(
     """
     taus = [check_tolerance(t, "every tolerance") for t in tolerances]
     check_rule(rule)
+    check_reading(reading)
     rows = []
     if taus:
-        ri, pj, ds, de = _segment_candidates(reference, predicted, max(taus))
-        worst = np.maximum(np.abs(ds), np.abs(de))
+        ri, pj, ds, de, cost, reach = _segment_candidates(reference, predicted, max(taus), reading)
         for tau in taus:
-            ok = worst <= tau
-            m = _result(ri[ok], pj[ok], ds[ok], de[ok], reference, predicted, tau, rule)
+            ok = reach <= tau
+            m = _result(ri[ok], pj[ok], ds[ok], de[ok], cost[ok], reference, predicted, tau, rule, reading)
             rows.append({
                 "tolerance": tau, "n_reference": m.n_reference, "n_predicted": m.n_predicted,
                 "n_similar": m.n_similar, "similarity": m.similarity, "mean_offset": m.mean_offset,

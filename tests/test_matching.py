@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evaluation.matching import ONE_TO_ONE_RULES, RULES, match_segments, similarity_curve
+from evaluation.matching import ONE_TO_ONE_RULES, READINGS, RULES, match_segments, similarity_curve
 from evaluation.segments import Segments
 
 
@@ -100,8 +100,19 @@ def test_unknown_rule_names_the_choices():
 
 # -- brute force ----------------------------------------------------------------------------------
 
-def brute_force(ref: Segments, pred: Segments, tau: int) -> tuple[int, int]:
-    """(max number of similar pairs, min total offset among maximum matchings), exhaustively.
+def similar_by_definition(ds: int, de: int, tau: int, reading: str) -> int | None:
+    """The cost of a pair under ``reading``, or None when it is not similar: the definitions
+    written out literally (averaged with a true division), independent of the library."""
+    ds, de = abs(ds), abs(de)
+    if reading == "both_ends":
+        return ds + de if ds <= tau and de <= tau else None
+    if reading == "averaged":
+        return ds + de if (ds + de) / 2 <= tau else None
+    return ds if ds <= tau else None  # start_points
+
+
+def brute_force(ref: Segments, pred: Segments, tau: int, reading: str = "both_ends") -> tuple[int, int]:
+    """(max number of similar pairs, min total cost among maximum matchings), exhaustively.
 
     A dynamic programme over (reference index, set of used predictions): every one-to-one
     matching is considered, so the answer is exact for the small sizes used here.
@@ -110,9 +121,9 @@ def brute_force(ref: Segments, pred: Segments, tau: int) -> tuple[int, int]:
     cost = {}
     for i in range(n):
         for j in range(m):
-            ds, de = abs(int(pred.starts[j] - ref.starts[i])), abs(int(pred.ends[j] - ref.ends[i]))
-            if ds <= tau and de <= tau:
-                cost[i, j] = ds + de
+            c = similar_by_definition(int(pred.starts[j] - ref.starts[i]), int(pred.ends[j] - ref.ends[i]), tau, reading)
+            if c is not None:
+                cost[i, j] = c
 
     @lru_cache(maxsize=None)
     def best(i: int, used: int) -> tuple[int, int]:  # (count, -total cost), maximised
@@ -207,3 +218,85 @@ def test_identical_segmentations_are_fully_similar(segments, tau):
         assert m.n_similar == len(segments)
         if len(segments):
             assert m.similarity == 1.0 and m.mean_offset == 0.0
+
+
+# -- readings of "similar" -------------------------------------------------------------------------
+
+# One reference r = [10, 20) and three predictions, tolerance 3 (ds, de = predicted - reference):
+#   [13, 19): ds = +3, de = -1: both within 3; mean 2; start within 3  -> similar under all three
+#   [15, 20): ds = +5, de =  0: start off by 5 > 3; mean 2.5 <= 3       -> averaged only
+#   [12, 27): ds = +2, de = +7: end off by 7 > 3; mean 4.5 > 3; start 2 -> start_points only
+READING_CASES = {
+    (13, 19): {"both_ends": 1, "averaged": 1, "start_points": 1},
+    (15, 20): {"both_ends": 0, "averaged": 1, "start_points": 0},
+    (12, 27): {"both_ends": 0, "averaged": 0, "start_points": 1},
+}
+
+
+@pytest.mark.parametrize("pred", list(READING_CASES))
+@pytest.mark.parametrize("reading", READINGS)
+def test_readings_by_hand(pred, reading):
+    m = match_segments(seg((10, 20),), seg(pred,), 3, reading=reading)
+    assert m.n_similar == READING_CASES[pred][reading]
+    assert m.reading == reading
+
+
+def test_averaged_is_inclusive_at_half_frames():
+    # |ds| + |de| = 7 at tau 3: the mean 3.5 > 3, not similar; at tau 4 it is. 6 at tau 3 is.
+    ref = seg((10, 20),)
+    assert match_segments(ref, seg((14, 23),), 3, reading="averaged").n_similar == 0  # 4 + 3
+    assert match_segments(ref, seg((14, 23),), 4, reading="averaged").n_similar == 1
+    assert match_segments(ref, seg((13, 17),), 3, reading="averaged").n_similar == 1  # 3 + 3
+
+
+def test_start_points_reading_matches_starts_one_to_one():
+    # Two references start at 10 and 12; one prediction starts at 11: within 1 of both, but it
+    # can be matched to one only. The end is never looked at.
+    ref = seg((10, 12), (12, 30))
+    pred = seg((0, 11), (11, 50))
+    m = match_segments(ref, pred, 1, reading="start_points")
+    assert m.n_similar == 1 and m.pairs.tolist() == [[0, 1]]  # tie on |ds| = 1: the smaller reference
+    assert m.end_offsets.tolist() == [38]
+    assert match_segments(ref, pred, 1, "many_to_one", reading="start_points").n_similar == 2
+
+
+def test_unknown_reading_names_the_choices():
+    with pytest.raises(ValueError, match="both_ends, averaged, start_points"):
+        match_segments(CONTESTED_REF, CONTESTED_PRED, 3, reading="either_end")
+
+
+@settings(max_examples=120, deadline=None)
+@given(segmentations(), st.lists(st.integers(-6, 6), min_size=16, max_size=16), tolerances,
+       st.sampled_from(READINGS))
+def test_every_reading_optimal_equals_brute_force(ref, shifts, tau, reading):
+    pred = jitter(ref, shifts)
+    m = match_segments(ref, pred, tau, "optimal", reading)
+    count, total = brute_force(ref, pred, tau, reading)
+    assert m.n_similar == count
+    cost = np.abs(m.start_offsets) + (np.abs(m.end_offsets) if reading != "start_points" else 0)
+    assert int(cost.sum()) == total
+
+
+@settings(max_examples=80, deadline=None)
+@given(segmentations(), segmentations(), tolerances, st.sampled_from(READINGS))
+def test_every_reading_optimal_equals_brute_force_on_unrelated_segmentations(ref, pred, tau, reading):
+    assert match_segments(ref, pred, tau, "optimal", reading).n_similar == brute_force(ref, pred, tau, reading)[0]
+
+
+@settings(max_examples=100, deadline=None)
+@given(segmentations(max_segments=12, max_frame=120), st.lists(st.integers(-6, 6), min_size=26, max_size=26),
+       tolerances)
+def test_readings_are_nested_and_their_curves_agree_with_single_matches(ref, shifts, tau):
+    pred = jitter(ref, shifts)
+    by = {r: match_segments(ref, pred, tau, "optimal", r) for r in READINGS}
+    # A both_ends candidate is a candidate of the other two readings, so a maximum matching
+    # there never counts fewer.
+    assert by["averaged"].n_similar >= by["both_ends"].n_similar
+    assert by["start_points"].n_similar >= by["both_ends"].n_similar
+    for reading, m in by.items():
+        for rule in RULES:
+            curve = similarity_curve(ref, pred, range(11), rule, reading)
+            assert curve.loc[curve.tolerance == tau, "n_similar"].item() == match_segments(ref, pred, tau, rule, reading).n_similar
+        # every reported pair is similar by the definition
+        for ds, de in zip(m.start_offsets.tolist(), m.end_offsets.tolist()):
+            assert similar_by_definition(ds, de, tau, reading) is not None
