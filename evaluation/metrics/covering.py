@@ -36,13 +36,25 @@ def segment_covering(reference: Segments, predicted: Segments) -> float:
         raise ValueError(f"reference covers {n_frames} frames but predicted covers {predicted.n_frames}")
     _check_partition(reference, "reference", n_frames)
     _check_partition(predicted, "predicted", n_frames)
+    best = best_jaccard(reference.starts, reference.ends, predicted.starts, predicted.ends)
+    return float((reference.lengths * best).sum() / n_frames)
+
+
+def best_jaccard(ref_starts, ref_ends, pred_starts, pred_ends) -> np.ndarray:
+    """For each reference interval, ``max_{A'} J(A, A')`` over the predicted intervals.
+
+    Both sets sorted by start and non-overlapping (several partitions may be laid end to end
+    on one axis, as :mod:`evaluation.controls` does for many random draws at once).
+    """
+    ref_starts, ref_ends = np.asarray(ref_starts), np.asarray(ref_ends)
+    pred_starts, pred_ends = np.asarray(pred_starts), np.asarray(pred_ends)
     # Only overlapping intervals have J > 0: those of predicted segments between the one holding
     # a reference's first frame and the one holding its last frame.
-    first = np.searchsorted(predicted.ends, reference.starts, side="right")
-    last = np.searchsorted(predicted.starts, reference.ends, side="left")  # one past
+    first = np.searchsorted(pred_ends, ref_starts, side="right")
+    last = np.searchsorted(pred_starts, ref_ends, side="left")  # one past
     ri, pj = expand_ranges(first, last)
-    inter = np.minimum(reference.ends[ri], predicted.ends[pj]) - np.maximum(reference.starts[ri], predicted.starts[pj])
-    union = reference.lengths[ri] + predicted.lengths[pj] - inter
-    best = np.zeros(len(reference))
+    inter = np.minimum(ref_ends[ri], pred_ends[pj]) - np.maximum(ref_starts[ri], pred_starts[pj])
+    union = (ref_ends[ri] - ref_starts[ri]) + (pred_ends[pj] - pred_starts[pj]) - inter
+    best = np.zeros(len(ref_starts))
     np.maximum.at(best, ri, inter / union)
-    return float((reference.lengths * best).sum() / n_frames)
+    return best
