@@ -1,15 +1,32 @@
-# How predicted segments are compared with the reference segments (evaluation.matching).
+# How predicted segments are compared with the reference segments (evaluation.matching), and the
+# chance level every score is reported beside (evaluation.controls).
 # Reference segments shorter than this many frames are dropped (the paper drops 1-2-frame ones).
 min_reference_length: 3
-# A reference and a predicted segment are similar when both their starts and their ends differ
-# by at most this many frames. The paper allows "an average of 3-4 frames".
+# The tolerance tau in frames. The paper allows "an average of 3-4 frames".
 tolerance: 4
+# Which reading of "similar" gives the headline similarity (every reading is reported beside it):
+# both_ends: |start diff| <= tau and |end diff| <= tau;
+# averaged: (|start diff| + |end diff|) / 2 <= tau;
+# start_points: reference start points matched one-to-one to predicted ones within tau.
+reading: both_ends
+# How candidates are counted (orthogonal to the reading; any rule goes with any reading).
 # optimal: maximum one-to-one matching (smallest total offset among maximum matchings).
-# greedy_reference | greedy_nearest | many_to_one: the looser rules, for comparison.
+# greedy_reference | greedy_nearest | many_to_one | ruptures: the looser rules, for comparison.
 rule: optimal
-# Rules of the similarity-against-tau curve (null = the rule above only).
+# Rules and readings of the similarity-against-tau curve (null = the rule above; every reading).
 curve_rules: null
+curve_readings: null
 # Tolerances reported in the similarity-against-tau curve.
 tolerances: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 # Margin (frames) of the boundary precision / recall / F1; null = same as tolerance.
 boundary_margin: null
+# Chance-level controls of every evaluated row, from the segmentation's own number of segments K:
+# uniform (K equal segments) and random (K - 1 boundaries drawn uniformly without replacement).
+chance:
+  # Random draws R. The record holds the standard error of the random mean (random_*_se);
+  # 1000 keeps it near 0.1 points on TUM Kitchen, and a run warns when it reaches 0.5 points.
+  draws: 1000
+  # Central interval of the random draws reported beside the mean.
+  level: 0.95
+  # Seed of the draws (with N and K): the top-level seed.
+  seed: ${seed}

@@ -1,33 +1,95 @@
-"""Evaluate stage: compare a segmentation with the episode's reference segments."""
+"""Evaluate stage: compare a segmentation with the episode's reference segments, beside chance."""
 
 from __future__ import annotations
 
-from evaluation.matching import match_segments, similarity_curve
+import logging
+
+from evaluation.controls import DEFAULT_DRAWS, DEFAULT_LEVEL, chance_controls, control_fields, similarity_metric
+from evaluation.matching import READINGS, RULES, check_reading, check_rule, check_tolerance, match_segments, similarity_curve
 from evaluation.metrics import boundary_scores, hausdorff_distance, segment_covering
 from evaluation.segments import ReferenceSegments, Segments
 
+log = logging.getLogger("tumbench")
+
+#: Metrics that get chance controls, besides ``similarity_<reading>`` of every reading.
+CONTROLLED_METRICS = ("boundary_f1", "covering")
+#: Largest standard error (fraction) of a random control's mean that passes without a warning.
+MAX_CHANCE_SE = 0.005
+
+
+def check_matching_config(matching_cfg) -> None:
+    """Raise a ValueError naming the ``matching.*`` key when a value cannot work. Cheap: run it
+    before any fit."""
+    def fail(key, value, what):
+        raise ValueError(f"matching.{key}={value!r}: {what}")
+
+    for key, check in (("rule", check_rule), ("reading", check_reading)):
+        value = matching_cfg.get(key, "both_ends" if key == "reading" else "optimal")
+        try:
+            check(str(value))
+        except ValueError as exc:
+            fail(key, value, str(exc))
+    for key in ("tolerance", "boundary_margin"):
+        value = matching_cfg.get(key)
+        if value is not None:
+            try:
+                check_tolerance(value, key)
+            except (TypeError, ValueError) as exc:
+                fail(key, value, str(exc))
+    for key, allowed in (("curve_rules", RULES), ("curve_readings", READINGS)):
+        for value in matching_cfg.get(key) or []:
+            if value not in allowed:
+                fail(key, list(matching_cfg.get(key)), f"{value!r} is not one of {', '.join(allowed)}")
+    chance = matching_cfg.get("chance") or {}
+    draws = chance.get("draws", DEFAULT_DRAWS)
+    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 0:
+        fail("chance.draws", draws, "the number of random draws must be a whole number >= 0 (0: uniform control only)")
+    level = chance.get("level", DEFAULT_LEVEL)
+    if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
+        fail("chance.level", level, "the level of the random control's interval must be in (0, 1), e.g. 0.95")
+
 
 def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, matching_cfg) -> dict:
-    """Every metric of one (episode, segmentation) at the configured tolerance, plus the
-    similarity curve over ``matching.tolerances`` for every rule of ``matching.curve_rules``
-    (default: the configured rule only). Cheap (milliseconds): never cached, so a
-    tolerance ablation reuses the fitted segmentation and only re-runs this.
+    """Every metric of one (episode, segmentation), each beside its chance level.
+
+    At the configured tolerance: similarity under the headline reading ``matching.reading``
+    (fields ``similarity``, ``n_similar``, offsets, ``matched_pairs``) and under every reading
+    (``similarity_<reading>``, ``n_similar_<reading>``); boundary precision/recall/F1 at
+    ``boundary_margin``; covering; Hausdorff. For every controlled metric ``m`` (each
+    ``similarity_<reading>``, the headline ``similarity``, ``boundary_f1``, ``covering``): the
+    fields of :func:`evaluation.controls.control_fields` (``uniform_<m>``,
+    ``random_<m>_mean|low|high|se``, ``<m>_lift``, ``<m>_p_value``), and ``chance_draws``,
+    ``chance_level``, ``chance_seed``.
+
+    ``curve``: a row per (rule of ``curve_rules``, reading of ``curve_readings``, tolerance of
+    ``tolerances``), default every reading under the configured rule; rows of the configured
+    rule also carry that reading's controls (``uniform_similarity``, ``random_similarity_*``,
+    ``similarity_lift``, ``similarity_p_value``).
 
     Similarity counts the kept reference segments (short ones dropped); boundary scores,
-    covering and Hausdorff compare against the full reference partition's change points.
+    covering and Hausdorff compare against the full reference partition's change points. Cheap
+    (well under a second with 1000 draws): never cached, so a tolerance ablation reuses the
+    fitted segmentation and only re-runs this.
     """
+    check_matching_config(matching_cfg)
     tau = int(matching_cfg.tolerance)
     rule = str(matching_cfg.rule)
+    reading = str(matching_cfg.get("reading") or READINGS[0])
     margin = tau if matching_cfg.get("boundary_margin") is None else int(matching_cfg.boundary_margin)
-    m = match_segments(reference.kept, predicted, tau, rule)
+    tolerances = [int(t) for t in matching_cfg.tolerances]
+    chance = matching_cfg.get("chance") or {}
+    draws = int(chance.get("draws", DEFAULT_DRAWS))
+    level = float(chance.get("level", DEFAULT_LEVEL))
+    seed = int(chance.get("seed", 0) or 0)
+
+    matches = {r: match_segments(reference.kept, predicted, tau, rule, r) for r in READINGS}
+    m = matches[reading]
     bs = boundary_scores(reference.all.boundaries, predicted.boundaries, margin)
-    curve_rules = list(matching_cfg.get("curve_rules") or [rule])
-    curve = [dict(row, rule=r) for r in curve_rules
-             for row in similarity_curve(reference.kept, predicted, list(matching_cfg.tolerances), r)
-             .to_dict(orient="records")]
-    return {
+    covering = segment_covering(reference.all, predicted)
+    record = {
         "tolerance": tau,
         "rule": rule,
+        "reading": reading,
         "n_predicted": len(predicted),
         "n_similar": m.n_similar,
         "similarity": m.similarity,
@@ -38,11 +100,49 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
         "boundary_precision": bs.precision,
         "boundary_recall": bs.recall,
         "boundary_f1": bs.f1,
-        "covering": segment_covering(reference.all, predicted),
+        "covering": covering,
         "hausdorff": hausdorff_distance(reference.all.boundaries, predicted.boundaries),
         "matched_pairs": m.pairs.tolist(),
-        "curve": curve,
     }
+    for r, mr in matches.items():
+        record[f"n_similar_{r}"] = mr.n_similar
+        record[similarity_metric(r)] = mr.similarity
+
+    controls = None
+    if len(predicted) and predicted.n_frames:
+        controls = chance_controls(reference, predicted, tolerance=tau, tolerances=tolerances, margin=margin,
+                                   rule=rule, readings=READINGS, n_draws=draws, random_state=seed, level=level)
+        record.update(chance_draws=draws, chance_level=level, chance_seed=seed)
+        for metric in [similarity_metric(r) for r in READINGS] + list(CONTROLLED_METRICS):
+            record.update(_control_record(metric, controls.summary(metric, record[metric])))
+        # The headline similarity's controls are those of its reading.
+        record.update(_control_record("similarity", controls.summary(similarity_metric(reading), m.similarity)))
+        se = record["random_similarity_se"]
+        if se is not None and se >= MAX_CHANCE_SE:
+            log.warning("the random control's mean similarity has a standard error of %.2f points (>= %.2f) with "
+                        "matching.chance.draws=%d; about %d draws would bring it below", 100 * se,
+                        100 * MAX_CHANCE_SE, draws, int((se * draws ** 0.5 / MAX_CHANCE_SE) ** 2) + 1)
+
+    curve_rules = list(matching_cfg.get("curve_rules") or [rule])
+    curve_readings = list(matching_cfg.get("curve_readings") or READINGS)
+    curve = []
+    for cr in curve_rules:
+        for creading in curve_readings:
+            rows = similarity_curve(reference.kept, predicted, tolerances, cr, creading).to_dict(orient="records")
+            bands = controls.curve_summary(creading, [row["similarity"] for row in rows]) \
+                if controls is not None and cr == rule else [None] * len(rows)
+            for row, band in zip(rows, bands):
+                row.update(rule=cr, reading=creading)
+                if band is not None:
+                    row.update(_control_record("similarity", band))
+                curve.append(row)
+    record["curve"] = curve
+    return record
+
+
+def _control_record(metric: str, summary: dict) -> dict:
+    names = control_fields(metric)
+    return {names[k]: summary[k] for k in names}
 
 
 def reference_columns(reference: ReferenceSegments) -> dict:

@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache, atomic_write_text
 from pipeline.stages.data import build_dataset
-from pipeline.stages.evaluate import evaluate_segmentation, reference_columns
+from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
 from pipeline.stages.segment import SegmentationRecord, run_segment_stage
 
 log = logging.getLogger("tumbench")
@@ -207,6 +207,7 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
         raise ValueError(f"stage={until!r}: choose one of {', '.join(STAGES)}")
     t0 = time.perf_counter()
     cfg = apply_variant(cfg)
+    check_matching_config(cfg.matching)  # a bad matching value must fail before any fit
     dataset = build_dataset(cfg.dataset)
     cache = StageCache(Path(cfg.cache_dir), "segment")
     result = RunResult(report_dir=_job_report_dir(cfg))
