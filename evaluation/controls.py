@@ -164,22 +164,25 @@ def _tilings(boundaries: np.ndarray, n_frames: int) -> tuple[np.ndarray, np.ndar
 
 # -- vectorised scorers ---------------------------------------------------------------------------
 
-def _ranges(sorted_rows: np.ndarray, queries: np.ndarray, low: np.ndarray, high: np.ndarray, span: int):
-    """For each row ``r`` of ``sorted_rows`` (R, K) and each query value ``q`` (n,) and offset
-    pair ``(low[t], high[t])``: the index range ``[a, b)`` of the row's values within
-    ``[q - low[t], q + high[t]]``. Returns ``a, b`` of shape ``(n, R, T)``.
+def _count_table(sorted_rows: np.ndarray, size: int) -> np.ndarray:
+    """``table[r, x]`` = the number of values of row ``r`` below ``x``, for ``x`` in ``0 .. size``
+    (values are distinct whole frames in ``[0, size)``). A lookup in it is
+    ``searchsorted(row, x)`` for every row at once, without a binary search."""
+    n_rows = len(sorted_rows)
+    marks = np.zeros((n_rows, size + 1), dtype=np.int32)
+    marks[np.repeat(np.arange(n_rows), sorted_rows.shape[1]), sorted_rows.ravel() + 1] = 1
+    return np.cumsum(marks, axis=1, dtype=np.int32)
 
-    All rows are searched in one ``searchsorted`` by laying them end to end, row ``r`` shifted by
-    ``r * span``; ``span`` must exceed every value range plus the widest window.
-    """
-    n_rows, width = sorted_rows.shape
-    shift = np.arange(n_rows, dtype=np.int64) * span
-    flat = (sorted_rows + shift[:, None]).ravel()
-    base = queries[:, None, None] + shift[None, :, None]  # (n, R, 1)
-    first = (shift // span * width)[None, :, None]
-    a = np.searchsorted(flat, (base - low[None, None, :]).ravel(), side="left").reshape(len(queries), n_rows, -1)
-    b = np.searchsorted(flat, (base + high[None, None, :]).ravel(), side="right").reshape(len(queries), n_rows, -1)
-    return a - first, b - first
+
+def _ranges(table: np.ndarray, queries: np.ndarray, low: np.ndarray, high: np.ndarray):
+    """For each row ``r`` of the values behind ``table`` (:func:`_count_table`), each query value
+    ``q`` (n,) and each offset pair ``(low[t], high[t])``: the index range ``[a, b)`` of the row's
+    values within ``[q - low[t], q + high[t]]``. Returns ``a, b`` of shape ``(n, R, T)``."""
+    size = table.shape[1] - 1
+    rows = np.arange(len(table))[None, :, None]
+    a = table[rows, np.clip(queries[:, None, None] - low[None, None, :], 0, size)]
+    b = table[rows, np.clip(queries[:, None, None] + high[None, None, :] + 1, 0, size)]
+    return a, b
 
 
 def _greedy_counts(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -208,22 +211,22 @@ def similarity_counts(reference: Segments, boundaries: np.ndarray, n_frames: int
     if len(reference) == 0 or n_draws == 0 or len(taus) == 0:
         return np.zeros((n_draws, len(taus)), dtype=np.int64)
     starts, ends = _tilings(boundaries, n_frames)
-    span = n_frames + 4 * int(taus.max()) + 2
+    start_table = _count_table(starts, n_frames + 1)
     if reading != "averaged":
-        a, b = _ranges(starts, reference.starts, taus, taus, span)
+        a, b = _ranges(start_table, reference.starts, taus, taus)
         if reading == "both_ends":
-            c, d = _ranges(ends, reference.ends, taus, taus, span)
+            c, d = _ranges(_count_table(ends, n_frames + 1), reference.ends, taus, taus)
             a, b = np.maximum(a, c), np.minimum(b, d)
         return _greedy_counts(a, b).reshape(n_draws, len(taus))
-    return _averaged_counts(reference, starts, ends, taus, span)
+    return _averaged_counts(reference, starts, ends, taus, start_table)
 
 
-def _averaged_counts(reference: Segments, starts, ends, taus, span) -> np.ndarray:
+def _averaged_counts(reference: Segments, starts, ends, taus, start_table) -> np.ndarray:
     n_draws, width = starts.shape
     n_ref = len(reference)
     tmax = int(taus.max())
     window = np.array([2 * tmax])
-    a, b = _ranges(starts, reference.starts, window, window, span)  # (n, R, 1): |ds| <= 2 tau_max
+    a, b = _ranges(start_table, reference.starts, window, window)  # (n, R, 1): |ds| <= 2 tau_max
     # Rows of the block-diagonal graph: (draw, reference) -> draw * n + reference.
     a = a[:, :, 0].T.ravel()
     b = b[:, :, 0].T.ravel()
@@ -255,9 +258,8 @@ def matched_point_counts(true_points, boundaries: np.ndarray, margin: int) -> np
     boundaries = np.asarray(boundaries, dtype=np.int64).reshape(len(boundaries), -1)
     if len(true) == 0 or boundaries.shape[1] == 0:
         return np.zeros(len(boundaries), dtype=np.int64)
-    span = int(max(true.max(), boundaries.max())) + 2 * margin + 2
     m = np.array([margin])
-    a, b = _ranges(boundaries, true, m, m, span)
+    a, b = _ranges(_count_table(boundaries, int(max(true.max(), boundaries.max())) + 1), true, m, m)
     return _greedy_counts(a, b)[:, 0]
 
 

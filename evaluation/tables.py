@@ -8,6 +8,13 @@ the mean start/end offset of the similar pairs (see :attr:`MatchResult.mean_offs
 
 The paper's values live in one data file, ``evaluation/paper_fig13.csv``, read by
 :func:`load_paper_fig13`.
+
+Beside them, without a paper counterpart, the chance columns of every reading of "similar"
+(:data:`evaluation.matching.READINGS`, :mod:`evaluation.controls`), in percent:
+``similarity_percent_<reading>`` (ours), ``uniform_similarity_percent_<reading>``,
+``random_similarity_percent_<reading>_mean|low|high``, ``lift_points_<reading>`` (ours - random
+mean, in points) and ``p_value_<reading>`` (:func:`reading_columns`); the Markdown puts them in a
+second table, one row per (episode, reading).
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-from evaluation.matching import MatchResult
+from evaluation.matching import READINGS, MatchResult
 from evaluation.segments import ReferenceSegments
 from pipeline.cache import atomic_write_text
 from pipeline.errors import DataFormatError
@@ -42,19 +49,39 @@ QUANTITIES: tuple[tuple[str, str, int], ...] = (
 QUANTITY_COLUMNS = tuple(q for q, _, _ in QUANTITIES)
 
 
+def reading_columns(reading: str) -> dict[str, str]:
+    """The table's chance columns of one reading: ``ours, uniform, mean, low, high, lift, p_value``."""
+    return {"ours": f"similarity_percent_{reading}", "uniform": f"uniform_similarity_percent_{reading}",
+            "mean": f"random_similarity_percent_{reading}_mean", "low": f"random_similarity_percent_{reading}_low",
+            "high": f"random_similarity_percent_{reading}_high", "lift": f"lift_points_{reading}",
+            "p_value": f"p_value_{reading}"}
+
+
+#: Every chance column, reading by reading (no paper counterpart).
+CHANCE_COLUMNS = tuple(c for r in READINGS for c in reading_columns(r).values())
+
+
 @dataclass(frozen=True)
 class TableSettings:
-    """What produced a table: reference stream choice, short-segment filter, matching."""
+    """What produced a table: reference stream choice, short-segment filter, matching, and the
+    chance controls (``reading``: the headline reading; ``chance_draws``: random draws R)."""
 
     streams: str
     min_length: int
     tolerance: int | None
     rule: str | None
+    reading: str | None = None
+    chance_draws: int | None = None
 
     def describe(self) -> str:
         tol = "n/a" if self.tolerance is None else f"{self.tolerance} frames"
-        return (f"reference streams: {self.streams}; short = shorter than {self.min_length} frames; "
+        text = (f"reference streams: {self.streams}; short = shorter than {self.min_length} frames; "
                 f"tolerance: {tol}; matching rule: {self.rule or 'n/a'}")
+        if self.reading:
+            text += f"; headline reading of similar: {self.reading}"
+        if self.chance_draws is not None:
+            text += f"; random control: {self.chance_draws} draws"
+        return text
 
 
 def load_paper_fig13(path: str | Path = PAPER_FIG13_CSV) -> pd.DataFrame:
@@ -95,9 +122,11 @@ def fig13_row(
     pca_dims: int | None = None,
     cumulative_ratio: float | None = None,
     note: str = "",
+    chance: Mapping[str, float] | None = None,
 ) -> dict:
     """One row of the table from an episode's reference segments and, when there is one, the
-    match of its basis skills (``match_segments(reference.kept, skills, ...)``)."""
+    match of its basis skills (``match_segments(reference.kept, skills, ...)``); ``chance``: any
+    of :data:`CHANCE_COLUMNS` (see :func:`reading_columns`)."""
     if match is not None and match.n_reference != len(reference.kept):
         raise ValueError(
             f"episode {episode}: the match has {match.n_reference} reference segments but the "
@@ -115,6 +144,7 @@ def fig13_row(
     if match is not None:
         row.update(basis_skills=match.n_predicted, similar=match.n_similar,
                    similarity_percent=100 * match.similarity, mean_offset=match.mean_offset)
+    row.update(chance or {})
     return row
 
 
@@ -140,9 +170,10 @@ def build_fig13_table(rows: Iterable[Mapping], paper: pd.DataFrame | None = None
     paper = load_paper_fig13() if paper is None else paper
     records = []
     for k, row in enumerate(rows):
-        unknown = set(row) - {"episode", "note", *QUANTITY_COLUMNS}
+        unknown = set(row) - {"episode", "note", *QUANTITY_COLUMNS, *CHANCE_COLUMNS}
         if unknown:
-            raise ValueError(f"row {k}: unknown keys {sorted(unknown)}; allowed: episode, note, {', '.join(QUANTITY_COLUMNS)}")
+            raise ValueError(f"row {k}: unknown keys {sorted(unknown)}; allowed: episode, note, "
+                             f"{', '.join(QUANTITY_COLUMNS)} and the chance columns {', '.join(CHANCE_COLUMNS)}")
         if "episode" not in row:
             raise ValueError(f"row {k} has no 'episode'")
         ep = str(row["episode"])
@@ -153,10 +184,13 @@ def build_fig13_table(rows: Iterable[Mapping], paper: pd.DataFrame | None = None
             theirs = float(paper.at[ep, q]) if ep in paper.index else math.nan
             present += not math.isnan(ours)
             rec[q], rec[f"paper_{q}"], rec[f"diff_{q}"] = ours, theirs, ours - theirs
+        for c in CHANCE_COLUMNS:
+            rec[c] = _number(row.get(c))
         rec["status"] = "complete" if present == len(QUANTITY_COLUMNS) else ("partial" if present else "empty")
         rec["note"] = str(row.get("note") or "")
         records.append(rec)
-    columns = ["episode"] + [f"{p}{q}" for q in QUANTITY_COLUMNS for p in ("", "paper_", "diff_")] + ["status", "note"]
+    columns = (["episode"] + [f"{p}{q}" for q in QUANTITY_COLUMNS for p in ("", "paper_", "diff_")]
+               + list(CHANCE_COLUMNS) + ["status", "note"])
     return pd.DataFrame(records, columns=columns)
 
 
@@ -165,10 +199,12 @@ def _number(value) -> float:
 
 
 def write_table_csv(df: pd.DataFrame, path: str | Path, settings: TableSettings) -> Path:
-    """Write the table as CSV (full precision), with the settings as the last four columns,
-    atomically (temporary file, then rename)."""
+    """Write the table as CSV (full precision), with the settings as the last six columns
+    (streams, min_length, tolerance, rule, reading, chance_draws), atomically (temporary file,
+    then rename)."""
     out = df.assign(streams=settings.streams, min_length=settings.min_length,
-                    tolerance=settings.tolerance, rule=settings.rule)
+                    tolerance=settings.tolerance, rule=settings.rule, reading=settings.reading,
+                    chance_draws=settings.chance_draws)
     path = Path(path)
     atomic_write_text(path, out.to_csv(index=False))
     return path
@@ -196,7 +232,40 @@ def format_table_markdown(df: pd.DataFrame, settings: TableSettings) -> str:
     notes = [f"- {r.episode} ({r.status}): {r.note}" for _, r in df.iterrows() if r.note or r.status != "complete"]
     if notes:
         lines += ["", *notes]
+    lines += format_readings_markdown(df, settings)
     return "\n".join(lines) + "\n"
+
+
+def format_readings_markdown(df: pd.DataFrame, settings: TableSettings) -> list[str]:
+    """The second table: per (episode, reading), our similarity beside the uniform and random
+    controls, the lift and the p-value. No lines when no row has a chance column."""
+    have = [r for r in READINGS if reading_columns(r)["ours"] in df and df[reading_columns(r)["ours"]].notna().any()]
+    if not have:
+        return []
+    level = "95%"
+    lines = ["", f"Similarity (%) under each reading of \"similar\" at tolerance {settings.tolerance} frames, beside "
+             f"chance: a uniform split and random splits ({settings.chance_draws if settings.chance_draws is not None else 'R'} "
+             f"draws) with the same number of segments. Lift = ours - random mean (points); p = (1 + draws scoring "
+             "at least ours) / (1 + draws).", "",
+             f"| episode | reading | ours | uniform | random mean | random {level} interval | lift (points) | p-value |",
+             "|---|---|---|---|---|---|---|---|"]
+    for _, r in df.iterrows():
+        for reading in have:
+            c = reading_columns(reading)
+            if math.isnan(r[c["ours"]]):
+                continue
+            name = f"**{reading}** (headline)" if reading == settings.reading else reading
+            interval = "" if math.isnan(r[c["low"]]) else f"[{r[c['low']]:.2f}, {r[c['high']]:.2f}]"
+            lines.append(f"| {r.episode} | {name} | {_cell(r[c['ours']], 2)} | {_cell(r[c['uniform']], 2)} | "
+                         f"{_cell(r[c['mean']], 2)} | {interval} | {_cell(r[c['lift']], 2, True)} | "
+                         f"{_p_cell(r[c['p_value']])} |")
+    return lines
+
+
+def _p_cell(p: float) -> str:
+    if p is None or math.isnan(p):
+        return ""
+    return f"{p:.4f}" if p < 0.01 else f"{p:.3f}"
 
 
 def write_table_markdown(df: pd.DataFrame, path: str | Path, settings: TableSettings) -> Path:

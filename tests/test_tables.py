@@ -169,3 +169,57 @@ def test_single_hand_segments_match_the_condensed_label_files(paper_labels, tum_
             condensed = (tum_dir / "condensed" / f"{hand}-{ep}-condensed.csv").read_text().split()
             ref = reference_segments(labels, hand, min_length=1)
             assert [l[0] for l in ref.all.labels] == condensed, (ep, hand)
+
+
+# -- readings and chance level in the table -----------------------------------------------------------
+
+
+def test_readings_table_shows_every_reading_beside_its_chance_level():
+    from evaluation.tables import CHANCE_COLUMNS, format_table_markdown, reading_columns
+
+    chance = {}
+    for k, reading in enumerate(("both_ends", "averaged", "start_points")):
+        c = reading_columns(reading)
+        chance.update({c["ours"]: 42.5 + k, c["uniform"]: 30.0, c["mean"]: 31.25, c["low"]: 25.0,
+                       c["high"]: 37.5, c["lift"]: 11.25 + k, c["p_value"]: 0.000999})
+    t = build_fig13_table([{"episode": "0-0", "similarity_percent": 42.5, **chance}])
+    assert set(CHANCE_COLUMNS) <= set(t.columns)
+    settings = TableSettings("union", 3, 4, "optimal", reading="both_ends", chance_draws=1000)
+    md = format_table_markdown(t, settings)
+    assert "headline reading of similar: both_ends; random control: 1000 draws" in md.splitlines()[0]
+    assert "| 0-0 | **both_ends** (headline) | 42.50 | 30.00 | 31.25 | [25.00, 37.50] | +11.25 | 0.0010 |" in md
+    assert "| 0-0 | averaged | 43.50 | 30.00 | 31.25 | [25.00, 37.50] | +12.25 | 0.0010 |" in md
+    assert "| 0-0 | start_points | 44.50 |" in md
+    # Without chance columns, no second table (the paper-only layout is unchanged).
+    assert "reading" not in format_table_markdown(build_fig13_table([{"episode": "0-0"}]), SETTINGS)
+
+
+def test_report_rows_carry_the_evaluate_stage_controls():
+    # From the evaluate stage's record to the report's table, without the CLI.
+    from conftest import compose_config
+    from omegaconf import OmegaConf
+
+    from evaluation.tables import format_table_markdown, reading_columns
+    from pipeline.stages.evaluate import evaluate_segmentation, reference_columns
+    from pipeline.stages.report import fig13_rows, results_frame
+
+    lengths = np.random.default_rng(0).integers(1, 20, 50)
+    labels = pd.DataFrame({"a": np.repeat(np.arange(len(lengths)) % 2, lengths)})
+    ref = reference_segments(labels, "a", 3)
+    n = ref.all.n_frames
+    cfg = compose_config().matching
+    OmegaConf.update(cfg, "chance.draws", 100)
+    record = {"dataset": "tum_kitchen", "episode": "0-0", "segmenter": "x", "status": "success", "frames": n,
+              "n_segments": n // 6, **reference_columns(ref),
+              **evaluate_segmentation(ref, Segments.from_boundaries(np.arange(6, n, 6), n), cfg)}
+    row = fig13_rows([record])[0]
+    c = reading_columns("averaged")
+    assert row[c["ours"]] == pytest.approx(100 * record["similarity_averaged"])
+    assert row[c["mean"]] == pytest.approx(100 * record["random_similarity_averaged_mean"])
+    assert row[c["p_value"]] == record["similarity_averaged_p_value"]
+    md = format_table_markdown(build_fig13_table([row]), TableSettings("union", 3, 4, "optimal", "both_ends", 100))
+    assert md.count("| 0-0 |") == 3
+    results = results_frame([record])
+    for col in ("reading", "similarity_start_points", "uniform_similarity", "random_similarity_mean",
+                "similarity_lift", "similarity_p_value", "random_covering_se", "boundary_f1_p_value"):
+        assert results[col].notna().all(), col

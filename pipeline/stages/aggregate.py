@@ -6,10 +6,13 @@ Two kinds, chosen by ``experiment.aggregate.kind``:
     Metrics against the swept setting (the job's ``experiment.variant``, or its overrides), one
     line per episode.
 ``leaderboard``
-    Per dataset and segmenter: mean similarity at the configured tolerance, boundary F1,
-    covering, segments predicted vs reference, runtime, each averaged over the episodes where the
-    segmenter succeeded (``failed`` counts the others), and the mean rank across all episodes (rank 1 = highest similarity on that episode; ties share the mean
-    rank; a failed or timed-out run ranks last on its episode).
+    Per dataset and segmenter: mean similarity at the configured tolerance beside its chance
+    level (the uniform control, the random control's mean, the lift = similarity - random mean,
+    and ``p_below_0.05``: on how many episodes the random control's p-value is below 0.05),
+    boundary F1 and its lift, covering and its lift, segments predicted vs reference, runtime,
+    each averaged over the episodes where the segmenter succeeded (``failed`` counts the others),
+    and the mean rank across all episodes (rank 1 = highest similarity on that episode; ties
+    share the mean rank; a failed or timed-out run ranks last on its episode).
 """
 
 from __future__ import annotations
@@ -25,7 +28,11 @@ from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_metric_vs_setting, save_figure
 from pipeline.stages.report import results_frame
 
-LEADERBOARD_METRICS = {"similarity": "similarity", "boundary_f1": "boundary F1", "covering": "covering",
+LEADERBOARD_METRICS = {"similarity": "similarity", "uniform_similarity": "similarity of the uniform control",
+                       "random_similarity_mean": "similarity of the random control (mean)",
+                       "similarity_lift": "similarity - random mean", "boundary_f1": "boundary F1",
+                       "boundary_f1_lift": "boundary F1 - random mean", "covering": "covering",
+                       "covering_lift": "covering - random mean",
                        "n_segments": "segments predicted", "n_reference": "reference segments",
                        "runtime_s": "runtime (s)"}
 
@@ -67,11 +74,14 @@ def leaderboard(frame: pd.DataFrame) -> pd.DataFrame:
     """Mean metrics and mean rank per (dataset, segmenter); see the module docstring.
     Episodes without motion (``labels_only``) have nothing to rank and are left out."""
     f = frame[frame["status"] != "labels_only"].copy()
+    for col in [*LEADERBOARD_METRICS, "similarity_p_value"]:  # records of older runs lack the controls
+        f[col] = pd.to_numeric(f[col], errors="coerce") if col in f else np.nan
     f["similarity_for_rank"] = f["similarity"].where(f["status"] == "success", -np.inf)
     f["rank"] = f.groupby(["dataset", "episode"])["similarity_for_rank"].rank(ascending=False, method="average")
     f["failed"] = (f["status"].isin(["failed", "timeout"])).astype(int)
+    f["p_below_0.05"] = (f["similarity_p_value"] < 0.05).astype(int)
     agg = {k: "mean" for k in LEADERBOARD_METRICS}
-    agg.update(rank="mean", episode="count", failed="sum")
+    agg.update({"rank": "mean", "episode": "count", "failed": "sum", "p_below_0.05": "sum"})
     board = (f.groupby(["dataset", "segmenter"], sort=False).agg(agg)
              .rename(columns={"episode": "episodes", "rank": "mean_rank"}).reset_index())
     return board.sort_values(["dataset", "mean_rank", "segmenter"]).reset_index(drop=True)
@@ -79,7 +89,9 @@ def leaderboard(frame: pd.DataFrame) -> pd.DataFrame:
 
 #: Columns that hold fractions or seconds; every other float column holds counts.
 FRACTION_COLUMNS = {"similarity", "boundary_f1", "boundary_precision", "boundary_recall", "covering",
-                    "cumulative_ratio", "runtime_s", "mean_rank", "mean_offset", "hausdorff"}
+                    "cumulative_ratio", "runtime_s", "mean_rank", "mean_offset", "hausdorff",
+                    "uniform_similarity", "random_similarity_mean", "similarity_lift", "similarity_p_value",
+                    "boundary_f1_lift", "covering_lift"}
 
 
 def _cell(column: str, v, floatfmt: str) -> str:
@@ -142,7 +154,10 @@ def aggregate_sweep(root: Path, sweep_id: str, config: DictConfig, *, wall_time_
         atomic_write_text(root / "leaderboard.csv", board.to_csv(index=False))
         lines += [f"## Leaderboard (similarity and boundary F1 at tolerance {tol} frames)", "",
                   "Means over the episodes where the segmenter succeeded; `failed` counts failures and "
-                  "timeouts, which rank last on their episode.", "",
+                  "timeouts, which rank last on their episode. Chance level: `uniform_similarity` (equal "
+                  "segments) and `random_similarity_mean` (random splits), each with the segmenter's own "
+                  "number of segments; `*_lift` = ours - random mean; `p_below_0.05` counts the episodes "
+                  "where fewer than 5% of random splits score at least as well.", "",
                   _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
         plot_ranks(board, root / "ranks.png")
         lines += ["![mean rank per segmenter](ranks.png)", ""]
@@ -152,13 +167,15 @@ def aggregate_sweep(root: Path, sweep_id: str, config: DictConfig, *, wall_time_
     else:
         ok = frame[frame["status"] == "success"]
         table = ok[["setting", "episode", "n_dims", "cumulative_ratio", "n_components", "n_segments", "n_reference",
-                    "n_similar", "similarity", "boundary_f1", "covering", "runtime_s", "cached"]]
+                    "n_similar", "similarity", "uniform_similarity", "random_similarity_mean", "similarity_lift",
+                    "similarity_p_value", "boundary_f1", "covering", "runtime_s", "cached"]]
         lines += [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
         if len(ok):
             plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",
                                                    "n_segments": "segments predicted"},
                                    root / "ablation.png", group="episode", xlabel="setting",
-                                   title=f"{exp.name}: similarity and segment count per setting")
+                                   title=f"{exp.name}: similarity and segment count per setting",
+                                   chance={"similarity": "random_similarity_mean"})
             lines += ["![metrics against setting](ablation.png)", ""]
     atomic_write_text(root / "index.md", "\n".join(lines) + "\n")
     return root

@@ -50,10 +50,20 @@ def plot_timeline(reference, predicted, pairs, fps: float, title: str, path: Pat
 def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None = None,
                                  fps: float | None = None,
                                  title: str = "Similarity against matching tolerance", dpi: int = 120) -> Path:
-    """One line per episode (or configuration): similarity (%) at each tolerance (frames)."""
+    """One line per episode (or configuration): similarity (%) at each tolerance (frames). Where a
+    curve carries its chance level (``random_similarity_low|mean|high``), the random control's
+    95% band is shaded in the line's colour and its mean drawn dashed."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
+    band_labelled = False
     for label, curve in curves.items():
-        ax.plot(curve["tolerance"], 100 * curve["similarity"], marker="o", label=label)
+        line, = ax.plot(curve["tolerance"], 100 * curve["similarity"], marker="o", label=label)
+        if "random_similarity_mean" in curve and curve["random_similarity_mean"].notna().all():
+            band = "chance: random splits, same count (mean, 95% band)" if not band_labelled else None
+            ax.fill_between(curve["tolerance"], 100 * curve["random_similarity_low"],
+                            100 * curve["random_similarity_high"], color=line.get_color(), alpha=0.15, linewidth=0)
+            ax.plot(curve["tolerance"], 100 * curve["random_similarity_mean"], color=line.get_color(),
+                    linestyle="--", linewidth=1, label=band)
+            band_labelled = True
     if chosen is not None:
         ax.axvline(chosen, color="0.5", linestyle="--", label=f"configured tolerance ({chosen} frames)")
     ax.set_xlabel("tolerance tau (frames" + (f"; 1 frame = {1000 / fps:.0f} ms at {fps:g} Hz)" if fps else ")"))
@@ -61,20 +71,26 @@ def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
     ax.set_title(title)
-    ax.legend()
+    ax.legend(fontsize="small")
     return save_figure(fig, path, dpi)
 
 
 def plot_metric_vs_setting(table, x: str, ys: dict[str, str], path: Path, *, group: str | None = None,
-                           xlabel: str | None = None, title: str = "", dpi: int = 120) -> Path:
+                           xlabel: str | None = None, title: str = "", dpi: int = 120,
+                           chance: dict[str, str] | None = None) -> Path:
     """Metrics (columns ``ys``: column -> axis label) against a swept setting ``x``, one line per
-    ``group`` (e.g. episode). Settings that are not numbers are placed in order as categories."""
+    ``group`` (e.g. episode). Settings that are not numbers are placed in order as categories.
+    ``chance``: metric column -> column of its chance level, drawn dashed in the line's colour."""
+    chance = chance or {}
     fig, axes = plt.subplots(1, len(ys), figsize=(5.5 * len(ys), 4.2), squeeze=False)
     groups = [(None, table)] if group is None else list(table.groupby(group, sort=False))
     for ax, (col, label) in zip(axes[0], ys.items()):
         for g, sub in groups:
             xs = sub[x].astype(str).tolist()
-            ax.plot(xs, sub[col].to_numpy(dtype=float), marker="o", label=str(g) if g is not None else col)
+            line, = ax.plot(xs, sub[col].to_numpy(dtype=float), marker="o", label=str(g) if g is not None else col)
+            if chance.get(col) in sub:
+                ax.plot(xs, sub[chance[col]].to_numpy(dtype=float), linestyle="--", linewidth=1,
+                        color=line.get_color(), label=f"{g if g is not None else col}: chance (random mean)")
         ax.set_xlabel(xlabel or x)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

@@ -9,18 +9,28 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import OmegaConf
 
-from evaluation.tables import TableSettings, build_fig13_table, format_table_markdown, write_table_csv, write_table_markdown
+from evaluation.controls import control_fields, similarity_metric
+from evaluation.matching import READINGS
+from evaluation.tables import (TableSettings, build_fig13_table, format_table_markdown, reading_columns, write_table_csv,
+                               write_table_markdown)
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
 
 log = logging.getLogger("tumbench")
 
+#: Metrics with chance controls in the record: the headline similarity, every reading's, F1, covering.
+CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering")
+#: The control fields of every controlled metric (evaluation.controls.control_fields), in order.
+CONTROL_COLUMNS = tuple(name for m in CONTROLLED_METRICS for name in control_fields(m).values())
+
 #: Scalar record fields of results.csv, in order.
 RESULT_COLUMNS = ("dataset", "episode", "segmenter", "status", "frames", "n_dims", "cumulative_ratio",
                   "n_components", "n_segments", "n_reference_all", "n_reference_short", "n_reference",
-                  "n_similar", "similarity", "mean_offset", "boundary_f1", "boundary_precision",
-                  "boundary_recall", "covering", "hausdorff", "runtime_s", "cached", "data_checksum",
-                  "cache_key", "error")
+                  "reading", "n_similar", "similarity", "mean_offset", "boundary_f1", "boundary_precision",
+                  "boundary_recall", "covering", "hausdorff",
+                  *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS),
+                  "chance_draws", "chance_level", "chance_seed", *CONTROL_COLUMNS,
+                  "runtime_s", "cached", "data_checksum", "cache_key", "error")
 
 
 def results_frame(records: list[dict]) -> pd.DataFrame:
@@ -49,14 +59,33 @@ def fig13_rows(records: list[dict]) -> list[dict]:
                        basis_skills=r.get("n_segments"), similar=r["n_similar"],
                        similarity_percent=None if r.get("similarity") is None else 100 * r["similarity"],
                        mean_offset=r.get("mean_offset"))
+            row.update(chance_columns(r))
         rows.append(row)
     return rows
+
+
+def chance_columns(record: dict) -> dict:
+    """The Fig. 13 table's chance columns (percent, points) of one record."""
+    out = {}
+    for reading in READINGS:
+        metric = similarity_metric(reading)
+        if record.get(metric) is None:
+            continue
+        c, f = reading_columns(reading), control_fields(metric)
+        for key, value in (("ours", record.get(metric)), ("uniform", record.get(f["uniform"])),
+                           ("mean", record.get(f["mean"])), ("low", record.get(f["low"])),
+                           ("high", record.get(f["high"])), ("lift", record.get(f["lift"]))):
+            out[c[key]] = None if value is None else 100 * value
+        out[c["p_value"]] = record.get(f["p_value"])
+    return out
 
 
 def table_settings(cfg) -> TableSettings:
     return TableSettings(streams=str(cfg.dataset.get("reference_streams", "union")),
                          min_length=int(cfg.matching.min_reference_length),
-                         tolerance=int(cfg.matching.tolerance), rule=str(cfg.matching.rule))
+                         tolerance=int(cfg.matching.tolerance), rule=str(cfg.matching.rule),
+                         reading=str(cfg.matching.get("reading") or READINGS[0]),
+                         chance_draws=int((cfg.matching.get("chance") or {}).get("draws", 0)))
 
 
 def _episode_figures(outcome, out_dir: Path, dpi: int) -> list[Path]:
@@ -77,7 +106,13 @@ def _episode_figures(outcome, out_dir: Path, dpi: int) -> list[Path]:
     atomic_write_text(out_dir / "reference.csv", outcome.reference.all.to_frame().to_csv(index_label="segment"))
     paths += [out_dir / "segments.csv", out_dir / "reference.csv"]
     title = (f"{rec['dataset']} {rec['episode']}, {rec['segmenter']}: {rec.get('n_similar')} of "
-             f"{rec.get('n_reference')} reference segments matched within {rec.get('tolerance')} frames")
+             f"{rec.get('n_reference')} reference segments matched within {rec.get('tolerance')} frames "
+             f"({rec.get('reading', 'both_ends')})")
+    if rec.get("random_similarity_mean") is not None and rec.get("similarity") is not None:
+        title += (f"\nchance with {rec.get('n_segments', len(outcome.predicted))} segments: uniform "
+                  f"{100 * rec['uniform_similarity']:.1f}%, random {100 * rec['random_similarity_mean']:.1f}% "
+                  f"[{100 * rec['random_similarity_low']:.1f}, {100 * rec['random_similarity_high']:.1f}]; "
+                  f"ours {100 * rec['similarity']:.1f}%, p = {rec['similarity_p_value']:.3g}")
     paths.append(plot_timeline(outcome.reference, outcome.predicted, pairs, outcome.episode.fps, title,
                                out_dir / "timeline.png", dpi))
     fitted = seg.segmenter if seg is not None else None
@@ -119,15 +154,28 @@ def write_report(result, cfg) -> Path:
             ep_dir = out / "episodes" / f"{o.record['dataset']}_{o.record['episode']}"
             figures[o.record["episode"]] = _episode_figures(o, ep_dir, dpi)
         if not curves.empty:
-            by_ep = {f"{e} ({r})" if curves["rule"].nunique() > 1 else f"{e}": g
-                     for (e, r), g in curves.groupby(["episode", "rule"], sort=False)}
-            rules = "every matching rule" if curves["rule"].nunique() > 1 else f"{cfg.matching.rule} matching"
+            headline = headline_curves(curves, cfg)
+            by_ep = {f"{e} ({r})" if headline["rule"].nunique() > 1 else f"{e}": g
+                     for (e, r), g in headline.groupby(["episode", "rule"], sort=False)}
+            rules = "every matching rule" if headline["rule"].nunique() > 1 else f"{cfg.matching.rule} matching"
+            rules += f", reading {_reading(cfg)}"
             fps = next((o.episode.fps for o in result.outcomes if o.episode is not None), None)
             figures["tolerance"] = [plot_similarity_vs_tolerance(
                 by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps,
                 title=f"{cfg.experiment.name}: similarity against tolerance ({rules})", dpi=dpi)]
     atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures))
     return out
+
+
+def _reading(cfg) -> str:
+    return str(cfg.matching.get("reading") or READINGS[0])
+
+
+def headline_curves(curves: pd.DataFrame, cfg) -> pd.DataFrame:
+    """The curve rows of the headline reading (records written before readings existed have none)."""
+    if "reading" not in curves:
+        return curves
+    return curves[curves["reading"].fillna(READINGS[0]) == _reading(cfg)]
 
 
 def _rel(path: Path, root: Path) -> str:
@@ -147,12 +195,21 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
     lines += ["## Fig. 13 table (ours / paper / ours - paper)", "", format_table_markdown(table, settings),
               "CSV: [table.csv](table.csv)", ""]
     if not curves.empty:
-        pivot = curves.pivot_table(index="tolerance", columns=["episode", "rule"], values="similarity", sort=False)
+        headline = headline_curves(curves, cfg)
+        pivot = headline.pivot_table(index="tolerance", columns=["episode", "rule"], values="similarity", sort=False)
         pivot.columns = [f"{e} ({r})" for e, r in pivot.columns]
-        lines += ["## Similarity (%) against tolerance", "", "| tolerance (frames) | "
-                  + " | ".join(map(str, pivot.columns)) + " |", "|---|" + "---|" * len(pivot.columns)]
+        if "random_similarity_mean" in headline:
+            chance = headline[headline["rule"] == str(cfg.matching.rule)].pivot_table(
+                index="tolerance", columns="episode", values="random_similarity_mean", sort=False)
+            chance.columns = [f"{e} random mean" for e in chance.columns]
+            pivot = pivot.join(chance)
+        lines += [f"## Similarity (%) against tolerance (reading {_reading(cfg)})", "",
+                  "The random mean is the chance level: the mean similarity of random splits with the "
+                  "same number of segments (every reading and its 95% band: the CSV).", "",
+                  "| tolerance (frames) | " + " | ".join(map(str, pivot.columns)) + " |",
+                  "|---|" + "---|" * len(pivot.columns)]
         for tau, row in pivot.iterrows():
-            lines.append(f"| {tau} | " + " | ".join(f"{100 * v:.2f}" for v in row) + " |")
+            lines.append(f"| {tau} | " + " | ".join("" if pd.isna(v) else f"{100 * v:.2f}" for v in row) + " |")
         lines += ["", "CSV: [tolerance_curve.csv](tolerance_curve.csv)", ""]
         for p in figures.get("tolerance", []):
             lines += [f"![similarity against tolerance]({_rel(p, out)})", ""]

@@ -9,6 +9,8 @@ import sys
 
 from omegaconf import DictConfig, OmegaConf
 
+from evaluation.controls import control_fields, similarity_metric
+from evaluation.matching import READINGS
 from pipeline import PROJECT_ROOT
 from pipeline.tracking import PARENT_ENV, Tracker, flatten
 
@@ -22,7 +24,15 @@ PACKAGES = ("tumbench", "numpy", "scipy", "scikit-learn", "pandas", "hydra-core"
 METRIC_KEYS = ("similarity", "n_similar", "n_segments", "n_dims", "cumulative_ratio", "n_components",
                "n_never_dominant", "n_dims_at_k_cap", "n_dims_tried", "boundary_f1", "boundary_precision", "boundary_recall", "covering",
                "hausdorff", "mean_offset", "mean_start_offset", "mean_end_offset", "n_predicted",
-               "n_reference", "n_reference_all", "n_reference_short", "runtime_s", "frames")
+               "n_reference", "n_reference_all", "n_reference_short", "runtime_s", "frames",
+               # every reading of "similar", and the chance controls of each controlled metric
+               *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS), "chance_draws",
+               *(name for m in ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering")
+                 for name in control_fields(m).values()))
+#: Curve columns logged as a series over the tolerance (metric name -> curve column).
+CURVE_SERIES = {"similarity_at_tolerance": "similarity", "uniform_similarity_at_tolerance": "uniform_similarity",
+                "random_similarity_mean_at_tolerance": "random_similarity_mean",
+                "similarity_p_value_at_tolerance": "similarity_p_value"}
 
 
 def git_commit() -> str:
@@ -97,10 +107,13 @@ class RunTracking:
             try:
                 self.tracker.log(run_id, params=params,
                                  metrics={k: rec[k] for k in METRIC_KEYS if rec.get(k) is not None})
-                curve = {row["tolerance"]: row["similarity"] for row in rec.get("curve", [])
-                         if row.get("rule", rec.get("rule")) == rec.get("rule")}
-                if curve:
-                    self.tracker.log_metric_series(run_id, "similarity_at_tolerance", curve)
+                # The headline's curve: the configured rule and reading, with its chance level.
+                rows = [row for row in rec.get("curve", []) if row.get("rule", rec.get("rule")) == rec.get("rule")
+                        and row.get("reading", rec.get("reading")) == rec.get("reading")]
+                for name, column in CURVE_SERIES.items():
+                    series = {row["tolerance"]: row[column] for row in rows if row.get(column) is not None}
+                    if series:
+                        self.tracker.log_metric_series(run_id, name, series)
                 ep_dir = result.report_dir / "episodes" / f"{rec['dataset']}_{rec['episode']}"
                 self.tracker.log_artifact(run_id, ep_dir, "episode")
             finally:
