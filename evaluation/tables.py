@@ -29,8 +29,7 @@ import pandas as pd
 
 from evaluation.matching import READINGS, MatchResult
 from evaluation.segments import ReferenceSegments
-from pipeline.cache import atomic_write_text
-from pipeline.errors import DataFormatError
+from evaluation.errors import DataFormatError
 
 PAPER_FIG13_CSV = Path(__file__).with_name("paper_fig13.csv")
 
@@ -198,16 +197,13 @@ def _number(value) -> float:
     return math.nan if value is None else float(value)
 
 
-def write_table_csv(df: pd.DataFrame, path: str | Path, settings: TableSettings) -> Path:
-    """Write the table as CSV (full precision), with the settings as the last six columns
-    (streams, min_length, tolerance, rule, reading, chance_draws), atomically (temporary file,
-    then rename)."""
+def format_table_csv(df: pd.DataFrame, settings: TableSettings) -> str:
+    """The table as CSV text (full precision), with the settings as the last six columns
+    (streams, min_length, tolerance, rule, reading, chance_draws)."""
     out = df.assign(streams=settings.streams, min_length=settings.min_length,
                     tolerance=settings.tolerance, rule=settings.rule, reading=settings.reading,
                     chance_draws=settings.chance_draws)
-    path = Path(path)
-    atomic_write_text(path, out.to_csv(index=False))
-    return path
+    return out.to_csv(index=False)
 
 
 def _cell(value: float, decimals: int, signed: bool = False) -> str:
@@ -266,10 +262,3 @@ def _p_cell(p: float) -> str:
     if p is None or math.isnan(p):
         return ""
     return f"{p:.4f}" if p < 0.01 else f"{p:.3f}"
-
-
-def write_table_markdown(df: pd.DataFrame, path: str | Path, settings: TableSettings) -> Path:
-    """Write :func:`format_table_markdown` to ``path`` atomically."""
-    path = Path(path)
-    atomic_write_text(path, format_table_markdown(df, settings))
-    return path

@@ -16,10 +16,9 @@ from evaluation.tables import (
     build_fig13_table,
     fig13_row,
     load_paper_fig13,
-    write_table_csv,
-    write_table_markdown,
 )
 from pipeline.errors import DataFormatError
+from pipeline.stages.report import write_table_csv, write_table_markdown
 from pipeline.manifest import load_manifest
 
 PAPER_EPISODES = ["0-0", "0-2", "0-11", "0-12"]
@@ -223,3 +222,14 @@ def test_report_rows_carry_the_evaluate_stage_controls():
     for col in ("reading", "similarity_start_points", "uniform_similarity", "random_similarity_mean",
                 "similarity_lift", "similarity_p_value", "random_covering_se", "boundary_f1_p_value"):
         assert results[col].notna().all(), col
+
+
+def test_evaluation_does_not_import_the_pipeline():
+    # The evaluation package is usable (and testable) without the harness around it.
+    import subprocess
+    import sys
+
+    code = ("import sys, evaluation.tables, evaluation.controls, evaluation.matching, evaluation.metrics; "
+            "print(sorted(m for m in sys.modules if m == 'pipeline' or m.startswith('pipeline.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -11,8 +11,7 @@ from omegaconf import OmegaConf
 
 from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from evaluation.tables import (TableSettings, build_fig13_table, format_table_markdown, reading_columns, write_table_csv,
-                               write_table_markdown)
+from evaluation.tables import TableSettings, build_fig13_table, format_table_csv, format_table_markdown, reading_columns
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
 
@@ -31,6 +30,20 @@ RESULT_COLUMNS = ("dataset", "episode", "segmenter", "status", "frames", "n_dims
                   *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS),
                   "chance_draws", "chance_level", "chance_seed", *CONTROL_COLUMNS,
                   "runtime_s", "cached", "data_checksum", "cache_key", "error")
+
+
+def write_table_csv(df: pd.DataFrame, path, settings: TableSettings) -> Path:
+    """Write :func:`evaluation.tables.format_table_csv` to ``path`` atomically (temporary file, then rename)."""
+    path = Path(path)
+    atomic_write_text(path, format_table_csv(df, settings))
+    return path
+
+
+def write_table_markdown(df: pd.DataFrame, path, settings: TableSettings) -> Path:
+    """Write :func:`evaluation.tables.format_table_markdown` to ``path`` atomically."""
+    path = Path(path)
+    atomic_write_text(path, format_table_markdown(df, settings))
+    return path
 
 
 def results_frame(records: list[dict]) -> pd.DataFrame:
