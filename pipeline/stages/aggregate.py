@@ -1,6 +1,7 @@
 """After a sweep: gather every job's records into one table, figure and index.md.
 
-Two kinds, chosen by ``experiment.aggregate.kind``:
+Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction study, in
+:mod:`pipeline.stages.study`):
 
 ``ablation``
     Metrics against the swept setting (the job's ``experiment.variant``, or its overrides), one
@@ -137,6 +138,10 @@ def aggregate_sweep(root: Path, sweep_id: str, config: DictConfig, *, wall_time_
     """Aggregate the job records of one sweep (folders: :func:`sweep_dirs`). Returns the folder
     written, or None without records."""
     root, jobs_dir = sweep_dirs(root, sweep_id, config.experiment)
+    if ((config.experiment.get("aggregate") or {}).get("kind")) == "study":
+        from pipeline.stages.study import aggregate_study
+
+        return aggregate_study(root, jobs_dir, config, sweep_id=sweep_id, wall_time_s=wall_time_s)
     frame = load_sweep_records(jobs_dir)
     if frame.empty:
         return None

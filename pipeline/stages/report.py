@@ -195,6 +195,18 @@ def _rel(path: Path, root: Path) -> str:
     return str(Path(path).relative_to(root))
 
 
+def _why_numbers_differ(result, cfg) -> list[str]:
+    """The generated explanation of the differences from the paper (Fig. 13 runs of the paper's
+    method only): this run's chance levels and the latest reproduction study's measurements."""
+    if str(cfg.experiment.name) != "fig13":
+        return []
+    from evaluation.tables import load_paper_fig13
+    from pipeline.stages.study import explain_differences, latest_study
+
+    study, path = latest_study(Path(cfg.report.dir).parent)
+    return explain_differences(result.records, study, path, load_paper_fig13(), _reading(cfg))
+
+
 def render_index(result, cfg, table, settings, results, curves, figures) -> str:
     from pipeline.stages.track import git_commit
 
@@ -226,6 +238,7 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
         lines += ["", "CSV: [tolerance_curve.csv](tolerance_curve.csv)", ""]
         for p in figures.get("tolerance", []):
             lines += [f"![similarity against tolerance]({_rel(p, out)})", ""]
+    lines += _why_numbers_differ(result, cfg)
     lines += ["## Episodes", ""]
     for o in result.outcomes:
         r = o.record
