@@ -178,3 +178,30 @@ def test_the_selection_rule_is_applied_without_refitting(tmp_path, monkeypatch):
 def test_bad_settings_are_refused_before_any_fit(param, value):
     with pytest.raises(ValueError, match=param):
         PcaBicGmmSegmenter(**{param: value}).fit(piecewise_linear()[:N])
+
+
+@pytest.mark.parametrize("spacing", [1.0, 0.04])
+def test_timed_loglik_bound_holds_for_fits_and_for_a_mixture_built_to_beat_it(spacing):
+    from pipeline.gmm.bic import loglik_upper_bound_timed
+    from pipeline.gmm.em import PackedData, e_step, fit_mixture
+
+    n = 120
+    rng = np.random.default_rng(3)
+    t = np.arange(n) * spacing
+    X = np.column_stack([t, np.cumsum(rng.normal(size=(n, 2)), axis=0)])
+    reg = [spacing**2 / 12, 0.5, 0.5]
+    bound = loglik_upper_bound_timed(n, reg, spacing)
+    assert bound < loglik_upper_bound(n, 3, reg)  # tighter than the plain bound
+    for k in (1, 5, 20, 40):
+        assert fit_mixture(X, k, reg_covar=np.array(reg)).log_likelihood <= bound
+    # One component per frame, on the frame, with the smallest variances allowed: the most
+    # likelihood any mixture can draw from the time column.
+    data = PackedData(X)
+    means = X - data.offset
+    covs = np.tile(np.diag(reg), (n, 1, 1))
+    mean_loglik, _ = e_step(data, np.full(n, 1.0 / n), means, covs)
+    assert mean_loglik * n <= bound
+    # and it comes within the bound's slack from the grid sum (the 1/spacing term): the bound is tight
+    peak = (2 * math.pi * reg[0]) ** -0.5
+    assert mean_loglik * n >= bound - n * math.log((1 / spacing + peak) / peak) - 1e-6 * n
+    assert math.isinf(loglik_upper_bound_timed(n, [1.0, 0.0, 1.0], spacing))

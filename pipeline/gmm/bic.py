@@ -57,6 +57,34 @@ def loglik_upper_bound(n_samples: int, n_features: int, reg_covar) -> float:
     return float(-0.5 * n_samples * np.sum(np.log(2 * math.pi * reg)))
 
 
+def loglik_upper_bound_timed(n_samples: int, reg_covar, time_spacing: float = 1.0) -> float:
+    """A tighter bound of the same kind when column 0 is time sampled once per frame,
+    ``t_n = n * time_spacing`` (the paper's ``[t, Psi']``), ``reg_covar = [r_t, r_1, ..., r_D']``.
+
+    Proof. Write each component as its time marginal times its conditional:
+    ``N(t, psi) = N(t; mu_t, s^2) N(psi | t)``. The conditional covariance is the Schur complement
+    of the time block; ``Sigma = A + diag(r)`` with ``A`` positive semi-definite makes it that of
+    ``A + diag(r_t, 0)`` plus ``diag(r_1..r_D')``, hence ``>= diag(r_1..r_D')``, and the
+    conditional density is at most ``c = prod_j (2 pi r_j)^{-1/2}``. So the mixture density at a
+    sample is at most ``c * m(t_n)`` with ``m`` the mixture of the time marginals. By Jensen,
+    ``sum_n log m(t_n) <= N log(mean_n m(t_n))``; and for each (unimodal) marginal, the sum over an
+    evenly spaced grid is at most the integral over the spacing plus the peak,
+    ``sum_n N(t_n; mu, s^2) <= 1 / spacing + (2 pi s^2)^{-1/2}``, with ``s^2 >= r_t``, which holds
+    for the mixture too. Hence ``log L <= N log((1/spacing + (2 pi r_t)^{-1/2}) / N) + N log c``.
+    The time part costs ``log N`` per frame instead of ``-log(2 pi r_t) / 2``: the time marginals
+    must spread over all N frames, which the bound of :func:`loglik_upper_bound` ignores.
+    ``inf`` when any spatial ``r_j`` is 0 (no stop is provable).
+    """
+    reg = np.asarray(reg_covar, dtype=np.float64).reshape(-1)
+    if len(reg) < 2 or np.any(reg[1:] <= 0) or not time_spacing > 0:
+        return math.inf
+    peak = math.inf if reg[0] <= 0 else (2 * math.pi * reg[0]) ** -0.5
+    if math.isinf(peak):
+        return math.inf
+    return float(n_samples * math.log((1.0 / time_spacing + peak) / n_samples)
+                 - 0.5 * n_samples * np.sum(np.log(2 * math.pi * reg[1:])))
+
+
 def max_components(n_samples: int, n_dims: int) -> int:
     """The most Gaussians the frames allow at D' = ``n_dims``: ``floor(N / (D' + 2))``.
 

@@ -10,7 +10,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pandas as pd
 
-from pipeline.gmm.bic import STRATEGIES, bic, loglik_upper_bound, max_components, n_parameters, search_k
+from pipeline.gmm.bic import (STRATEGIES, bic, loglik_upper_bound, loglik_upper_bound_timed, max_components,
+                              n_parameters, search_k)
 from pipeline.gmm.em import INITS, CovarianceError, PackedData, fit_mixture
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
@@ -142,7 +143,10 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
             best.update(key=(value, k), fit=replace(fit, responsibilities=None))
         return value
 
-    bound = loglik_upper_bound(n, d, np.asarray(settings["reg_covar"]))
+    # Both bounds hold; the timed one uses that t has one sample per frame (spacing = t[1] - t[0]).
+    spacing = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    bound = min(loglik_upper_bound(n, d, np.asarray(settings["reg_covar"])),
+                loglik_upper_bound_timed(n, settings["reg_covar"], spacing))
     floor = None if math.isinf(bound) else (lambda k: -2.0 * bound + n_parameters(k, d) * math.log(n))
     with _single_threaded_blas(settings["n_jobs"]):
         tried = search_k(bic_of, k_range[0], k_range[1], strategy=settings["k_search"],
