@@ -87,7 +87,8 @@ def paper_selection(best_k: dict) -> tuple[int, int]:
 
 def run_segmenter(X, dims=None, **params):
     start = time.perf_counter()
-    seg = PcaBicGmmSegmenter(n_dims=dims, **params).fit(X)
+    # One regulariser for every variable, as scikit-learn's baseline has (time_reg_covar=None).
+    seg = PcaBicGmmSegmenter(n_dims=dims, time_reg_covar=None, **params).fit(X)
     return seg, time.perf_counter() - start
 
 
