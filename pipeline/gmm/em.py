@@ -110,30 +110,41 @@ def precision_cholesky(covariances: np.ndarray):
     return upper, log_det
 
 
-def _logsumexp_rows(a: np.ndarray) -> np.ndarray:
-    """``log(sum(exp(a), axis=1))``, stable; scipy's general version costs more than the E-step."""
-    top = a.max(axis=1)
-    return np.log(np.exp(a - top[:, None]).sum(axis=1)) + top
-
-
 def log_gaussian_density(data: PackedData, means: np.ndarray, covariances: np.ndarray) -> np.ndarray:
     """``log N(x_n | mu_k, Sigma_k)`` for every sample and component, shape (N, K).
 
     ``means`` are in the centred coordinates of ``data``. Distances are computed as
     ``|U_k^T (x_n - mu_k)|^2`` like scikit-learn, not by expanding the quadratic form, which
-    cancels catastrophically when a component is nearly degenerate.
+    cancels catastrophically when a component is nearly degenerate. The products ``x_n U_k`` of
+    every component come from one matrix product ``X [U_1 ... U_K]`` (N x d times d x Kd): the
+    same sums as a batched product per component, laid out so that BLAS sees one large matrix.
     """
     upper, log_det = precision_cholesky(covariances)
-    y = np.matmul(data.X[None, :, :], upper) - np.matmul(means[:, None, :], upper)
-    maha = np.square(y).sum(axis=2).T
+    k, d = means.shape
+    stacked = np.swapaxes(upper, 0, 1).reshape(d, k * d)  # column k*d + j = column j of U_k
+    y = data.X @ stacked - np.einsum("ki,kij->kj", means, upper).reshape(-1)
+    maha = np.square(y).reshape(data.n_samples, k, d).sum(axis=2)
     return -0.5 * (data.n_features * _LOG_2PI + log_det + maha)
+
+
+def _e_step(data: PackedData, weights, means, covariances):
+    """Per-sample log-likelihood (N,), log-responsibilities and responsibilities (N, K).
+
+    The row-wise log-sum-exp is stable (the row maximum is factored out), and its exponentials
+    give the responsibilities too, so the N x K exponentials are computed once per iteration.
+    """
+    weighted = log_gaussian_density(data, means, covariances) + np.log(weights)
+    top = weighted.max(axis=1, keepdims=True)
+    p = np.exp(weighted - top)
+    total = p.sum(axis=1, keepdims=True)  # >= 1: the maximum's term is exp(0)
+    log_norm = np.log(total) + top
+    return log_norm[:, 0], weighted - log_norm, p / total
 
 
 def e_step(data: PackedData, weights, means, covariances):
     """Mean log-likelihood and log-responsibilities (N, K)."""
-    weighted = log_gaussian_density(data, means, covariances) + np.log(weights)
-    log_norm = _logsumexp_rows(weighted)
-    return float(log_norm.mean()), weighted - log_norm[:, None]
+    log_norm, log_resp, _ = _e_step(data, weights, means, covariances)
+    return float(log_norm.mean()), log_resp
 
 
 def m_step(data: PackedData, resp, reg_covar):
@@ -248,15 +259,17 @@ def fit_mixture(
         lower_bound, converged, n_iter = -np.inf, False, 0
         for n_iter in range(1, max_iter + 1):
             previous = lower_bound
-            lower_bound, log_resp = e_step(data, weights, means, covs)
-            weights, means, covs = m_step(data, np.exp(log_resp), reg_covar)
+            log_norm, _, resp = _e_step(data, weights, means, covs)
+            lower_bound = float(log_norm.mean())
+            weights, means, covs = m_step(data, resp, reg_covar)
             if abs(lower_bound - previous) < tol:
                 converged = True
                 break
         if best is None or lower_bound > best[0]:
             best = (lower_bound, weights, means, covs, n_iter, converged)
     _, weights, means, covs, n_iter, converged = best
-    mean_loglik, log_resp = e_step(data, weights, means, covs)
+    log_norm, _, resp = _e_step(data, weights, means, covs)
+    mean_loglik = float(log_norm.mean())
     return MixtureFit(
         weights=weights,
         means=means + data.offset,
@@ -264,5 +277,5 @@ def fit_mixture(
         log_likelihood=mean_loglik * n,
         n_iter=n_iter,
         converged=converged,
-        responsibilities=np.exp(log_resp),
+        responsibilities=resp,
     )
