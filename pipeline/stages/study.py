@@ -274,11 +274,13 @@ def aggregate_study(root: Path, jobs_dir: Path, config, *, sweep_id: str = "", w
     effects = factor_effects(rows, reading)
     atomic_write_text(root / "effects.csv", effects.to_csv(index=False))
     runs_link = f"{jobs_dir.relative_to(root)}/"
-    n_fits = int((~rows["cached"].fillna(False).astype(bool)).sum())
+    n_cached = int(rows["cached"].fillna(False).astype(bool).sum())
     lines = [f"# {config.experiment.name} (sweep {sweep_id})", "", str(config.experiment.get("description", "")), "",
              f"{rows['setting'].nunique()} settings on {rows['episode'].nunique()} episode(s) with motion; "
-             f"{n_fits} of {len(rows)} rows fitted by this sweep, the others taken from the stage cache (an "
-             f"identical (data, settings) pair is never refitted; per-D' sweeps are shared too). Wall time "
+             f"{n_cached} of {len(rows)} rows taken whole from the stage cache (same data and segmenter settings); "
+             f"the others ran the segmenter, which re-uses every per-D' sweep already stored, so an identical "
+             f"(data, D', settings) pair is never refitted. `fit (s)` is the segmenter's time when it ran "
+             f"(for a cached row: when it was first fitted). Wall time "
              f"{wall_time_s:.1f} s; git commit `{git_commit()}`. Tolerance {config.matching.tolerance} frames, "
              f"headline reading `{reading}`, chance = mean of {config.matching.chance.draws} random splits with "
              f"the same K, p = share of them scoring at least as well (add-one).", "",
