@@ -16,7 +16,7 @@ from pipeline.stages import study
 
 def record(variant, *, k=10, dims=3, sim=0.5, chance=0.3, cap=0, boundaries=None, frames=100, status="success",
            episode="0-0"):
-    rec = {"variant": variant, "episode": episode, "status": status, "n_dims": dims, "n_components": k,
+    rec = {"variant": variant, "episode": episode, "status": status, "segmenter": "pca_bic_gmm", "n_dims": dims, "n_components": k,
            "n_segments": k, "n_dims_at_k_cap": cap, "n_dims_tried": 5, "selected_at_k_cap": False,
            "frames": frames, "boundaries": boundaries if boundaries is not None else list(range(10, 100, 10)),
            "runtime_s": 1.0, "cached": False, "n_reference": 20}
@@ -82,10 +82,13 @@ def test_explain_differences_with_and_without_a_study(tmp_path):
     recs = [record("default", k=30, cap=2)]
     absent = study.explain_differences(recs, None, tmp_path / "reproduction_study" / "study.csv", paper)
     text = "\n".join(absent)
-    assert "Ours: D'=3, K=30" in text and "the paper's: D'=8, 72 basis skills, 90.54%" in text
+    assert "Ours (pca_bic_gmm): D'=3, K=30, 30 basis skills" in text and "the paper's: D'=8, 72 basis skills, 90.54%" in text
     assert "decided K at 2 of the 5 D'" in text
     assert "| both_ends (headline) | 50.00 | 30.00 | 30.00 | 20.00 | 0.01 |" in text
     assert "No reproduction study results were found" in text
+    toy = {k: v for k, v in recs[0].items() if k not in ("n_dims", "n_components", "n_dims_at_k_cap")}
+    text = "\n".join(study.explain_differences([dict(toy, segmenter="toy")], None, tmp_path / "s.csv", paper))
+    assert "Ours (toy): 30 basis skills" in text and "cap" not in text
     rows = study.study_rows([record("default", k=30), record("init:kmeans", k=50, sim=0.3)])
     text = "\n".join(study.explain_differences(recs, rows, tmp_path / "reproduction_study" / "study.csv", paper))
     assert "| 0-0 | init | 1 | 50-50 | 20 | 20.0 |" in text

@@ -322,7 +322,10 @@ def explain_differences(records: list[dict], study: pd.DataFrame | None, study_p
             continue
         ep = r["episode"]
         pp = paper.loc[ep] if ep in paper.index else None
-        head = f"**{ep}.** Ours: D'={r.get('n_dims')}, K={r.get('n_components')} ({r.get('n_segments')} basis skills)"
+        fitted = ", ".join(f"{name}={r[key]}" for key, name in (("n_dims", "D'"), ("n_components", "K"))
+                           if r.get(key) is not None)
+        head = f"**{ep}.** Ours ({r.get('segmenter')}): " + (f"{fitted}, " if fitted else "") + \
+            f"{r.get('n_segments')} basis skills"
         if pp is not None:
             head += f"; the paper's: D'={int(pp['pca_dims'])}, {int(pp['basis_skills'])} basis skills, {pp['similarity_percent']:.2f}%"
         cap = r.get("n_dims_at_k_cap")
