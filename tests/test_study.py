@@ -137,3 +137,9 @@ def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mir
     assert "## Why the numbers differ from the paper's (generated from the measurements)" in text
     assert "| 0-0 | reg_covar | 1 |" in text and "No reproduction study results" not in text
     assert not math.isnan(rows.loc["default", f"chance_{READINGS[0]}"])
+
+
+def test_ranges_that_print_alike_are_one_value():
+    assert study._range([0.2001, 0.2004], lambda v: f"{v:.2f}") == "0.20"
+    assert study._range([1, 3], str) == "1 to 3"
+    assert study._range([float("nan")], str) == "n/a"

@@ -96,8 +96,8 @@ def _range(values, fmt=str) -> str:
     vals = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
     if not vals:
         return "n/a"
-    lo, hi = min(vals), max(vals)
-    return fmt(lo) if lo == hi else f"{fmt(lo)} to {fmt(hi)}"
+    lo, hi = fmt(min(vals)), fmt(max(vals))
+    return lo if lo == hi else f"{lo} to {hi}"
 
 
 def factor_summary(rows: pd.DataFrame, factor: str, reading: str = READINGS[0]) -> str:
@@ -190,11 +190,12 @@ def factor_effects(rows: pd.DataFrame, reading: str = READINGS[0]) -> pd.DataFra
 
 
 def study_table_markdown(rows: pd.DataFrame) -> str:
-    cols = ["setting", "episode", "n_dims", "n_components", "n_dims_at_k_cap", "n_dims_tried", "segment_cv"]
+    cols = ["setting", "episode", "n_dims", "n_components", "n_segments", "n_dims_at_k_cap", "n_dims_tried",
+            "segment_cv"]
     for r in READINGS:
         cols += [f"similarity_{r}", f"chance_{r}", f"lift_{r}", f"p_{r}"]
     cols += ["runtime_s", "cached"]
-    head = ["setting", "episode", "D'", "K", "cap-bound D'", "D' tried", "length CV"]
+    head = ["setting", "episode", "D'", "K", "basis skills", "cap-bound D'", "D' tried", "length CV"]
     for r in READINGS:
         head += [f"{r} %", f"{r} chance %", f"{r} lift (pts)", f"{r} p"]
     head += ["fit (s)", "cached"]
@@ -211,7 +212,7 @@ def study_table_markdown(rows: pd.DataFrame) -> str:
                 cells.append(f"{float(v):.3g}")
             elif c in ("segment_cv", "runtime_s"):
                 cells.append(f"{float(v):.2f}" if c == "segment_cv" else f"{float(v):.1f}")
-            elif c in ("n_dims", "n_components", "n_dims_at_k_cap", "n_dims_tried"):
+            elif c in ("n_dims", "n_components", "n_segments", "n_dims_at_k_cap", "n_dims_tried"):
                 cells.append(str(int(v)))
             else:
                 cells.append(str(v).replace("|", "\\|"))
