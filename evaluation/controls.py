@@ -24,9 +24,10 @@ ours counts as one of the draws, so p is never 0 and is a valid p-value under th
 is one more random draw; its smallest value is ``1 / (1 + R)``). "At least as well" is ``>=`` for every metric here (all are higher-is-better).
 
 Draws. ``R`` is ``matching.chance.draws`` (default 1000). The standard error of the mean is
-``s / sqrt(R)``: on the paper's episodes the random similarity's standard deviation ``s`` is a
-few points (measured and recorded per row as ``random_<metric>_se``), so ``R = 1000`` gives a
-standard error near 0.1 points, below the 0.5 points asked of it; the evaluate stage warns when a
+``s / sqrt(R)``: on episode 0-0 (1241 frames, 87 kept reference segments, K = 72 or 243) the
+standard deviation ``s`` of the draws is 1.7 to 4.7 points for every metric here, so ``R = 1000``
+gives a standard error of 0.05 to 0.15 points (recorded per row as ``random_<metric>_se``),
+below the 0.5 points asked of it; the evaluate stage warns when a
 row's standard error is not below 0.5 points and says which ``R`` would be
 (``(s / 0.5)^2``). Bounding ``s`` a priori by 50 points (Popoviciu: a fraction has variance at
 most 1/4) would need ``R = 10 000`` for every row, ten times the cost, for a guarantee the
@@ -237,16 +238,23 @@ def _averaged_counts(reference: Segments, starts, ends, taus, start_table) -> np
     cost = (np.abs(starts.ravel()[col] - reference.starts[i]) + np.abs(ends.ravel()[col] - reference.ends[i]))
     reach = (cost + 1) // 2
     keep = reach <= tmax
-    row, col, reach = row[keep], col[keep], reach[keep]
+    row, col, reach = row[keep], col[keep], reach[keep]  # still ordered by row
     out = np.zeros((n_draws, len(taus)), dtype=np.int64)
+    n_rows, n_cols = n_draws * n_ref, n_draws * width
     for t, tau in enumerate(taus):
         ok = reach <= tau
-        if not ok.any():
-            continue
-        graph = csr_matrix((np.ones(int(ok.sum()), dtype=np.int8), (row[ok], col[ok])),
-                           shape=(n_draws * n_ref, n_draws * width))
-        matched = maximum_bipartite_matching(graph, perm_type="column") >= 0
-        out[:, t] = matched.reshape(n_draws, n_ref).sum(axis=1)
+        r, c = row[ok], col[ok]
+        # A candidate whose row and column have no other candidate is in every maximum matching:
+        # count those directly (most pairs), and solve only the contested rest.
+        alone = (np.bincount(r, minlength=n_rows)[r] == 1) & (np.bincount(c, minlength=n_cols)[c] == 1)
+        out[:, t] = np.bincount(r[alone] // n_ref, minlength=n_draws)
+        r, c = r[~alone], c[~alone]
+        if len(r):
+            # Rows are sorted: the CSR index pointer is the running count of candidates per row.
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n_rows))])
+            graph = csr_matrix((np.ones(len(r), dtype=np.int8), c, indptr), shape=(n_rows, n_cols))
+            matched = maximum_bipartite_matching(graph, perm_type="column") >= 0
+            out[:, t] += matched.reshape(n_draws, n_ref).sum(axis=1)
     return out
 
 

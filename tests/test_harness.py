@@ -78,6 +78,18 @@ def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
     assert "git_commit" in parents[0].data.tags and "version.numpy" in parents[0].data.tags
     hist = _client(f"sqlite:///{project / 'mlflow.db'}").get_metric_history(child00.info.run_id, "similarity_at_tolerance")
     assert sorted(m.step for m in hist) == list(range(11))
+    # Chance level: in the record, MLflow and both tables.
+    r00 = recs["0-0"]
+    for key in ("uniform_similarity", "random_similarity_mean", "random_similarity_low", "random_similarity_high",
+                "similarity_lift", "similarity_p_value", "similarity_averaged", "covering_p_value"):
+        assert r00[key] is not None, key
+        assert child00.data.metrics[key] == pytest.approx(r00[key]), key
+    hist = _client(f"sqlite:///{project / 'mlflow.db'}").get_metric_history(child00.info.run_id,
+                                                                           "random_similarity_mean_at_tolerance")
+    assert sorted(m.step for m in hist) == list(range(11))
+    md = (rep / "table.md").read_text()
+    assert "| 0-0 | **both_ends** (headline) |" in md and "| 0-0 | start_points |" in md
+    assert table.set_index("episode").loc["0-0", "p_value_both_ends"] == pytest.approx(r00["similarity_p_value"])
 
 
 def test_tolerance_ablation_reuses_fits_and_rerun_is_identical(project, data_mirror, tmp_path_factory):
@@ -255,6 +267,10 @@ def test_leaderboard_on_a_reduced_comparison(project, data_mirror):
     assert b.loc["uniform", "failed"] == 0 and b.loc["uniform", "n_segments"] == b.loc["uniform", "n_reference"]
     assert sorted(b["mean_rank"])[:2] == sorted(b.loc[["uniform", "toy"], "mean_rank"])
     assert b.loc[["uniform", "toy"], "mean_rank"].sum() == pytest.approx(3.0)  # ranks 1 and 2 per episode
+    # The uniform segmenter is its own uniform control: same K, same placement.
+    assert b.loc["uniform", "uniform_similarity"] == pytest.approx(b.loc["uniform", "similarity"])
+    assert b.loc[["uniform", "toy"], "random_similarity_mean"].notna().all()
+    assert b.loc["toy", "similarity_lift"] == pytest.approx(b.loc["toy", "similarity"] - b.loc["toy", "random_similarity_mean"])
     assert (rep / "ranks.png").exists()
     index = (rep / "index.md").read_text()
     assert "## Failures and timeouts" in index and "told to fail" in index
