@@ -23,15 +23,18 @@ procedures", AJHG 2002, and Phipson & Smyth, "Permutation P-values should never 
 ours counts as one of the draws, so p is never 0 and is a valid p-value under the null that ours
 is one more random draw; its smallest value is ``1 / (1 + R)``). "At least as well" is ``>=`` for every metric here (all are higher-is-better).
 
-Draws. ``R`` is ``matching.chance.draws`` (default 1000). The standard error of the mean is
-``s / sqrt(R)``: on episode 0-0 (1241 frames, 87 kept reference segments, K = 72 or 243) the
-standard deviation ``s`` of the draws is 1.7 to 4.7 points for every metric here, so ``R = 1000``
-gives a standard error of 0.05 to 0.15 points (recorded per row as ``random_<metric>_se``),
-below the 0.5 points asked of it; the evaluate stage warns when a
-row's standard error is not below 0.5 points and says which ``R`` would be
-(``(s / 0.5)^2``). Bounding ``s`` a priori by 50 points (Popoviciu: a fraction has variance at
-most 1/4) would need ``R = 10 000`` for every row, ten times the cost, for a guarantee the
-recorded standard error already gives.
+Draws. ``R`` is at least ``matching.chance.draws`` (default 1000). The standard error of the
+mean is ``s / sqrt(R)``: on episode 0-0 (1241 frames, 87 kept reference segments, K = 72 or 243)
+the standard deviation ``s`` of the draws is 1.7 to 4.7 points for every metric here, so
+``R = 1000`` gives a standard error of 0.05 to 0.15 points, below the 0.5 points asked of it.
+With few reference segments (3 in a robot demonstration) ``s`` can reach 20 points, so the
+evaluate stage passes ``max_standard_error = matching.chance.max_standard_error`` (0.005, i.e.
+0.5 points): while some metric's standard error at the configured tolerance is not below it, more
+draws are taken, to ``ceil(1.1 (s / 0.005)^2) + 1``, at most 10 001 (where the bound holds for any
+metric in [0, 1]: Popoviciu's inequality gives ``s <= 0.5 sqrt(R / (R - 1))``). The draws used
+and the standard errors are recorded (``chance_draws``, ``random_<metric>_se``). Bounding ``s`` a
+priori would need 10 001 draws for every row, ten times the cost, for a guarantee the top-up
+gives where it is needed.
 
 Seeding. The draws come from ``numpy.random.default_rng([seed, N, K])``: the top-level ``seed``
 and the segmentation's own size, nothing else. The same config and seed give the same draws,
@@ -71,7 +74,7 @@ Public API (stable; the evaluate stage and the reproduction study use it):
 - :func:`random_boundaries(n_frames, n_segments, n_draws, random_state) <random_boundaries>`
   -> ``(R, K - 1)`` sorted boundaries.
 - :func:`chance_controls(reference, predicted, *, tolerance, tolerances, margin, rule, readings,
-  n_draws, random_state) <chance_controls>` -> :class:`ChanceControls` (uniform scores, the
+  n_draws, random_state, level, max_standard_error, max_draws) <chance_controls>` -> :class:`ChanceControls` (uniform scores, the
   ``R`` random scores of every metric, and :meth:`ChanceControls.summary` /
   :meth:`ChanceControls.curve_summary` against our scores).
 - :func:`summarize(ours, draws, level=0.95) <summarize>` -> dict with ``mean, low, high, se,
@@ -107,6 +110,10 @@ from evaluation.segments import ReferenceSegments, Segments
 DEFAULT_DRAWS = 1000
 #: Default level of the central interval of the random control.
 DEFAULT_LEVEL = 0.95
+#: Default largest standard error (a fraction: 0.5 points) of a random mean before more draws.
+DEFAULT_MAX_STANDARD_ERROR = 0.005
+#: Most draws a top-up takes: with 10 001 draws any [0, 1] metric's standard error is <= 0.5 points.
+MAX_DRAWS = 10_001
 
 
 def similarity_metric(reading: str) -> str:
@@ -407,7 +414,8 @@ class ChanceControls:
 def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolerance: int,
                     tolerances: Sequence[int] = (), margin: int | None = None, rule: str = "optimal",
                     readings: Sequence[str] = READINGS, n_draws: int = DEFAULT_DRAWS,
-                    random_state=0, level: float = DEFAULT_LEVEL) -> ChanceControls:
+                    random_state=0, level: float = DEFAULT_LEVEL, max_standard_error: float | None = None,
+                    max_draws: int = MAX_DRAWS) -> ChanceControls:
     """The uniform and random controls of ``predicted`` (see the module docstring).
 
     Parameters
@@ -425,6 +433,16 @@ def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolera
         The seed; the draws use ``default_rng([*seed, N, K])``.
     level : float
         Level of the central interval.
+    max_standard_error : float, optional
+        When given, and the standard error of some metric's random mean at ``tolerance`` is not
+        below it after ``n_draws`` draws, more draws are taken from the same generator, to
+        ``ceil(1.1 (s / max_standard_error)^2) + 1`` in all (``s``: the largest standard
+        deviation so far), again until every standard error is below it or ``max_draws`` is
+        reached. Deterministic: the same seed gives the same draws.
+    max_draws : int
+        Cap of the top-up. The default, 10 001, is where any metric in [0, 1] has a standard
+        error of at most 0.5 points (the sample standard deviation of values in [0, 1] is at most
+        ``0.5 sqrt(R / (R - 1))``, so the standard error is at most ``0.5 / sqrt(R - 1)``).
     """
     tolerance = check_tolerance(tolerance)
     margin = tolerance if margin is None else check_tolerance(margin, "margin")
@@ -446,6 +464,15 @@ def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolera
 
     uni = score(uniform_boundaries(n_frames, k)[None, :])
     rnd = score(random_boundaries(n_frames, k, n_draws, rng)) if n_draws else {}
+    while n_draws > 1 and max_standard_error and n_draws < max_draws:
+        sd = max(float(np.nanstd(v[:, 0] if v.ndim == 2 else v, ddof=1)) for v in rnd.values())
+        if not sd / np.sqrt(n_draws) >= max_standard_error:
+            break
+        # s is re-estimated from every draw so far; aim 10% above its target so few rounds suffice.
+        wanted = min(int(max_draws), max(int(np.ceil(1.1 * (sd / max_standard_error) ** 2)) + 1, n_draws + n_draws // 10))
+        more = score(random_boundaries(n_frames, k, wanted - n_draws, rng))
+        rnd = {m: np.concatenate([rnd[m], more[m]]) for m in rnd}
+        n_draws = wanted
     curve_cols = [all_taus.index(t) for t in taus]
     sims = [similarity_metric(r) for r in readings]
     return ChanceControls(

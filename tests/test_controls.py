@@ -203,3 +203,19 @@ def test_on_episode_0_0_the_standard_error_is_below_half_a_point(tum_dir):
         for reading in READINGS:
             s = c.summary(f"similarity_{reading}", 0.5)
             assert 100 * s["se"] < 0.5, (k, reading, s)
+
+
+def test_few_references_get_more_draws_until_the_standard_error_is_below_the_bound():
+    ref = reference_from_runs([10, 12, 9])  # three segments: the random similarity swings widely
+    predicted = Segments.from_boundaries([10, 22], 31)
+    plain = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0)
+    s = max(np.std(v, ddof=1) for v in plain.random.values())
+    assert s / np.sqrt(200) >= 0.005  # too few draws for 0.5 points
+    topped = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0, max_standard_error=0.005)
+    assert topped.n_draws == len(topped.random["covering"]) > 200
+    for metric, draws in topped.random.items():
+        np.testing.assert_array_equal(draws[:200], plain.random[metric])  # the same first draws
+        assert topped.summary(metric, 0.5)["se"] < 0.005 or topped.n_draws == 10_001, metric
+    capped = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0, max_standard_error=0.005,
+                             max_draws=300)
+    assert capped.n_draws == 300

@@ -34,7 +34,7 @@ def matching(**overrides):
 def test_record_has_every_reading_and_its_chance_level(reference):
     n = reference.all.n_frames
     predicted = Segments.from_boundaries(np.arange(7, n, 7), n)
-    cfg = matching(**{"chance.draws": 200})
+    cfg = matching(**{"chance.draws": 200, "chance.max_standard_error": None})  # exactly 200 draws
     rec = evaluate_segmentation(reference, predicted, cfg)
     assert rec["reading"] == "both_ends" and rec["chance_draws"] == 200 and rec["chance_level"] == 0.95
     assert rec["chance_seed"] == 0  # the top-level seed, through ${seed}
@@ -59,6 +59,15 @@ def test_record_has_every_reading_and_its_chance_level(reference):
     assert at4.similarity == rec["similarity_averaged"]
     assert at4.random_similarity_mean == rec["random_similarity_averaged_mean"]
     assert at4.similarity_p_value == rec["similarity_averaged_p_value"]
+
+
+def test_standard_errors_are_below_half_a_point_by_default(reference):
+    n = reference.all.n_frames
+    rec = evaluate_segmentation(reference, Segments.from_boundaries(np.arange(7, n, 7), n),
+                                matching(**{"chance.draws": 100}))
+    assert rec["chance_draws"] > 100  # 100 draws were not enough here
+    for metric in CONTROLLED:
+        assert rec[control_fields(metric)["se"]] < 0.005, metric
 
 
 def test_reading_chooses_the_headline(reference):
@@ -95,6 +104,7 @@ def test_draws_zero_keeps_the_uniform_control_only(reference):
     ("rule", "hungarian", "matching.rule='hungarian'"),
     ("chance.draws", -5, "matching.chance.draws=-5"),
     ("chance.level", 95, "matching.chance.level=95.*in \\(0, 1\\)"),
+    ("chance.max_standard_error", 5, "matching.chance.max_standard_error=5"),
     ("curve_readings", ["both_ends", "middle"], "matching.curve_readings=.*'middle'"),
     ("tolerance", 2.5, "matching.tolerance=2.5"),
 ])

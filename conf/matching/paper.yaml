@@ -23,9 +23,12 @@ boundary_margin: null
 # Chance-level controls of every evaluated row, from the segmentation's own number of segments K:
 # uniform (K equal segments) and random (K - 1 boundaries drawn uniformly without replacement).
 chance:
-  # Random draws R. The record holds the standard error of the random mean (random_*_se);
-  # 1000 keeps it near 0.1 points on TUM Kitchen, and a run warns when it reaches 0.5 points.
+  # Random draws R (at least). 1000 keeps the standard error of the random mean near 0.1 points
+  # on TUM Kitchen; the record holds it (random_*_se) and the draws used (chance_draws).
   draws: 1000
+  # Where some metric's standard error at `tolerance` is not below this (a fraction: 0.5 points),
+  # more draws are taken, up to 10001 (enough for any metric in [0, 1]). null: exactly `draws`.
+  max_standard_error: 0.005
   # Central interval of the random draws reported beside the mean.
   level: 0.95
   # Seed of the draws (with N and K): the top-level seed.

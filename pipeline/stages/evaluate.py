@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import logging
+import math
 
-from evaluation.controls import DEFAULT_DRAWS, DEFAULT_LEVEL, chance_controls, control_fields, similarity_metric
+from evaluation.controls import (DEFAULT_DRAWS, DEFAULT_LEVEL, DEFAULT_MAX_STANDARD_ERROR, chance_controls,
+                                 control_fields, similarity_metric)
 from evaluation.matching import READINGS, RULES, check_reading, check_rule, check_tolerance, match_segments, similarity_curve
 from evaluation.metrics import boundary_scores, hausdorff_distance, segment_covering
 from evaluation.segments import ReferenceSegments, Segments
@@ -13,8 +15,8 @@ log = logging.getLogger("tumbench")
 
 #: Metrics that get chance controls, besides ``similarity_<reading>`` of every reading.
 CONTROLLED_METRICS = ("boundary_f1", "covering")
-#: Largest standard error (fraction) of a random control's mean that passes without a warning.
-MAX_CHANCE_SE = 0.005
+#: Every controlled metric of a record (the headline ``similarity`` shares its reading's controls).
+ALL_CONTROLLED = (*(similarity_metric(r) for r in READINGS), *CONTROLLED_METRICS)
 
 
 def check_matching_config(matching_cfg) -> None:
@@ -47,6 +49,10 @@ def check_matching_config(matching_cfg) -> None:
     level = chance.get("level", DEFAULT_LEVEL)
     if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
         fail("chance.level", level, "the level of the random control's interval must be in (0, 1), e.g. 0.95")
+    se = chance.get("max_standard_error", DEFAULT_MAX_STANDARD_ERROR)
+    if se is not None and (isinstance(se, bool) or not isinstance(se, (int, float)) or not 0 < se < 1):
+        fail("chance.max_standard_error", se, "a fraction in (0, 1) (0.005 = 0.5 points), or null for exactly "
+             "matching.chance.draws draws")
 
 
 def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, matching_cfg) -> dict:
@@ -58,8 +64,10 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
     ``boundary_margin``; covering; Hausdorff. For every controlled metric ``m`` (each
     ``similarity_<reading>``, the headline ``similarity``, ``boundary_f1``, ``covering``): the
     fields of :func:`evaluation.controls.control_fields` (``uniform_<m>``,
-    ``random_<m>_mean|low|high|se``, ``<m>_lift``, ``<m>_p_value``), and ``chance_draws``,
-    ``chance_level``, ``chance_seed``.
+    ``random_<m>_mean|low|high|se``, ``<m>_lift``, ``<m>_p_value``), and ``chance_draws`` (the
+    draws used: ``matching.chance.draws``, more where a standard error at the configured
+    tolerance was not below ``matching.chance.max_standard_error``), ``chance_level``,
+    ``chance_seed``.
 
     ``curve``: a row per (rule of ``curve_rules``, reading of ``curve_readings``, tolerance of
     ``tolerances``), default every reading under the configured rule; rows of the configured
@@ -81,6 +89,7 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
     draws = int(chance.get("draws", DEFAULT_DRAWS))
     level = float(chance.get("level", DEFAULT_LEVEL))
     seed = int(chance.get("seed", 0) or 0)
+    max_se = chance.get("max_standard_error", DEFAULT_MAX_STANDARD_ERROR)
 
     matches = {r: match_segments(reference.kept, predicted, tau, rule, r) for r in READINGS}
     m = matches[reading]
@@ -111,17 +120,18 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
     controls = None
     if len(predicted) and predicted.n_frames:
         controls = chance_controls(reference, predicted, tolerance=tau, tolerances=tolerances, margin=margin,
-                                   rule=rule, readings=READINGS, n_draws=draws, random_state=seed, level=level)
-        record.update(chance_draws=draws, chance_level=level, chance_seed=seed)
-        for metric in [similarity_metric(r) for r in READINGS] + list(CONTROLLED_METRICS):
+                                   rule=rule, readings=READINGS, n_draws=draws, random_state=seed, level=level,
+                                   max_standard_error=max_se)
+        record.update(chance_draws=controls.n_draws, chance_level=level, chance_seed=seed)
+        for metric in ALL_CONTROLLED:
             record.update(_control_record(metric, controls.summary(metric, record[metric])))
         # The headline similarity's controls are those of its reading.
         record.update(_control_record("similarity", controls.summary(similarity_metric(reading), m.similarity)))
-        se = record["random_similarity_se"]
-        if se is not None and se >= MAX_CHANCE_SE:
-            log.warning("the random control's mean similarity has a standard error of %.2f points (>= %.2f) with "
-                        "matching.chance.draws=%d; about %d draws would bring it below", 100 * se,
-                        100 * MAX_CHANCE_SE, draws, int((se * draws ** 0.5 / MAX_CHANCE_SE) ** 2) + 1)
+        ses = [record[control_fields(m)["se"]] for m in ALL_CONTROLLED]
+        se = max((x for x in ses if x is not None and not math.isnan(x)), default=0.0)
+        if max_se and controls.n_draws > 1 and se >= max_se:  # only when capped at MAX_DRAWS
+            log.warning("a random control's mean has a standard error of %.2f points (>= %.2f) after %d draws "
+                        "(the cap)", 100 * se, 100 * max_se, controls.n_draws)
 
     curve_rules = list(matching_cfg.get("curve_rules") or [rule])
     curve_readings = list(matching_cfg.get("curve_readings") or READINGS)
