@@ -236,6 +236,12 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
             lines.append(f"\n{r.get('n_segments')} segments, fitted in {r.get('runtime_s', 0):.1f} s"
                          f"{' (this run took it from the stage cache)' if r.get('cached') else ''}; data checksum "
                          f"`{r.get('data_checksum')}`\n")
+            if r.get("random_similarity_mean") is not None and r.get("similarity") is not None:
+                lines.append(f"Similarity {100 * r['similarity']:.2f}% ({r.get('reading')}); chance with the same "
+                             f"{r.get('n_segments')} segments: uniform {100 * r['uniform_similarity']:.2f}%, random "
+                             f"{100 * r['random_similarity_mean']:.2f}% (95% of {r.get('chance_draws')} random splits "
+                             f"in [{100 * r['random_similarity_low']:.2f}, {100 * r['random_similarity_high']:.2f}]); "
+                             f"lift {100 * r['similarity_lift']:+.2f} points, p = {r['similarity_p_value']:.3g}.\n")
             if r.get("n_dims_at_k_cap"):
                 chosen = "; the selected D' is one of them" if r.get("selected_at_k_cap") else ""
                 lines.append(f"BIC was still falling at the largest K the frames allow (floor(N/(D'+2))) for "
