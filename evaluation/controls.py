@@ -13,7 +13,8 @@ from that segmentation alone (no refit):
     always starts one), so every draw is a tiling of ``K`` non-empty segments.
 
 For each metric (similarity under every reading of :mod:`evaluation.matching` at the
-configured tolerance and at every tolerance of the curve, boundary F1 at the margin, covering),
+configured tolerance and at every tolerance of the curve, boundary F1 at the margin, covering,
+Hausdorff distance),
 :func:`summarize` reports the random control's mean, its central 95% interval (the 2.5th and
 97.5th percentiles of the draws, numpy's default linear interpolation), the standard error of the
 mean (sample standard deviation / sqrt(R)), the lift (ours - random mean) and the empirical
@@ -21,11 +22,12 @@ p-value ``(1 + #{draws scoring at least as well as ours}) / (1 + R)`` (the add-o
 North, Curtis & Sham, "A note on the calculation of empirical P values from Monte Carlo
 procedures", AJHG 2002, and Phipson & Smyth, "Permutation P-values should never be zero", 2010:
 ours counts as one of the draws, so p is never 0 and is a valid p-value under the null that ours
-is one more random draw; its smallest value is ``1 / (1 + R)``). "At least as well" is ``>=`` for every metric here (all are higher-is-better).
+is one more random draw; its smallest value is ``1 / (1 + R)``). "At least as well" is ``>=``
+for every metric but the Hausdorff distance, where it is ``<=`` (and a negative lift is good).
 
 Draws. ``R`` is at least ``matching.chance.draws`` (default 1000). The standard error of the
 mean is ``s / sqrt(R)``: on episode 0-0 (1241 frames, 87 kept reference segments, K = 72 or 243)
-the standard deviation ``s`` of the draws is 1.7 to 4.7 points for every metric here, so
+the standard deviation ``s`` of the draws is 1.7 to 4.7 points for every metric in [0, 1], so
 ``R = 1000`` gives a standard error of 0.05 to 0.15 points, below the 0.5 points asked of it.
 With few reference segments (3 in a robot demonstration) ``s`` can reach 20 points, so the
 evaluate stage passes ``max_standard_error = matching.chance.max_standard_error`` (0.005, i.e.
@@ -104,6 +106,7 @@ from evaluation.matching import (
 )
 from evaluation.metrics.boundary import boundary_scores
 from evaluation.metrics.covering import best_jaccard, segment_covering
+from evaluation.metrics.hausdorff import hausdorff_distance
 from evaluation.segments import ReferenceSegments, Segments
 
 #: Default number of random draws (see the module docstring for why 1000).
@@ -112,6 +115,8 @@ DEFAULT_DRAWS = 1000
 DEFAULT_LEVEL = 0.95
 #: Default largest standard error (a fraction: 0.5 points) of a random mean before more draws.
 DEFAULT_MAX_STANDARD_ERROR = 0.005
+#: Metrics where a smaller value is better (their p-value counts draws scoring <= ours).
+LOWER_IS_BETTER = frozenset({"hausdorff"})
 #: Most draws a top-up takes: with 10 001 draws any [0, 1] metric's standard error is <= 0.5 points.
 MAX_DRAWS = 10_001
 
@@ -278,6 +283,28 @@ def matched_point_counts(true_points, boundaries: np.ndarray, margin: int) -> np
     return _greedy_counts(a, b)[:, 0]
 
 
+def hausdorff_distances(true_points, boundaries: np.ndarray) -> np.ndarray:
+    """Hausdorff distance between the true change points and each row of ``boundaries``: shape
+    ``(R,)``. Equal to ``hausdorff_distance(true, row)`` (0 when both are empty, inf when one is)."""
+    true = np.unique(np.asarray(true_points, dtype=np.int64).reshape(-1))
+    boundaries = np.asarray(boundaries, dtype=np.int64).reshape(len(boundaries), -1)
+    n_draws, width = boundaries.shape
+    if len(true) == 0 or width == 0:
+        return np.full(n_draws, 0.0 if len(true) == 0 and width == 0 else np.inf)
+    # From each predicted point to the nearest true one: true is one sorted array.
+    k = np.searchsorted(true, boundaries)
+    to_true = np.minimum(np.abs(boundaries - true[np.clip(k - 1, 0, len(true) - 1)]),
+                         np.abs(boundaries - true[np.clip(k, 0, len(true) - 1)])).max(axis=1)
+    # From each true point to the nearest predicted one of every row, via the count table.
+    table = _count_table(boundaries, int(max(true.max(), boundaries.max())) + 1)
+    j = table[:, np.minimum(true, table.shape[1] - 1)]  # (R, n_true): predicted points below t
+    rows = np.arange(n_draws)[:, None]
+    left = boundaries[rows, np.clip(j - 1, 0, width - 1)]
+    right = boundaries[rows, np.clip(j, 0, width - 1)]
+    to_pred = np.minimum(np.abs(true[None, :] - left), np.abs(true[None, :] - right)).max(axis=1)
+    return np.maximum(to_true, to_pred).astype(float)
+
+
 def coverings(reference: Segments, boundaries: np.ndarray, n_frames: int) -> np.ndarray:
     """Segment covering of ``reference`` (a partition of ``n_frames``) by each row's tiling: shape
     ``(R,)``. Equal to ``segment_covering(reference, Segments.from_boundaries(row, n_frames))``."""
@@ -302,12 +329,12 @@ def chance_scores_loop(reference: ReferenceSegments, boundaries: np.ndarray, n_f
 
     The baseline the vectorised scorers are checked and timed against, and the scorer of any
     rule other than ``"optimal"``. Returns ``{"similarity_<reading>": (R, T) fractions,
-    "boundary_f1": (R,), "covering": (R,)}``.
+    "boundary_f1": (R,), "covering": (R,), "hausdorff": (R,)}``.
     """
     taus = list(tolerances)
     n_kept = len(reference.kept)
     out = {similarity_metric(r): np.zeros((len(boundaries), len(taus))) for r in readings}
-    f1, cov = np.zeros(len(boundaries)), np.zeros(len(boundaries))
+    f1, cov, haus = np.zeros(len(boundaries)), np.zeros(len(boundaries)), np.zeros(len(boundaries))
     for k, row in enumerate(np.asarray(boundaries).reshape(len(boundaries), -1)):
         draw = Segments.from_boundaries(row, n_frames)
         for r in readings:
@@ -316,7 +343,8 @@ def chance_scores_loop(reference: ReferenceSegments, boundaries: np.ndarray, n_f
         # Boundary F1 is always the optimal matching's, as in the evaluate stage.
         f1[k] = boundary_scores(reference.all.boundaries, draw.boundaries, margin).f1
         cov[k] = segment_covering(reference.all, draw)
-    out["boundary_f1"], out["covering"] = f1, cov
+        haus[k] = hausdorff_distance(reference.all.boundaries, draw.boundaries)
+    out["boundary_f1"], out["covering"], out["hausdorff"] = f1, cov, haus
     return out
 
 
@@ -330,20 +358,23 @@ def _vectorised_scores(reference: ReferenceSegments, boundaries, n_frames, *, to
     tp = matched_point_counts(reference.all.boundaries, boundaries, margin)
     out["boundary_f1"] = 2 * tp / (n_true + n_pred) if n_true + n_pred else np.full(len(boundaries), np.nan)
     out["covering"] = coverings(reference.all, boundaries, n_frames)
+    out["hausdorff"] = hausdorff_distances(reference.all.boundaries, boundaries)
     return out
 
 
 # -- summaries ----------------------------------------------------------------------------------
 
-def summarize(ours: float, draws, level: float = DEFAULT_LEVEL) -> dict[str, float]:
+def summarize(ours: float, draws, level: float = DEFAULT_LEVEL, higher_is_better: bool = True) -> dict[str, float]:
     """Mean, central ``level`` interval, standard error of the mean, lift and empirical p-value
-    of ``ours`` against the random ``draws`` of one metric (higher is better; module docstring).
+    of ``ours`` against the random ``draws`` of one metric (module docstring). "At least as
+    well" is ``>=`` when ``higher_is_better``, else ``<=`` (Hausdorff, a distance).
 
     Returns ``{"mean", "low", "high", "se", "lift", "p_value"}``; all NaN without draws, lift and
     p-value NaN when ``ours`` is NaN.
     """
     draws = np.asarray(draws, dtype=float).reshape(-1)
     draws = draws[~np.isnan(draws)]
+    finite = draws[np.isfinite(draws)]
     nan = float("nan")
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1), got {level}")
@@ -351,13 +382,15 @@ def summarize(ours: float, draws, level: float = DEFAULT_LEVEL) -> dict[str, flo
         return {"mean": nan, "low": nan, "high": nan, "se": nan, "lift": nan, "p_value": nan}
     mean = float(draws.mean())
     low, high = np.quantile(draws, [(1 - level) / 2, (1 + level) / 2])
-    se = float(draws.std(ddof=1) / np.sqrt(len(draws))) if len(draws) > 1 else nan
+    # An infinite draw (a Hausdorff distance to no point) has no spread to estimate.
+    se = float(draws.std(ddof=1) / np.sqrt(len(draws))) if len(draws) > 1 and len(finite) == len(draws) else nan
     ours = float("nan") if ours is None else float(ours)
     if np.isnan(ours):
         return {"mean": mean, "low": float(low), "high": float(high), "se": se, "lift": nan, "p_value": nan}
     # The draws and ours are computed by different code: 1e-12 keeps an exact tie a tie.
-    at_least = int((draws >= ours - 1e-12).sum())
-    return {"mean": mean, "low": float(low), "high": float(high), "se": se, "lift": ours - mean,
+    at_least = int((draws >= ours - 1e-12).sum() if higher_is_better else (draws <= ours + 1e-12).sum())
+    lift = ours - mean if np.isfinite(mean) or np.isfinite(ours) else nan
+    return {"mean": mean, "low": float(low), "high": float(high), "se": se, "lift": lift,
             "p_value": (1 + at_least) / (1 + len(draws))}
 
 
@@ -400,7 +433,8 @@ class ChanceControls:
 
     def summary(self, metric: str, ours: float) -> dict[str, float]:
         """``{"uniform", "mean", "low", "high", "se", "lift", "p_value"}`` of ``metric``."""
-        return {"uniform": self.uniform[metric], **summarize(ours, self.random.get(metric, []), self.level)}
+        return {"uniform": self.uniform[metric],
+                **summarize(ours, self.random.get(metric, []), self.level, metric not in LOWER_IS_BETTER)}
 
     def curve_summary(self, reading: str, ours_by_tolerance: Iterable[float]) -> list[dict[str, float]]:
         """:meth:`summary` of the similarity under ``reading`` at every tolerance of the curve."""
@@ -434,7 +468,7 @@ def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolera
     level : float
         Level of the central interval.
     max_standard_error : float, optional
-        When given, and the standard error of some metric's random mean at ``tolerance`` is not
+        When given, and the standard error of some [0, 1] metric's random mean at ``tolerance`` is not
         below it after ``n_draws`` draws, more draws are taken from the same generator, to
         ``ceil(1.1 (s / max_standard_error)^2) + 1`` in all (``s``: the largest standard
         deviation so far), again until every standard error is below it or ``max_draws`` is
@@ -465,7 +499,8 @@ def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolera
     uni = score(uniform_boundaries(n_frames, k)[None, :])
     rnd = score(random_boundaries(n_frames, k, n_draws, rng)) if n_draws else {}
     while n_draws > 1 and max_standard_error and n_draws < max_draws:
-        sd = max(float(np.nanstd(v[:, 0] if v.ndim == 2 else v, ddof=1)) for v in rnd.values())
+        sd = max(float(np.nanstd(v[:, 0] if v.ndim == 2 else v, ddof=1))
+                 for m, v in rnd.items() if m not in LOWER_IS_BETTER)  # the metrics in [0, 1]
         if not sd / np.sqrt(n_draws) >= max_standard_error:
             break
         # s is re-estimated from every draw so far; aim 10% above its target so few rounds suffice.

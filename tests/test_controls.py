@@ -15,6 +15,7 @@ from evaluation.controls import (
     chance_scores_loop,
     control_fields,
     coverings,
+    hausdorff_distances,
     matched_point_counts,
     random_boundaries,
     similarity_counts,
@@ -74,8 +75,10 @@ def test_uniform_control_by_hand():
     ref = reference_from_runs([4, 6])
     predicted = Segments.from_boundaries([1, 2], 10)  # any 3 segments
     c = chance_controls(ref, predicted, tolerance=1, tolerances=[0, 1], n_draws=0)
+    #   Hausdorff:    true {4}, predicted {3, 7}: max(1, max(1, 3)) = 3 frames
     assert c.uniform == pytest.approx({"similarity_both_ends": 0.5, "similarity_averaged": 0.5,
-                                       "similarity_start_points": 1.0, "boundary_f1": 2 / 3, "covering": 0.6})
+                                       "similarity_start_points": 1.0, "boundary_f1": 2 / 3, "covering": 0.6,
+                                       "hausdorff": 3.0})
     assert c.uniform_curve["similarity_start_points"].tolist() == [0.5, 1.0]  # at tau 0 only 0-0
     assert c.random == {} and np.isnan(c.summary("covering", 0.7)["mean"])
 
@@ -88,6 +91,8 @@ def test_summarize_by_hand():
     assert s["se"] == pytest.approx(np.std([0, 1, 2, 3], ddof=1) / 2)
     assert summarize(9.0, [0, 1])["p_value"] == pytest.approx(1 / 3)  # never 0
     assert np.isnan(summarize(float("nan"), [0, 1])["p_value"])
+    # lower is better: draws at most as large as 1 -> {0, 1}
+    assert summarize(1.0, [0, 1, 2, 3], higher_is_better=False)["p_value"] == pytest.approx(3 / 5)
     assert control_fields("similarity") == {
         "uniform": "uniform_similarity", "mean": "random_similarity_mean", "low": "random_similarity_low",
         "high": "random_similarity_high", "se": "random_similarity_se", "lift": "similarity_lift",
@@ -118,6 +123,7 @@ def test_vectorised_scores_equal_the_loop(case):
     f1 = 2 * matched_point_counts(ref.all.boundaries, boundaries, 3) / max(n_true + k - 1, 1)
     np.testing.assert_allclose(f1, np.nan_to_num(loop["boundary_f1"]), atol=1e-12)
     np.testing.assert_allclose(coverings(ref.all, boundaries, n), loop["covering"], atol=1e-12)
+    np.testing.assert_array_equal(hausdorff_distances(ref.all.boundaries, boundaries), loop["hausdorff"])
 
 
 def test_averaged_needs_a_real_matching_not_the_range_greedy():
@@ -160,6 +166,8 @@ def test_the_reference_itself_beats_chance_with_the_smallest_p():
         assert s["p_value"] == pytest.approx(smallest) and s["lift"] > 0.3 and s["high"] < 1.0, reading
     assert c.summary("covering", segment_covering(ref.all, predicted))["p_value"] == pytest.approx(smallest)
     assert c.summary("boundary_f1", 1.0)["p_value"] == pytest.approx(smallest)
+    haus = c.summary("hausdorff", 0.0)  # a distance: lower is better
+    assert haus["p_value"] == pytest.approx(smallest) and haus["lift"] < 0
 
 
 def test_a_random_segmentation_does_not_beat_chance():
@@ -209,13 +217,14 @@ def test_few_references_get_more_draws_until_the_standard_error_is_below_the_bou
     ref = reference_from_runs([10, 12, 9])  # three segments: the random similarity swings widely
     predicted = Segments.from_boundaries([10, 22], 31)
     plain = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0)
-    s = max(np.std(v, ddof=1) for v in plain.random.values())
+    s = max(np.std(v, ddof=1) for m, v in plain.random.items() if m != "hausdorff")  # frames, not [0, 1]
     assert s / np.sqrt(200) >= 0.005  # too few draws for 0.5 points
     topped = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0, max_standard_error=0.005)
     assert topped.n_draws == len(topped.random["covering"]) > 200
     for metric, draws in topped.random.items():
         np.testing.assert_array_equal(draws[:200], plain.random[metric])  # the same first draws
-        assert topped.summary(metric, 0.5)["se"] < 0.005 or topped.n_draws == 10_001, metric
+        if metric != "hausdorff":
+            assert topped.summary(metric, 0.5)["se"] < 0.005 or topped.n_draws == 10_001, metric
     capped = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0, max_standard_error=0.005,
                              max_draws=300)
     assert capped.n_draws == 300

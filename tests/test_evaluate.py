@@ -14,7 +14,7 @@ from evaluation.segments import Segments, reference_segments
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation
 from conftest import compose_config
 
-CONTROLLED = ["similarity", *(f"similarity_{r}" for r in READINGS), "boundary_f1", "covering"]
+CONTROLLED = ["similarity", *(f"similarity_{r}" for r in READINGS), "boundary_f1", "covering"]  # in [0, 1]
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +48,8 @@ def test_record_has_every_reading_and_its_chance_level(reference):
         assert rec[fields["low"]] <= rec[fields["mean"]] <= rec[fields["high"]]
         assert rec[fields["lift"]] == pytest.approx(rec[metric] - rec[fields["mean"]])
         assert 1 / 201 <= rec[fields["p_value"]] <= 1
+    assert rec["hausdorff_lift"] == pytest.approx(rec["hausdorff"] - rec["random_hausdorff_mean"])
+    assert 1 / 201 <= rec["hausdorff_p_value"] <= 1
     # The headline is the configured reading, controls included.
     for key in control_fields("similarity"):
         assert rec[control_fields("similarity")[key]] == rec[control_fields("similarity_both_ends")[key]]

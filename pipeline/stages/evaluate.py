@@ -14,7 +14,7 @@ from evaluation.segments import ReferenceSegments, Segments
 log = logging.getLogger("tumbench")
 
 #: Metrics that get chance controls, besides ``similarity_<reading>`` of every reading.
-CONTROLLED_METRICS = ("boundary_f1", "covering")
+CONTROLLED_METRICS = ("boundary_f1", "covering", "hausdorff")
 #: Every controlled metric of a record (the headline ``similarity`` shares its reading's controls).
 ALL_CONTROLLED = (*(similarity_metric(r) for r in READINGS), *CONTROLLED_METRICS)
 
@@ -62,7 +62,8 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
     (fields ``similarity``, ``n_similar``, offsets, ``matched_pairs``) and under every reading
     (``similarity_<reading>``, ``n_similar_<reading>``); boundary precision/recall/F1 at
     ``boundary_margin``; covering; Hausdorff. For every controlled metric ``m`` (each
-    ``similarity_<reading>``, the headline ``similarity``, ``boundary_f1``, ``covering``): the
+    ``similarity_<reading>``, the headline ``similarity``, ``boundary_f1``, ``covering``,
+    ``hausdorff``, lower is better): the
     fields of :func:`evaluation.controls.control_fields` (``uniform_<m>``,
     ``random_<m>_mean|low|high|se``, ``<m>_lift``, ``<m>_p_value``), and ``chance_draws`` (the
     draws used: ``matching.chance.draws``, more where a standard error at the configured
@@ -127,7 +128,7 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
             record.update(_control_record(metric, controls.summary(metric, record[metric])))
         # The headline similarity's controls are those of its reading.
         record.update(_control_record("similarity", controls.summary(similarity_metric(reading), m.similarity)))
-        ses = [record[control_fields(m)["se"]] for m in ALL_CONTROLLED]
+        ses = [record[control_fields(m)["se"]] for m in ALL_CONTROLLED if m != "hausdorff"]  # frames, not a fraction
         se = max((x for x in ses if x is not None and not math.isnan(x)), default=0.0)
         if max_se and controls.n_draws > 1 and se >= max_se:  # only when capped at MAX_DRAWS
             log.warning("a random control's mean has a standard error of %.2f points (>= %.2f) after %d draws "

@@ -18,7 +18,7 @@ from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
 log = logging.getLogger("tumbench")
 
 #: Metrics with chance controls in the record: the headline similarity, every reading's, F1, covering.
-CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering")
+CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering", "hausdorff")
 #: The control fields of every controlled metric (evaluation.controls.control_fields), in order.
 CONTROL_COLUMNS = tuple(name for m in CONTROLLED_METRICS for name in control_fields(m).values())
 

@@ -27,7 +27,8 @@ METRIC_KEYS = ("similarity", "n_similar", "n_segments", "n_dims", "cumulative_ra
                "n_reference", "n_reference_all", "n_reference_short", "runtime_s", "frames",
                # every reading of "similar", and the chance controls of each controlled metric
                *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS), "chance_draws",
-               *(name for m in ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering")
+               *(name for m in ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering",
+                                "hausdorff")
                  for name in control_fields(m).values()))
 #: Curve columns logged as a series over the tolerance (metric name -> curve column).
 CURVE_SERIES = {"similarity_at_tolerance": "similarity", "uniform_similarity_at_tolerance": "uniform_similarity",
