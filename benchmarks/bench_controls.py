@@ -1,5 +1,5 @@
 """Time the chance-level controls: R random draws scored over every tolerance, every reading of
-"similar", boundary F1 and covering, on one episode, against the naive per-draw loop (the
+"similar", boundary F1, covering and Hausdorff distance, on one episode, against the naive per-draw loop (the
 ordinary metric functions called once per draw).
 
 Usage::
@@ -49,7 +49,7 @@ def main() -> None:
     ref, name = reference()
     n = ref.all.n_frames
     print(f"episode {name}: {n} frames, {len(ref.kept)} kept reference segments; tolerances 0..10, "
-          f"3 readings + boundary F1 + covering; load: {os.getloadavg()[0]:.2f}")
+          f"3 readings + boundary F1 + covering + Hausdorff; load: {os.getloadavg()[0]:.2f}")
     for k in (100, 175, 250):
         predicted = Segments.from_boundaries(np.linspace(0, n, k + 1).astype(int)[1:-1], n)
         # Same numbers first, or the timing means nothing.
