@@ -348,7 +348,21 @@ def chance_scores_loop(reference: ReferenceSegments, boundaries: np.ndarray, n_f
     return out
 
 
+#: Elements of the largest working array of one chunk of draws (bounds the memory: ~16 MB of int32).
+CHUNK_ELEMENTS = 4_000_000
+
+
 def _vectorised_scores(reference: ReferenceSegments, boundaries, n_frames, *, tolerances, margin, readings):
+    """:func:`_chunk_scores` over chunks of draws small enough that no working array (a count
+    table of ``N + 2`` per draw, ranges of ``n x T`` per draw) exceeds :data:`CHUNK_ELEMENTS`."""
+    per_draw = max(n_frames + 2, 2 * len(reference.kept) * max(len(tolerances), 1), 1)
+    size = max(1, CHUNK_ELEMENTS // per_draw)
+    parts = [_chunk_scores(reference, boundaries[i:i + size], n_frames, tolerances=tolerances, margin=margin,
+                           readings=readings) for i in range(0, max(len(boundaries), 1), size)]
+    return {m: np.concatenate([p[m] for p in parts]) for m in parts[0]}
+
+
+def _chunk_scores(reference: ReferenceSegments, boundaries, n_frames, *, tolerances, margin, readings):
     n_kept = len(reference.kept)
     out = {}
     for r in readings:

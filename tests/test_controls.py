@@ -228,3 +228,16 @@ def test_few_references_get_more_draws_until_the_standard_error_is_below_the_bou
     capped = chance_controls(ref, predicted, tolerance=2, n_draws=200, random_state=0, max_standard_error=0.005,
                              max_draws=300)
     assert capped.n_draws == 300
+
+
+def test_scoring_in_chunks_of_draws_gives_the_same_numbers(monkeypatch):
+    import evaluation.controls as controls
+
+    ref = reference_from_runs(RUNS[:30])
+    predicted = Segments.from_boundaries(np.arange(6, ref.all.n_frames, 6), ref.all.n_frames)
+    whole = chance_controls(ref, predicted, tolerance=4, tolerances=TAUS, n_draws=50, random_state=2)
+    monkeypatch.setattr(controls, "CHUNK_ELEMENTS", 1)  # one draw per chunk
+    chunked = chance_controls(ref, predicted, tolerance=4, tolerances=TAUS, n_draws=50, random_state=2)
+    for m in whole.random:
+        np.testing.assert_array_equal(whole.random[m], chunked.random[m])
+    np.testing.assert_array_equal(whole.random_curve["similarity_averaged"], chunked.random_curve["similarity_averaged"])
