@@ -14,7 +14,9 @@ Beside them, without a paper counterpart, the chance columns of every reading of
 ``similarity_percent_<reading>`` (ours), ``uniform_similarity_percent_<reading>``,
 ``random_similarity_percent_<reading>_mean|low|high``, ``lift_points_<reading>`` (ours - random
 mean, in points) and ``p_value_<reading>`` (:func:`reading_columns`); the Markdown puts them in a
-second table, one row per (episode, reading).
+second table, one row per (episode, reading). A third table shows boundary F1, covering and the
+Hausdorff distance beside the same controls (columns named as in the record:
+:func:`metric_columns`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
+from evaluation.controls import control_fields
 from evaluation.matching import READINGS, MatchResult
 from evaluation.segments import ReferenceSegments
 from evaluation.errors import DataFormatError
@@ -56,8 +59,22 @@ def reading_columns(reading: str) -> dict[str, str]:
             "p_value": f"p_value_{reading}"}
 
 
-#: Every chance column, reading by reading (no paper counterpart).
-CHANCE_COLUMNS = tuple(c for r in READINGS for c in reading_columns(r).values())
+#: The other metrics shown beside their chance level: (record name, label, decimals). Boundary F1
+#: and covering are fractions, the Hausdorff distance is in frames (lower is better).
+OTHER_CONTROLLED = (("boundary_f1", "boundary F1", 3), ("covering", "covering", 3),
+                    ("hausdorff", "Hausdorff distance (frames)", 1))
+
+
+def metric_columns(metric: str) -> dict[str, str]:
+    """The table's chance columns of another metric, named as in the record:
+    ``ours, uniform, mean, low, high, lift, p_value`` (:func:`evaluation.controls.control_fields`)."""
+    fields = control_fields(metric)
+    return {"ours": metric, **{k: fields[k] for k in ("uniform", "mean", "low", "high", "lift", "p_value")}}
+
+
+#: Every chance column, reading by reading, then metric by metric (no paper counterpart).
+CHANCE_COLUMNS = (tuple(c for r in READINGS for c in reading_columns(r).values())
+                  + tuple(c for m, _, _ in OTHER_CONTROLLED for c in metric_columns(m).values()))
 
 
 @dataclass(frozen=True)
@@ -79,7 +96,7 @@ class TableSettings:
         if self.reading:
             text += f"; headline reading of similar: {self.reading}"
         if self.chance_draws is not None:
-            text += f"; random control: {self.chance_draws} draws"
+            text += f"; random control: at least {self.chance_draws} draws"
         return text
 
 
@@ -229,6 +246,7 @@ def format_table_markdown(df: pd.DataFrame, settings: TableSettings) -> str:
     if notes:
         lines += ["", *notes]
     lines += format_readings_markdown(df, settings)
+    lines += format_other_metrics_markdown(df)
     return "\n".join(lines) + "\n"
 
 
@@ -240,8 +258,8 @@ def format_readings_markdown(df: pd.DataFrame, settings: TableSettings) -> list[
         return []
     level = "95%"
     lines = ["", f"Similarity (%) under each reading of \"similar\" at tolerance {settings.tolerance} frames, beside "
-             f"chance: a uniform split and random splits ({settings.chance_draws if settings.chance_draws is not None else 'R'} "
-             f"draws) with the same number of segments. Lift = ours - random mean (points); p = (1 + draws scoring "
+             f"chance: a uniform split and random splits (at least {settings.chance_draws if settings.chance_draws is not None else 'R'} "
+             f"draws, more where the random mean's standard error would reach 0.5 points) with the same number of segments. Lift = ours - random mean (points); p = (1 + draws scoring "
              "at least ours) / (1 + draws).", "",
              f"| episode | reading | ours | uniform | random mean | random {level} interval | lift (points) | p-value |",
              "|---|---|---|---|---|---|---|---|"]
@@ -254,6 +272,28 @@ def format_readings_markdown(df: pd.DataFrame, settings: TableSettings) -> list[
             interval = "" if math.isnan(r[c["low"]]) else f"[{r[c['low']]:.2f}, {r[c['high']]:.2f}]"
             lines.append(f"| {r.episode} | {name} | {_cell(r[c['ours']], 2)} | {_cell(r[c['uniform']], 2)} | "
                          f"{_cell(r[c['mean']], 2)} | {interval} | {_cell(r[c['lift']], 2, True)} | "
+                         f"{_p_cell(r[c['p_value']])} |")
+    return lines
+
+
+def format_other_metrics_markdown(df: pd.DataFrame) -> list[str]:
+    """The third table: boundary F1, covering and Hausdorff per episode, beside the same controls.
+    No lines when no row has them."""
+    have = [(m, label, d) for m, label, d in OTHER_CONTROLLED if m in df and df[m].notna().any()]
+    if not have:
+        return []
+    lines = ["", "Other metrics beside the same controls (boundary F1 at the margin, covering, Hausdorff distance: "
+             "lower is better, so its p-value counts the random splits at least as close).", "",
+             "| episode | metric | ours | uniform | random mean | random 95% interval | lift | p-value |",
+             "|---|---|---|---|---|---|---|---|"]
+    for _, r in df.iterrows():
+        for metric, label, d in have:
+            c = metric_columns(metric)
+            if math.isnan(r[c["ours"]]):
+                continue
+            interval = "" if math.isnan(r[c["low"]]) else f"[{r[c['low']]:.{d}f}, {r[c['high']]:.{d}f}]"
+            lines.append(f"| {r.episode} | {label} | {_cell(r[c['ours']], d)} | {_cell(r[c['uniform']], d)} | "
+                         f"{_cell(r[c['mean']], d)} | {interval} | {_cell(r[c['lift']], d, True)} | "
                          f"{_p_cell(r[c['p_value']])} |")
     return lines
 

@@ -185,7 +185,7 @@ def test_readings_table_shows_every_reading_beside_its_chance_level():
     assert set(CHANCE_COLUMNS) <= set(t.columns)
     settings = TableSettings("union", 3, 4, "optimal", reading="both_ends", chance_draws=1000)
     md = format_table_markdown(t, settings)
-    assert "headline reading of similar: both_ends; random control: 1000 draws" in md.splitlines()[0]
+    assert "headline reading of similar: both_ends; random control: at least 1000 draws" in md.splitlines()[0]
     assert "| 0-0 | **both_ends** (headline) | 42.50 | 30.00 | 31.25 | [25.00, 37.50] | +11.25 | 0.0010 |" in md
     assert "| 0-0 | averaged | 43.50 | 30.00 | 31.25 | [25.00, 37.50] | +12.25 | 0.0010 |" in md
     assert "| 0-0 | start_points | 44.50 |" in md
@@ -216,8 +216,12 @@ def test_report_rows_carry_the_evaluate_stage_controls():
     assert row[c["ours"]] == pytest.approx(100 * record["similarity_averaged"])
     assert row[c["mean"]] == pytest.approx(100 * record["random_similarity_averaged_mean"])
     assert row[c["p_value"]] == record["similarity_averaged_p_value"]
+    assert row["covering_p_value"] == record["covering_p_value"] and row["random_hausdorff_mean"] is not None
     md = format_table_markdown(build_fig13_table([row]), TableSettings("union", 3, 4, "optimal", "both_ends", 100))
-    assert md.count("| 0-0 |") == 3
+    assert md.count("| 0-0 |") == 3 + 3  # three readings, three other metrics
+    line = next(l for l in md.splitlines() if l.startswith("| 0-0 | covering |"))
+    assert line.split(" | ")[2] == f"{record['covering']:.3f}"
+    assert "| 0-0 | Hausdorff distance (frames) |" in md
     results = results_frame([record])
     for col in ("reading", "similarity_start_points", "uniform_similarity", "random_similarity_mean",
                 "similarity_lift", "similarity_p_value", "random_covering_se", "boundary_f1_p_value"):

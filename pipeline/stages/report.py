@@ -11,7 +11,8 @@ from omegaconf import OmegaConf
 
 from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from evaluation.tables import TableSettings, build_fig13_table, format_table_csv, format_table_markdown, reading_columns
+from evaluation.tables import (OTHER_CONTROLLED, TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
+                               metric_columns, reading_columns)
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
 
@@ -90,6 +91,9 @@ def chance_columns(record: dict) -> dict:
                            ("high", record.get(f["high"])), ("lift", record.get(f["lift"]))):
             out[c[key]] = None if value is None else 100 * value
         out[c["p_value"]] = record.get(f["p_value"])
+    for metric, _, _ in OTHER_CONTROLLED:
+        if record.get(metric) is not None:
+            out.update({name: record.get(name) for name in metric_columns(metric).values()})
     return out
 
 
