@@ -116,12 +116,15 @@ def _markdown(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
 
 
 def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
+    """Per dataset: the mean rank of every segmenter, and beside it its mean similarity against
+    the mean similarity of its random control (same number of segments), so a rank won at chance
+    level shows as such."""
     from pipeline.plotting import plt
 
     datasets = list(dict.fromkeys(board["dataset"]))
-    fig, axes = plt.subplots(1, len(datasets), figsize=(7.5 * len(datasets), 4.5), squeeze=False,
+    fig, axes = plt.subplots(len(datasets), 2, figsize=(14, 4.5 * len(datasets)), squeeze=False,
                              layout="constrained")
-    for ax, ds in zip(axes[0], datasets):
+    for (ax, ax_sim), ds in zip(axes, datasets):
         sub = board[board["dataset"] == ds].sort_values("mean_rank")
         ax.barh(sub["segmenter"], sub["mean_rank"], color="tab:blue")
         ax.invert_yaxis()
@@ -129,6 +132,17 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
         n = int(sub["episodes"].max())
         ax.set_title(f"{ds} ({n} episode{'s' if n != 1 else ''})")
         ax.grid(axis="x", alpha=0.3)
+        y = np.arange(len(sub))
+        ax_sim.barh(y - 0.2, 100 * sub["similarity"].to_numpy(dtype=float), height=0.4, color="tab:blue",
+                    label="similarity (mean over episodes)")
+        ax_sim.barh(y + 0.2, 100 * sub["random_similarity_mean"].to_numpy(dtype=float), height=0.4, color="0.6",
+                    label="chance: random splits with the same number of segments")
+        ax_sim.set_yticks(y, sub["segmenter"])
+        ax_sim.invert_yaxis()
+        ax_sim.set_xlabel("similarity (% of reference segments matched)")
+        ax_sim.set_title(f"{ds}: similarity beside chance")
+        ax_sim.grid(axis="x", alpha=0.3)
+        ax_sim.legend(loc="lower right", fontsize="small")
     fig.suptitle("Segmenters ranked by similarity at the configured tolerance")
     return save_figure(fig, path, dpi)
 
@@ -160,7 +174,7 @@ def aggregate_sweep(root: Path, sweep_id: str, config: DictConfig, *, wall_time_
                   "where fewer than 5% of random splits score at least as well.", "",
                   _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
         plot_ranks(board, root / "ranks.png")
-        lines += ["![mean rank per segmenter](ranks.png)", ""]
+        lines += ["![mean rank per segmenter, and similarity beside chance](ranks.png)", ""]
         bad = frame[~frame["status"].isin(["success", "labels_only"])]
         if len(bad):
             lines += ["## Failures and timeouts", "", _markdown(bad[["dataset", "episode", "segmenter", "status", "error"]]), ""]
