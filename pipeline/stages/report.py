@@ -11,14 +11,15 @@ from omegaconf import OmegaConf
 
 from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from evaluation.tables import TableSettings, build_fig13_table, format_table_csv, format_table_markdown, reading_columns
+from evaluation.tables import (OTHER_CONTROLLED, TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
+                               metric_columns, reading_columns)
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_similarity_vs_tolerance, plot_timeline
 
 log = logging.getLogger("tumbench")
 
 #: Metrics with chance controls in the record: the headline similarity, every reading's, F1, covering.
-CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering")
+CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering", "hausdorff")
 #: The control fields of every controlled metric (evaluation.controls.control_fields), in order.
 CONTROL_COLUMNS = tuple(name for m in CONTROLLED_METRICS for name in control_fields(m).values())
 
@@ -90,6 +91,9 @@ def chance_columns(record: dict) -> dict:
                            ("high", record.get(f["high"])), ("lift", record.get(f["lift"]))):
             out[c[key]] = None if value is None else 100 * value
         out[c["p_value"]] = record.get(f["p_value"])
+    for metric, _, _ in OTHER_CONTROLLED:
+        if record.get(metric) is not None:
+            out.update({name: record.get(name) for name in metric_columns(metric).values()})
     return out
 
 
@@ -249,6 +253,12 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
             lines.append(f"\n{r.get('n_segments')} segments, fitted in {r.get('runtime_s', 0):.1f} s"
                          f"{' (this run took it from the stage cache)' if r.get('cached') else ''}; data checksum "
                          f"`{r.get('data_checksum')}`\n")
+            if r.get("random_similarity_mean") is not None and r.get("similarity") is not None:
+                lines.append(f"Similarity {100 * r['similarity']:.2f}% ({r.get('reading')}); chance with the same "
+                             f"{r.get('n_segments')} segments: uniform {100 * r['uniform_similarity']:.2f}%, random "
+                             f"{100 * r['random_similarity_mean']:.2f}% (95% of {r.get('chance_draws')} random splits "
+                             f"in [{100 * r['random_similarity_low']:.2f}, {100 * r['random_similarity_high']:.2f}]); "
+                             f"lift {100 * r['similarity_lift']:+.2f} points, p = {r['similarity_p_value']:.3g}.\n")
             if r.get("n_dims_at_k_cap"):
                 chosen = "; the selected D' is one of them" if r.get("selected_at_k_cap") else ""
                 lines.append(f"BIC was still falling at the largest K the frames allow (floor(N/(D'+2))) for "
