@@ -4,3 +4,6 @@
 dir: ${hydra:runtime.output_dir}
 figures: true
 dpi: 120
+# The reproduction study whose measurements the Fig. 13 report's "why the numbers differ" section
+# quotes: the published one by default (a study of your own: its sweep folder's study.csv).
+study_results: ${hydra:runtime.cwd}/reports/reproduction_study/study.csv

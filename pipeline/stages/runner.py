@@ -21,7 +21,7 @@ from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache, atomic_write_text
 from pipeline.run_folder import exit_code, status_counts, utc_now, write_status
 from pipeline.stages.data import build_dataset
-from pipeline.stages.evaluate import evaluate_segmentation, reference_columns
+from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
 from pipeline.stages.segment import SegmentationRecord, run_segment_stage
 
 log = logging.getLogger("tumbench")
@@ -197,6 +197,7 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
 
     t0 = time.perf_counter()
     cfg = apply_variant(cfg)
+    check_matching_config(cfg.matching)  # a bad matching value must fail before any fit
     dataset = build_dataset(cfg.dataset)
     cache = StageCache(Path(cfg.cache_dir), "segment")
     result = RunResult(report_dir=Path(cfg.report.dir).expanduser().resolve())
