@@ -290,6 +290,12 @@ def test_bvh_bad_offset_and_bad_frame_count(tmp_path):
     assert err.line == 21 and "not a whole number" in str(err)
 
 
+def test_bvh_huge_offset_is_refused_with_its_line(tmp_path):
+    # 1e308 is a finite float, but a bone that long overflows the forward kinematics to inf.
+    err = _error(tmp_path, _set(7, "    OFFSET 10 1e308 0"))
+    assert err.line == 8 and "'1e308' is too large" in str(err)
+
+
 def test_bvh_without_motion_section(tmp_path):
     err = _error(tmp_path, lambda lines: lines.__delitem__(slice(19, None)))
     assert "no MOTION section" in str(err) and err.line == 19

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers._text import REDOWNLOAD_HINT, check_rows, parse_float_table, read_lines
+from pipeline.parsers._text import MAX_ABS_VALUE, REDOWNLOAD_HINT, check_rows, parse_float_table, read_lines
 from pipeline.parsers.poses_csv import POSES_CSV_JOINTS, joint_columns
 
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
@@ -126,6 +126,9 @@ class _Tokens:
             raise DataFormatError(self.path, f"{what}: {word!r} is not a number", line=line) from None
         if not np.isfinite(value):
             raise DataFormatError(self.path, f"{what}: {word!r} is not a finite number", line=line)
+        if abs(value) > MAX_ABS_VALUE:  # finite, but its square overflows in the forward kinematics
+            raise DataFormatError(self.path, f"{what}: {word!r} is too large (beyond {MAX_ABS_VALUE:g} in "
+                                  "magnitude); fix or re-export the file", line=line)
         return value
 
 
