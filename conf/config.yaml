@@ -24,6 +24,33 @@ cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
 strict: false
 
 hydra:
+  # `tumbench --help`: the tool's own text (Hydra's flags: `tumbench --hydra-help`).
+  help:
+    app_name: tumbench
+    header: |
+      tumbench: segment motion-capture episodes and score the segments against the TUM Kitchen
+      labels, after Lee, Suh, Calinon & Johansson, "Learning Basis Skills by Autonomous
+      Segmentation of Humanoid Motion Trajectories" (Humanoids 2012), Fig. 13.
+    footer: |
+      Examples:
+        tumbench                                          # Fig. 13: the paper's method on 0-0, 0-2, 0-11, 0-12
+        tumbench matching.tolerance=3 matching.reading=averaged
+        tumbench segmenter=kernel_cpd dataset.episodes=[0-0]
+        tumbench experiment=reproduction_study            # every unstated choice, one at a time
+        tumbench stage=data dataset.episodes=null         # fetch, verify, parse; print the episodes
+      Each run writes to its own folder (printed at the end); `tumbench-publish <folder>` copies a
+      finished run into the committed reports/. Results are also in MLflow:
+        mlflow ui --backend-store-uri sqlite:///mlflow.db
+      `tumbench --cfg job --resolve` prints the resolved config; `tumbench --hydra-help` Hydra's options.
+    template: |
+      ${hydra.help.header}
+      == Config groups (group=option; experiment= picks a study) ==
+
+      $APP_CONFIG_GROUPS
+
+      == Any value can be overridden (key=value), e.g. segmenter.reg_covar=1e-6 ==
+
+      ${hydra.help.footer}
   callbacks:
     tumbench_sweep:
       _target_: pipeline.hydra_callbacks.SweepCallback
