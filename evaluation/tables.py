@@ -214,12 +214,32 @@ def _number(value) -> float:
     return math.nan if value is None else float(value)
 
 
+#: The Fig. 13 quantities that are counts (0 decimals): written as integers, never ``1241.0``.
+COUNT_QUANTITIES = tuple(q for q, _, decimals in QUANTITIES if decimals == 0)
+
+
+def counts_as_integers(df: pd.DataFrame, columns) -> pd.DataFrame:
+    """``df`` with each of ``columns`` (those present) as pandas' nullable integer type, so a
+    count is written ``1241``, and a missing one stays blank. A column holding a non-integral
+    value is left as it is (it is not a count)."""
+    out = df.copy()
+    for c in columns:
+        if c not in out:
+            continue
+        values = pd.to_numeric(out[c], errors="coerce")
+        present = values.dropna()
+        if len(present) == len(out[c].dropna()) and (present == present.round()).all():
+            out[c] = values.round().astype("Int64")
+    return out
+
+
 def format_table_csv(df: pd.DataFrame, settings: TableSettings) -> str:
-    """The table as CSV text (full precision), with the settings as the last six columns
-    (streams, min_length, tolerance, rule, reading, chance_draws)."""
-    out = df.assign(streams=settings.streams, min_length=settings.min_length,
-                    tolerance=settings.tolerance, rule=settings.rule, reading=settings.reading,
-                    chance_draws=settings.chance_draws)
+    """The table as CSV text (full precision; counts as integers), with the settings as the last
+    six columns (streams, min_length, tolerance, rule, reading, chance_draws)."""
+    counts = [f"{p}{q}" for q in COUNT_QUANTITIES for p in ("", "paper_", "diff_")]
+    out = counts_as_integers(df, counts).assign(
+        streams=settings.streams, min_length=settings.min_length, tolerance=settings.tolerance,
+        rule=settings.rule, reading=settings.reading, chance_draws=settings.chance_draws)
     return out.to_csv(index=False)
 
 

@@ -237,3 +237,30 @@ def test_evaluation_does_not_import_the_pipeline():
             "print(sorted(m for m in sys.modules if m == 'pipeline' or m.startswith('pipeline.')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_counts_are_written_as_integers_and_missing_ones_stay_blank(tmp_path):
+    from evaluation.tables import TableSettings, build_fig13_table
+    from pipeline.stages.report import results_frame
+
+    rows = [{"episode": "0-0", "frames": 1241, "pca_dims": 3, "cumulative_ratio": 0.96, "basis_skills": 47,
+             "reference_segments": 101, "short_segments": 14, "similar": 5, "similarity_percent": 5.75,
+             "mean_offset": 1.5},
+            {"episode": "0-2", "frames": 957, "reference_segments": 56, "short_segments": 7, "note": "no motion"}]
+    path = write_table_csv(build_fig13_table(rows), tmp_path / "t.csv", TableSettings("union", 3, 4, "optimal"))
+    table = path.read_text().splitlines()
+    header = table[0].split(",")
+    first = dict(zip(header, table[1].split(",")))
+    second = dict(zip(header, table[2].split(",")))
+    assert first["frames"] == "1241" and first["paper_frames"] == "1241" and first["diff_frames"] == "0"
+    assert first["basis_skills"] == "47" and first["diff_basis_skills"] == "-25"
+    assert first["cumulative_ratio"] == "0.96" and first["mean_offset"] == "1.5"
+    assert second["pca_dims"] == "" and second["reference_segments"] == "56"
+    recs = [{"dataset": "d", "episode": "0-0", "status": "success", "frames": 1241, "n_segments": 47.0,
+             "n_similar": 5, "similarity": 0.0575},
+            {"dataset": "d", "episode": "0-2", "status": "labels_only", "frames": 957}]
+    csv = results_frame(recs).to_csv(index=False).splitlines()
+    cols = csv[0].split(",")
+    assert dict(zip(cols, csv[1].split(",")))["n_segments"] == "47"
+    assert dict(zip(cols, csv[2].split(",")))["n_segments"] == ""
+    assert dict(zip(cols, csv[1].split(",")))["similarity"] == "0.0575"

@@ -11,7 +11,7 @@ from omegaconf import OmegaConf
 
 from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from evaluation.tables import (OTHER_CONTROLLED, TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
+from evaluation.tables import (OTHER_CONTROLLED, counts_as_integers, TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
                                metric_columns, reading_columns)
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
@@ -49,8 +49,9 @@ def write_table_markdown(df: pd.DataFrame, path, settings: TableSettings) -> Pat
 
 
 def results_frame(records: list[dict]) -> pd.DataFrame:
-    """One row per record with the scalar fields (missing ones blank)."""
-    return pd.DataFrame([{c: r.get(c) for c in RESULT_COLUMNS} for r in records], columns=list(RESULT_COLUMNS))
+    """One row per record with the scalar fields (missing ones blank; counts as integers)."""
+    frame = pd.DataFrame([{c: r.get(c) for c in RESULT_COLUMNS} for r in records], columns=list(RESULT_COLUMNS))
+    return counts_as_integers(frame, [c for c in RESULT_COLUMNS if c.startswith("n_") or c in ("frames", "chance_draws")])
 
 
 def curve_frame(records: list[dict]) -> pd.DataFrame:
