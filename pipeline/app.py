@@ -19,32 +19,27 @@ from omegaconf import DictConfig
 
 from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError
+from pipeline.run_folder import PROCESS_EXIT
 
 log = logging.getLogger("tumbench")
 
 #: The exit code of this process, set by the run (or by the sweep callback after every job).
-EXIT = {"code": 0}
+EXIT = PROCESS_EXIT
 #: Exit code of a bad setting.
 EXIT_BAD_CONFIG = 2
 
 
 def _hydra_context():
     """(task overrides, config group names, run folder, is a sweep job) of the running job."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
+    from pipeline import hydra_context as hc
 
-        hc = HydraConfig.get()
-        return (list(hc.overrides.task), set(hc.runtime.choices), Path(hc.runtime.output_dir),
-                hc.mode == RunMode.MULTIRUN)
-    except Exception:
-        return [], set(), None, False
+    return hc.task_overrides(), set(hc.config_choices()), hc.output_dir(), hc.in_multirun()
 
 
 def run(cfg: DictConfig):
     """Validate ``cfg``, then run the stage(s) ``cfg.stage`` names. Returns the stage's result."""
+    from pipeline.run_folder import git_commit
     from pipeline.stages.runner import apply_variant
-    from pipeline.stages.track import git_commit
     from pipeline.validation import validate_config
 
     git_commit()  # read the commit before the run writes anything
@@ -73,12 +68,9 @@ def _discard_run_folder(folder: Path | None) -> None:
         logging.shutdown()  # the job's log file lives there
         shutil.rmtree(folder, ignore_errors=True)
         # The folders Hydra made on the way (outputs/, outputs/<experiment>/), when empty.
-        try:
-            from hydra.core.hydra_config import HydraConfig
+        from pipeline.hydra_context import run_dir_pattern
 
-            relative = Path(str(HydraConfig.get().run.dir))
-        except Exception:
-            relative = Path(folder.name)
+        relative = run_dir_pattern() or Path(folder.name)
         for parent in [folder.parent, *relative.parents]:
             try:
                 if str(parent) not in ("", ".") and not parent.is_absolute() or parent == folder.parent:

@@ -18,12 +18,10 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from pipeline.hydra_context import SWEEP_ENV, SWEEP_KEYS_ENV
 from pipeline.tracking import PARENT_ENV
 
 log = logging.getLogger("tumbench")
-SWEEP_ENV = "TUMBENCH_SWEEP_ID"
-#: The keys a sweep varies (comma-separated), so that each job's runs are named by its setting.
-SWEEP_KEYS_ENV = "TUMBENCH_SWEEP_KEYS"
 
 
 def swept_keys(config: DictConfig) -> list[str]:
@@ -59,8 +57,7 @@ class SweepCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         _enable_hydra_resolver(config)
-        from pipeline.run_folder import utc_now, write_status
-        from pipeline.stages.track import git_commit
+        from pipeline.run_folder import git_commit, utc_now, write_status
 
         self.t0 = time.perf_counter()
         commit = git_commit()  # before any job writes anything
@@ -122,8 +119,7 @@ class SweepCallback(Callback):
 
     def _finish(self, sweep_dir: Path, aggregated: bool, strict: bool) -> None:
         """The sweep's run.json and exit code, from its jobs' run.json files."""
-        from pipeline import app
-        from pipeline.run_folder import exit_code, read_status, utc_now, write_status
+        from pipeline.run_folder import PROCESS_EXIT, exit_code, read_status, utc_now, write_status
 
         jobs = [read_status(p.parent) or {} for p in sorted(sweep_dir.glob("runs/*/.hydra"))]
         counts: dict[str, int] = {}
@@ -137,7 +133,7 @@ class SweepCallback(Callback):
                      finished_utc=utc_now(), exit_code=code, episodes=counts, jobs=len(jobs),
                      jobs_unfinished=unfinished, wall_time_s=round(time.perf_counter() - self.t0, 3))
         self.sweep_dir = None
-        app.EXIT["code"] = max(app.EXIT["code"], code)
+        PROCESS_EXIT["code"] = max(PROCESS_EXIT["code"], code)
 
     def _mark_failed_if_open(self) -> None:
         # A job that raised (Hydra re-raises before on_multirun_end): the sweep did not finish.

@@ -15,10 +15,12 @@ which is how publishing tells a partial run from a finished one.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
 import re
+import subprocess
 import time
 from pathlib import Path
 
@@ -28,6 +30,10 @@ from omegaconf import OmegaConf
 RUN_STATUS = "run.json"
 #: Episode statuses that mean the run did not produce what it was asked for.
 BAD_STATUSES = ("failed", "timeout", "data_error")
+
+#: The exit code of this process, raised by each run (or by the sweep callback after every job)
+#: and returned by the console script (:func:`pipeline.app.main`).
+PROCESS_EXIT = {"code": 0}
 
 _RUN_ID: str | None = None
 _SLUG_MAX = 80
@@ -116,6 +122,25 @@ def exit_code(counts: dict[str, int], strict: bool) -> int:
     if strict and bad:
         return 1
     return 0
+
+
+@functools.lru_cache(maxsize=1)
+def git_commit() -> str:
+    """``<sha>`` of the project checkout, ``<sha>-dirty`` when tracked files differ from it.
+
+    Read once per process, at the start of a run (before it writes anything), and reused by
+    every record, tag and report of the run.
+    """
+    from pipeline import PROJECT_ROOT
+
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PROJECT_ROOT, capture_output=True,
+                             text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJECT_ROOT,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return (sha + ("-dirty" if dirty else "")) or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
 
 
 def utc_now() -> str:

@@ -94,7 +94,7 @@ def _check_matching(cfg) -> None:
 
 
 def _check_top_level(cfg) -> None:
-    from pipeline.stages.runner import STAGES
+    from pipeline.stages import STAGES
 
     check_choice(cfg, "stage", STAGES)
     check_int(cfg, "seed", minimum=0)

@@ -18,7 +18,6 @@ Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction stud
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +26,7 @@ from omegaconf import DictConfig
 
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_metric_vs_setting, save_figure
-from pipeline.stages.report import results_frame
+from pipeline.records import read_records, results_frame
 
 LEADERBOARD_METRICS = {"similarity": "similarity", "uniform_similarity": "similarity of the uniform control",
                        "random_similarity_mean": "similarity of the random control (mean)",
@@ -54,11 +53,7 @@ def _job_order(path: Path):
 def load_sweep_records(jobs_dir: Path) -> pd.DataFrame:
     rows = []
     for path in sorted(jobs_dir.glob("*/records.jsonl"), key=_job_order):
-        for line in path.read_text().splitlines():
-            if line.strip():
-                rec = json.loads(line)
-                rec["job"] = path.parent.name
-                rows.append(rec)
+        rows += [{**rec, "job": path.parent.name} for rec in read_records(path)]
     if not rows:
         return pd.DataFrame()
     frame = results_frame(rows)

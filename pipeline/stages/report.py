@@ -14,25 +14,11 @@ from evaluation.matching import READINGS
 from evaluation.tables import (OTHER_CONTROLLED, counts_as_integers, TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
                                metric_columns, reading_columns)
 from pipeline.cache import atomic_write_text
+from pipeline.records import curve_frame, results_frame, write_records
 from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
 from pipeline.stages.report_html import write_report_html
 
 log = logging.getLogger("tumbench")
-
-#: Metrics with chance controls in the record: the headline similarity, every reading's, F1, covering.
-CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering", "hausdorff")
-#: The control fields of every controlled metric (evaluation.controls.control_fields), in order.
-CONTROL_COLUMNS = tuple(name for m in CONTROLLED_METRICS for name in control_fields(m).values())
-
-#: Scalar record fields of results.csv, in order.
-RESULT_COLUMNS = ("dataset", "episode", "segmenter", "status", "frames", "n_dims", "cumulative_ratio",
-                  "n_components", "n_segments", "n_reference_all", "n_reference_short", "n_reference",
-                  "reading", "n_similar", "similarity", "mean_offset", "boundary_f1", "boundary_precision",
-                  "boundary_recall", "covering", "hausdorff",
-                  *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS),
-                  "chance_draws", "chance_level", "chance_seed", *CONTROL_COLUMNS,
-                  "runtime_s", "cached", "data_checksum", "cache_key", "error")
-
 
 def write_table_csv(df: pd.DataFrame, path, settings: TableSettings) -> Path:
     """Write :func:`evaluation.tables.format_table_csv` to ``path`` atomically (temporary file, then rename)."""
@@ -46,18 +32,6 @@ def write_table_markdown(df: pd.DataFrame, path, settings: TableSettings) -> Pat
     path = Path(path)
     atomic_write_text(path, format_table_markdown(df, settings))
     return path
-
-
-def results_frame(records: list[dict]) -> pd.DataFrame:
-    """One row per record with the scalar fields (missing ones blank; counts as integers)."""
-    frame = pd.DataFrame([{c: r.get(c) for c in RESULT_COLUMNS} for r in records], columns=list(RESULT_COLUMNS))
-    return counts_as_integers(frame, [c for c in RESULT_COLUMNS if c.startswith("n_") or c in ("frames", "chance_draws")])
-
-
-def curve_frame(records: list[dict]) -> pd.DataFrame:
-    rows = [{"dataset": r["dataset"], "episode": r["episode"], "segmenter": r["segmenter"], **row}
-            for r in records for row in r.get("curve", [])]
-    return pd.DataFrame(rows)
 
 
 def fig13_rows(records: list[dict]) -> list[dict]:
@@ -180,8 +154,6 @@ def _write_episode_files(outcome, out_dir: Path, dpi: int) -> list[Path]:
 
 def write_report(result, cfg) -> Path:
     """Write every table and figure of a run, and index.md tying them together."""
-    from pipeline.stages.runner import write_records
-
     out = result.report_dir
     out.mkdir(parents=True, exist_ok=True)
     dpi = int(cfg.report.get("dpi", 120))
@@ -263,7 +235,7 @@ def _why_numbers_differ(result, cfg) -> list[str]:
 
 
 def render_index(result, cfg, table, settings, results, curves, figures) -> str:
-    from pipeline.stages.track import git_commit
+    from pipeline.run_folder import git_commit
 
     from pipeline.stages.data import describe_provenance
 

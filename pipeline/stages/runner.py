@@ -8,26 +8,23 @@ and the runtime.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from evaluation.segments import Segments, reference_segments
-from pipeline.cache import StageCache, atomic_write_text
-from pipeline.run_folder import exit_code, status_counts, utc_now, write_status
+from pipeline.cache import StageCache
+from pipeline.hydra_context import config_choices, in_multirun, task_overrides
+from pipeline.run_folder import exit_code, git_commit, status_counts, utc_now, write_status
+from pipeline.stages import STAGES
 from pipeline.stages.data import build_dataset
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
 from pipeline.stages.segment import SegmentationRecord, run_segment_stage
 
 log = logging.getLogger("tumbench")
-
-STAGES = ("data", "segment", "evaluate", "report", "all")
-
 
 @dataclass
 class EpisodeOutcome:
@@ -74,31 +71,6 @@ def apply_variant(cfg: DictConfig) -> DictConfig:
     return cfg
 
 
-def _json_default(o):
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        f = float(o)
-        return f if np.isfinite(f) else None
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    return str(o)
-
-
-def dump_json(obj) -> str:
-    def clean(x):
-        if isinstance(x, float) and not np.isfinite(x):
-            return None
-        if isinstance(x, dict):
-            return {k: clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        return x
-    return json.dumps(clean(obj), default=_json_default, sort_keys=True)
-
-
 def run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: str) -> EpisodeOutcome:
     """Data, segment and (unless ``until='segment'``) evaluate one episode. Never raises: the
     record says what happened (``data_error`` or ``failed``, with the error) and the run goes
@@ -121,7 +93,7 @@ def _run_episode_safely(dataset, name: str, cfg: DictConfig, cache: StageCache, 
         return EpisodeOutcome({"dataset": dataset.name, "episode": name, "segmenter": _segmenter_label(cfg.segmenter),
                                "status": "failed", "error": f"{type(exc).__name__}: {exc}",
                                "traceback": traceback.format_exc(limit=8), "variant": cfg.experiment.get("variant"),
-                               "overrides": list(_task_overrides())})
+                               "overrides": list(task_overrides())})
 
 
 def _run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: str) -> EpisodeOutcome:
@@ -131,7 +103,7 @@ def _run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: 
         "segmenter": _segmenter_label(seg_cfg),
         "segmenter_params": OmegaConf.to_container(seg_cfg, resolve=True),
         "matching": OmegaConf.to_container(cfg.matching, resolve=True),
-        "overrides": list(_task_overrides()),
+        "overrides": list(task_overrides()),
         "variant": cfg.experiment.get("variant"),
     }
     try:
@@ -165,24 +137,7 @@ def _run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: 
 
 def _segmenter_label(seg_cfg) -> str:
     """The segmenter's config name (conf/segmenter/<name>.yaml), else its class name."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        choice = HydraConfig.get().runtime.choices.get("segmenter")
-        if choice:
-            return str(choice)
-    except Exception:
-        pass
-    return str(seg_cfg.get("_target_", "")).rpartition(".")[2]
-
-
-def _task_overrides() -> list[str]:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        return list(HydraConfig.get().overrides.task)
-    except Exception:
-        return []
+    return config_choices().get("segmenter") or str(seg_cfg.get("_target_", "")).rpartition(".")[2]
 
 
 def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
@@ -193,7 +148,10 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     """
     if until not in STAGES:
         raise ValueError(f"stage={until!r}: choose one of {', '.join(STAGES)}")
-    from pipeline.stages.track import RunTracking, git_commit
+    if until == "data":  # fetches and parses only: not a run of the segmenter
+        raise ValueError("stage='data' is pipeline.stages.data.run_data_stage (it segments nothing); "
+                         f"run_stages runs one of {', '.join(s for s in STAGES if s != 'data')}")
+    from pipeline.stages.track import RunTracking
 
     t0 = time.perf_counter()
     cfg = apply_variant(cfg)
@@ -251,7 +209,7 @@ def run_identity(cfg: DictConfig, dataset_name: str) -> dict:
     return {"experiment": str(exp.name), "dataset": dataset_name,
             "experiment_datasets": sorted((exp.get("episodes") or {}).keys()),
             "sweep_experiment": bool(exp.get("aggregate")), "variant": exp.get("variant"),
-            "in_sweep": _in_multirun(), "overrides": _task_overrides(), "strict": bool(cfg.get("strict", False)),
+            "in_sweep": in_multirun(), "overrides": task_overrides(), "strict": bool(cfg.get("strict", False)),
             "tumbench_version": _version()}
 
 
@@ -259,21 +217,6 @@ def _version() -> str:
     from pipeline import __version__
 
     return __version__
-
-
-def _in_multirun() -> bool:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        return HydraConfig.get().mode == RunMode.MULTIRUN
-    except Exception:
-        return False
-
-
-def write_records(path: Path, records: list[dict]) -> None:
-    """One JSON record per line, written atomically."""
-    atomic_write_text(path, "".join(dump_json(r) + "\n" for r in records))
 
 
 def _print_summary(result: RunResult, cfg: DictConfig) -> None:

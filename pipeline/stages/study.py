@@ -252,18 +252,16 @@ def plot_lift(rows: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
 
 
 def load_job_records(jobs_dir: Path) -> list[dict]:
-    records = []
-    for path in sorted(Path(jobs_dir).glob("*/records.jsonl")):
-        for line in path.read_text().splitlines():
-            if line.strip():
-                records.append(json.loads(line))
-    return records
+    """Every job's records, jobs in the order of their folder names."""
+    from pipeline.records import read_records
+
+    return [rec for path in sorted(Path(jobs_dir).glob("*/records.jsonl")) for rec in read_records(path)]
 
 
 def aggregate_study(root: Path, jobs_dir: Path, config, *, sweep_id: str = "", wall_time_s: float = 0.0) -> Path | None:
     """Write the study's study.csv, effects.csv, lift.png and index.md under ``root``."""
     from evaluation.tables import load_paper_fig13
-    from pipeline.stages.track import git_commit
+    from pipeline.run_folder import git_commit
 
     records = load_job_records(jobs_dir)
     rows = study_rows(records)

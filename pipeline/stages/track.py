@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import functools
 import getpass
 import logging
 import os
-import subprocess
 import sys
 import time
 
@@ -14,7 +12,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from pipeline import PROJECT_ROOT
+from pipeline.hydra_context import SWEEP_KEYS_ENV, task_overrides
+from pipeline.run_folder import git_commit
 from pipeline.tracking import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
                                Tracker, flatten)
 
@@ -52,23 +51,6 @@ STATUS_DISPLAY = {
 }
 #: Record statuses counted as failures in a parent run's headline.
 FAILURE_STATUSES = ("failed", "timeout", "data_error")
-
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str:
-    """``<sha>`` of the project checkout, ``<sha>-dirty`` when tracked files differ from it.
-
-    Read once per process, at the start of a run (before it writes anything), and reused by
-    every record, tag and report of the run.
-    """
-    try:
-        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PROJECT_ROOT, capture_output=True,
-                             text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJECT_ROOT,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return (sha + ("-dirty" if dirty else "")) or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 def package_versions() -> dict[str, str]:
@@ -111,8 +93,6 @@ _UNSHOWN_OVERRIDES = ("hydra.", "progress", "dataset.progress", "cache_dir", "da
 
 def swept_overrides(overrides) -> list[str]:
     """The overrides of a sweep job that set a key the sweep varies (all of them when unknown)."""
-    from pipeline.hydra_callbacks import SWEEP_KEYS_ENV
-
     keys = [k for k in os.environ.get(SWEEP_KEYS_ENV, "").split(",") if k]
     if not keys:
         return list(overrides)
@@ -194,7 +174,7 @@ class RunTracking:
         if parent:  # a job of a sweep: the sweep's callback made the parent run
             return cls(tracker, parent, owns_parent=False)
         tracker.reap_dead_runs()
-        parent = tracker.start_run(invocation_name(str(cfg.experiment.name), _overrides()), kind="parent",
+        parent = tracker.start_run(invocation_name(str(cfg.experiment.name), task_overrides()), kind="parent",
                                    tags=parent_tags(cfg))
         return cls(tracker, parent, owns_parent=True)
 
@@ -302,11 +282,3 @@ def run_note(result, cfg: DictConfig) -> str:
     lines += ["", "The full report is under Artifacts > report (index.html)."]
     return "\n".join(lines)[:8000]
 
-
-def _overrides() -> list[str]:
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        return list(HydraConfig.get().overrides.task)
-    except Exception:
-        return []

@@ -1,0 +1,58 @@
+"""The running Hydra job, as tumbench needs it: one place that reads Hydra's runtime state.
+
+Outside a Hydra job (a test calling :func:`pipeline.stages.runner.run_stages` with a composed
+config, a script) every function returns its empty answer instead of raising, so the stages run
+the same with or without Hydra's launcher around them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: Environment variable through which a sweep's jobs learn the sweep's id.
+SWEEP_ENV = "TUMBENCH_SWEEP_ID"
+#: The keys a sweep varies (comma-separated), so that each job's runs are named by its setting.
+SWEEP_KEYS_ENV = "TUMBENCH_SWEEP_KEYS"
+
+
+def _hydra():
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return HydraConfig.get()
+    except Exception:  # not inside a Hydra job
+        return None
+
+
+def task_overrides() -> list[str]:
+    """The command line's overrides of this job (``matching.tolerance=3``); ``[]`` outside Hydra."""
+    hc = _hydra()
+    return [] if hc is None else list(hc.overrides.task)
+
+
+def config_choices() -> dict[str, str]:
+    """Config group -> chosen option (``{"segmenter": "pca_bic_gmm", ...}``); ``{}`` outside Hydra."""
+    hc = _hydra()
+    return {} if hc is None else {str(k): str(v) for k, v in hc.runtime.choices.items() if v is not None}
+
+
+def output_dir() -> Path | None:
+    """The job's output folder (Hydra's run or sweep-job directory); None outside Hydra."""
+    hc = _hydra()
+    return None if hc is None else Path(hc.runtime.output_dir)
+
+
+def run_dir_pattern() -> Path | None:
+    """``hydra.run.dir`` as configured (relative to the working directory); None outside Hydra."""
+    hc = _hydra()
+    return None if hc is None else Path(str(hc.run.dir))
+
+
+def in_multirun() -> bool:
+    """True in a job of a sweep (``tumbench -m`` or a sweep experiment)."""
+    hc = _hydra()
+    if hc is None:
+        return False
+    from hydra.types import RunMode
+
+    return hc.mode == RunMode.MULTIRUN
