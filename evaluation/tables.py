@@ -33,6 +33,7 @@ from evaluation.controls import control_fields
 from evaluation.matching import READINGS, MatchResult
 from evaluation.segments import ReferenceSegments
 from evaluation.errors import DataFormatError
+from evaluation.metrics.registry import METRICS, report_metrics
 
 PAPER_FIG13_CSV = Path(__file__).with_name("paper_fig13.csv")
 
@@ -59,22 +60,34 @@ def reading_columns(reading: str) -> dict[str, str]:
             "p_value": f"p_value_{reading}"}
 
 
-#: The other metrics shown beside their chance level: (record name, label, decimals). Boundary F1
-#: and covering are fractions, the Hausdorff distance is in frames (lower is better).
-OTHER_CONTROLLED = (("boundary_f1", "boundary F1", 3), ("covering", "covering", 3),
-                    ("hausdorff", "Hausdorff distance (frames)", 1))
+def other_metrics() -> tuple[tuple[str, str, int], ...]:
+    """The metrics of the third table: (record name, label, decimals) of every metric the registry
+    shows in the report (:func:`evaluation.metrics.registry.report_metrics`), e.g. boundary F1 and
+    covering (fractions), the Hausdorff distance (frames, lower is better), the difference in
+    segment counts (no control: the controls have our number of segments)."""
+    return tuple((m.name, m.label, m.decimals) for m in report_metrics())
 
 
 def metric_columns(metric: str) -> dict[str, str]:
-    """The table's chance columns of another metric, named as in the record:
-    ``ours, uniform, mean, low, high, lift, p_value`` (:func:`evaluation.controls.control_fields`)."""
+    """The table's columns of another metric, named as in the record: ``ours`` and, for a
+    metric with chance controls, ``uniform, mean, low, high, lift, p_value``
+    (:func:`evaluation.controls.control_fields`)."""
+    m = METRICS.get(metric)
+    if m is not None and not m.controlled:
+        return {"ours": metric}
     fields = control_fields(metric)
     return {"ours": metric, **{k: fields[k] for k in ("uniform", "mean", "low", "high", "lift", "p_value")}}
 
 
 #: Every chance column, reading by reading, then metric by metric (no paper counterpart).
-CHANCE_COLUMNS = (tuple(c for r in READINGS for c in reading_columns(r).values())
-                  + tuple(c for m, _, _ in OTHER_CONTROLLED for c in metric_columns(m).values()))
+def chance_columns() -> tuple[str, ...]:
+    """Every column beside the paper's quantities: reading by reading, then metric by metric."""
+    return (tuple(c for r in READINGS for c in reading_columns(r).values())
+            + tuple(c for m, _, _ in other_metrics() for c in metric_columns(m).values()))
+
+
+#: :func:`chance_columns` of the built-in metrics (a metric registered later is in the function's answer).
+CHANCE_COLUMNS = chance_columns()
 
 
 @dataclass(frozen=True)
@@ -142,7 +155,7 @@ def fig13_row(
 ) -> dict:
     """One row of the table from an episode's reference segments and, when there is one, the
     match of its basis skills (``match_segments(reference.kept, skills, ...)``); ``chance``: any
-    of :data:`CHANCE_COLUMNS` (see :func:`reading_columns`)."""
+    of :func:`chance_columns` (see :func:`reading_columns`)."""
     if match is not None and match.n_reference != len(reference.kept):
         raise ValueError(
             f"episode {episode}: the match has {match.n_reference} reference segments but the "
@@ -184,12 +197,13 @@ def build_fig13_table(rows: Iterable[Mapping], paper: pd.DataFrame | None = None
         are present) and ``note``.
     """
     paper = load_paper_fig13() if paper is None else paper
+    extra = chance_columns()
     records = []
     for k, row in enumerate(rows):
-        unknown = set(row) - {"episode", "note", *QUANTITY_COLUMNS, *CHANCE_COLUMNS}
+        unknown = set(row) - {"episode", "note", *QUANTITY_COLUMNS, *extra}
         if unknown:
             raise ValueError(f"row {k}: unknown keys {sorted(unknown)}; allowed: episode, note, "
-                             f"{', '.join(QUANTITY_COLUMNS)} and the chance columns {', '.join(CHANCE_COLUMNS)}")
+                             f"{', '.join(QUANTITY_COLUMNS)} and the chance columns {', '.join(extra)}")
         if "episode" not in row:
             raise ValueError(f"row {k} has no 'episode'")
         ep = str(row["episode"])
@@ -200,13 +214,13 @@ def build_fig13_table(rows: Iterable[Mapping], paper: pd.DataFrame | None = None
             theirs = float(paper.at[ep, q]) if ep in paper.index else math.nan
             present += not math.isnan(ours)
             rec[q], rec[f"paper_{q}"], rec[f"diff_{q}"] = ours, theirs, ours - theirs
-        for c in CHANCE_COLUMNS:
+        for c in extra:
             rec[c] = _number(row.get(c))
         rec["status"] = "complete" if present == len(QUANTITY_COLUMNS) else ("partial" if present else "empty")
         rec["note"] = str(row.get("note") or "")
         records.append(rec)
     columns = (["episode"] + [f"{p}{q}" for q in QUANTITY_COLUMNS for p in ("", "paper_", "diff_")]
-               + list(CHANCE_COLUMNS) + ["status", "note"])
+               + list(extra) + ["status", "note"])
     return pd.DataFrame(records, columns=columns)
 
 
@@ -299,11 +313,12 @@ def format_readings_markdown(df: pd.DataFrame, settings: TableSettings) -> list[
 def format_other_metrics_markdown(df: pd.DataFrame) -> list[str]:
     """The third table: boundary F1, covering and Hausdorff per episode, beside the same controls.
     No lines when no row has them."""
-    have = [(m, label, d) for m, label, d in OTHER_CONTROLLED if m in df and df[m].notna().any()]
+    have = [(m, label, d) for m, label, d in other_metrics() if m in df and df[m].notna().any()]
     if not have:
         return []
     lines = ["", "Other metrics beside the same controls (boundary F1 at the margin, covering, Hausdorff distance: "
-             "lower is better, so its p-value counts the random splits at least as close).", "",
+             "lower is better, so its p-value counts the random splits at least as close; a metric without "
+             "controls, such as the difference in segment counts, shows ours only).", "",
              "| episode | metric | ours | uniform | random mean | random 95% interval | lift | p-value |",
              "|---|---|---|---|---|---|---|---|"]
     for _, r in df.iterrows():
@@ -311,10 +326,11 @@ def format_other_metrics_markdown(df: pd.DataFrame) -> list[str]:
             c = metric_columns(metric)
             if math.isnan(r[c["ours"]]):
                 continue
-            interval = "" if math.isnan(r[c["low"]]) else f"[{r[c['low']]:.{d}f}, {r[c['high']]:.{d}f}]"
-            lines.append(f"| {r.episode} | {label} | {_cell(r[c['ours']], d)} | {_cell(r[c['uniform']], d)} | "
-                         f"{_cell(r[c['mean']], d)} | {interval} | {_cell(r[c['lift']], d, True)} | "
-                         f"{_p_cell(r[c['p_value']])} |")
+            v = {k: r[c[k]] if k in c else math.nan for k in ("uniform", "mean", "low", "high", "lift", "p_value")}
+            interval = "" if math.isnan(v["low"]) else f"[{v['low']:.{d}f}, {v['high']:.{d}f}]"
+            lines.append(f"| {r.episode} | {label} | {_cell(r[c['ours']], d)} | {_cell(v['uniform'], d)} | "
+                         f"{_cell(v['mean'], d)} | {interval} | {_cell(v['lift'], d, True)} | "
+                         f"{_p_cell(v['p_value'])} |")
     return lines
 
 

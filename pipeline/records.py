@@ -9,27 +9,81 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from typing import TypedDict
+
 import numpy as np
 import pandas as pd
 
-from evaluation.controls import control_fields, similarity_metric
-from evaluation.matching import READINGS
+from evaluation.metrics.registry import METRICS, is_count
 from evaluation.tables import counts_as_integers
 from pipeline.cache import atomic_write_text
 
-#: Metrics with chance controls in the record: the headline similarity, every reading's, F1, covering.
-CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering", "hausdorff")
-#: The control fields of every controlled metric (evaluation.controls.control_fields), in order.
-CONTROL_COLUMNS = tuple(name for m in CONTROLLED_METRICS for name in control_fields(m).values())
+class RunRecord(TypedDict, total=False):
+    """One record of ``records.jsonl``: one (episode, configuration) of a run.
 
-#: Scalar record fields of results.csv, in order.
-RESULT_COLUMNS = ("dataset", "episode", "segmenter", "status", "frames", "n_dims", "cumulative_ratio",
-                  "n_components", "n_segments", "n_reference_all", "n_reference_short", "n_reference",
-                  "reading", "n_similar", "similarity", "mean_offset", "boundary_f1", "boundary_precision",
-                  "boundary_recall", "covering", "hausdorff",
-                  *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS),
-                  "chance_draws", "chance_level", "chance_seed", *CONTROL_COLUMNS,
-                  "runtime_s", "cached", "data_checksum", "cache_key", "error")
+    Besides these fields, a record holds every metric of
+    :data:`evaluation.metrics.registry.METRICS` it has (and each controlled metric's control
+    fields, :func:`evaluation.controls.control_fields`). Every field but the identity and
+    ``status`` may be missing: a ``labels_only`` record has no metric, a ``data_error`` record
+    no reference.
+    """
+
+    # identity: what ran
+    dataset: str
+    episode: str
+    segmenter: str               # the config name (conf/segmenter/<name>.yaml), else the class name
+    segmenter_params: dict       # the segmenter's resolved config
+    matching: dict               # the resolved matching config
+    overrides: list              # the command line's overrides
+    variant: str | None          # the experiment's variant (experiment.variant), if any
+    # how it ended
+    status: str                  # one of STATUSES
+    error: str | None
+    traceback: str
+    started_at: float            # seconds since the epoch: the episode's work
+    finished_at: float
+    # data and reference
+    paper_frames: int | None
+    data_checksum: str
+    provenance: dict             # files read, rows used, rules applied (the dataset's own)
+    reference_streams: str
+    min_reference_length: int
+    # the segmentation
+    cached: bool                 # the fit came from the stage cache
+    cache_key: str
+    boundaries: list             # interior change points, frames
+    selected_at_k_cap: bool | None  # a segmenter summary flag (the paper's method)
+    # evaluation context (the metrics themselves are in the registry)
+    tolerance: int
+    rule: str
+    reading: str
+    boundary_margin: int
+    matched_pairs: list          # (reference index, predicted index) of the similar pairs
+    chance_level: float
+    chance_seed: int
+    curve: list                  # rows of tolerance_curve.csv without the identity columns
+
+
+#: Values of ``status``.
+STATUSES = ("success", "labels_only", "failed", "timeout", "data_error")
+#: The identity columns that start results.csv.
+IDENTITY_COLUMNS = ("dataset", "episode", "segmenter", "status")
+#: Context columns of results.csv (not metrics) before the metrics, and run columns after them.
+CONTEXT_COLUMNS = ("reading", "chance_level", "chance_seed")
+RUN_COLUMNS = ("cached", "data_checksum", "cache_key", "error")
+
+
+def result_columns() -> tuple[str, ...]:
+    """The columns of results.csv: identity, context, every registered metric shown there (in
+    registry order), the control fields of the controlled ones, then the run's columns."""
+    metrics = [m for m in METRICS.values() if m.results]
+    controls = [f for m in metrics if m.controlled for k, f in m.fields().items() if k != "ours"]
+    return (*IDENTITY_COLUMNS, *CONTEXT_COLUMNS, *(m.name for m in metrics), *controls, *RUN_COLUMNS)
+
+
+def known_fields() -> set[str]:
+    """Every field a record may hold: :class:`RunRecord`'s and every registered metric's."""
+    return set(RunRecord.__annotations__) | {f for m in METRICS.values() for f in m.fields().values()}
 
 
 def _json_default(o):
@@ -70,11 +124,13 @@ def read_records(path: Path) -> list[dict]:
 
 def results_frame(records: list[dict]) -> pd.DataFrame:
     """One row per record with the scalar fields (missing ones blank; counts as integers)."""
-    frame = pd.DataFrame([{c: r.get(c) for c in RESULT_COLUMNS} for r in records], columns=list(RESULT_COLUMNS))
-    return counts_as_integers(frame, [c for c in RESULT_COLUMNS if c.startswith("n_") or c in ("frames", "chance_draws")])
+    columns = result_columns()
+    frame = pd.DataFrame([{c: r.get(c) for c in columns} for r in records], columns=list(columns))
+    return counts_as_integers(frame, [c for c in columns if is_count(c)])
 
 
 def curve_frame(records: list[dict]) -> pd.DataFrame:
+    """tolerance_curve.csv: a row per (record, rule, reading, tolerance) of every record's ``curve``."""
     rows = [{"dataset": r["dataset"], "episode": r["episode"], "segmenter": r["segmenter"], **row}
             for r in records for row in r.get("curve", [])]
     return pd.DataFrame(rows)

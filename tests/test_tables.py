@@ -218,7 +218,9 @@ def test_report_rows_carry_the_evaluate_stage_controls():
     assert row[c["p_value"]] == record["similarity_averaged_p_value"]
     assert row["covering_p_value"] == record["covering_p_value"] and row["random_hausdorff_mean"] is not None
     md = format_table_markdown(build_fig13_table([row]), TableSettings("union", 3, 4, "optimal", "both_ends", 100))
-    assert md.count("| 0-0 |") == 3 + 3  # three readings, three other metrics
+    assert md.count("| 0-0 |") == 3 + 4  # three readings; F1, covering, Hausdorff, count difference
+    assert record["count_difference"] == len(Segments.from_boundaries(np.arange(6, n, 6), n)) - len(ref.all)
+    assert f"| 0-0 | segments predicted - reference | {record['count_difference']} |  |" in md
     line = next(l for l in md.splitlines() if l.startswith("| 0-0 | covering |"))
     assert line.split(" | ")[2] == f"{record['covering']:.3f}"
     assert "| 0-0 | Hausdorff distance (frames) |" in md

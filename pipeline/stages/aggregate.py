@@ -24,18 +24,10 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
+from evaluation.metrics.registry import METRICS, is_count, leaderboard_columns
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_metric_vs_setting, save_figure
 from pipeline.records import read_records, results_frame
-
-LEADERBOARD_METRICS = {"similarity": "similarity", "uniform_similarity": "similarity of the uniform control",
-                       "random_similarity_mean": "similarity of the random control (mean)",
-                       "similarity_lift": "similarity - random mean", "boundary_f1": "boundary F1",
-                       "boundary_f1_lift": "boundary F1 - random mean", "covering": "covering",
-                       "covering_lift": "covering - random mean",
-                       "n_segments": "segments predicted", "n_reference": "reference segments",
-                       "runtime_s": "runtime (s)"}
-
 
 def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
     """(aggregate folder, folder of the jobs' reports) of one sweep: the sweep's own folder
@@ -70,24 +62,22 @@ def leaderboard(frame: pd.DataFrame) -> pd.DataFrame:
     """Mean metrics and mean rank per (dataset, segmenter); see the module docstring.
     Episodes without motion (``labels_only``) have nothing to rank and are left out."""
     f = frame[frame["status"] != "labels_only"].copy()
-    for col in [*LEADERBOARD_METRICS, "similarity_p_value"]:  # records of older runs lack the controls
+    columns = leaderboard_columns()
+    for col in [*columns, "similarity_p_value"]:  # records of older runs lack the controls
         f[col] = pd.to_numeric(f[col], errors="coerce") if col in f else np.nan
     f["similarity_for_rank"] = f["similarity"].where(f["status"] == "success", -np.inf)
     f["rank"] = f.groupby(["dataset", "episode"])["similarity_for_rank"].rank(ascending=False, method="average")
     f["failed"] = (f["status"].isin(["failed", "timeout"])).astype(int)
     f["p_below_0.05"] = (f["similarity_p_value"] < 0.05).astype(int)
-    agg = {k: "mean" for k in LEADERBOARD_METRICS}
+    agg = {k: "mean" for k in columns}  # every metric aggregates by its mean (the registry's rule)
     agg.update({"rank": "mean", "episode": "count", "failed": "sum", "p_below_0.05": "sum"})
     board = (f.groupby(["dataset", "segmenter"], sort=False).agg(agg)
              .rename(columns={"episode": "episodes", "rank": "mean_rank"}).reset_index())
     return board.sort_values(["dataset", "mean_rank", "segmenter"]).reset_index(drop=True)
 
 
-#: Columns that hold fractions or seconds; every other float column holds counts.
-FRACTION_COLUMNS = {"similarity", "boundary_f1", "boundary_precision", "boundary_recall", "covering",
-                    "cumulative_ratio", "runtime_s", "mean_rank", "mean_offset", "hausdorff",
-                    "uniform_similarity", "random_similarity_mean", "similarity_lift", "similarity_p_value",
-                    "boundary_f1_lift", "covering_lift"}
+#: Columns of the aggregate's own that count (besides the registry's counts).
+COUNT_COLUMNS = ("episodes", "failed", "p_below_0.05")
 
 
 def _cell(column: str, v, floatfmt: str) -> str:
@@ -95,7 +85,7 @@ def _cell(column: str, v, floatfmt: str) -> str:
         return ""
     if isinstance(v, float):
         # Counts come out of pandas as floats where a column has blanks; print them as counts.
-        if v.is_integer() and column not in FRACTION_COLUMNS:
+        if v.is_integer() and (is_count(column) or column in COUNT_COLUMNS):
             return str(int(v))
         return format(v, floatfmt)
     # One table row per record: no line breaks, no stray column separators.
@@ -109,6 +99,14 @@ def _markdown(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
         cells = [_cell(c, r[c], floatfmt) for c in cols]
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
+
+
+def ablation_columns() -> list[str]:
+    """The ablation table's columns: the setting, the segmenter's own summary (D', K, segments),
+    the reference and similar counts, every leaderboard metric, the p-value and whether cached."""
+    own = [m.name for m in METRICS.values() if m.results and m.source == "segmenter"]
+    head = ["setting", "episode", *own, "n_reference", "n_similar"]
+    return [*head, *(c for c in leaderboard_columns() if c not in head), "similarity_p_value", "cached"]
 
 
 def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
@@ -180,9 +178,7 @@ def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_
             lines += ["## Failures and timeouts", "", _markdown(bad[["dataset", "episode", "segmenter", "status", "error"]]), ""]
     else:
         ok = frame[frame["status"] == "success"]
-        table = ok[["setting", "episode", "n_dims", "cumulative_ratio", "n_components", "n_segments", "n_reference",
-                    "n_similar", "similarity", "uniform_similarity", "random_similarity_mean", "similarity_lift",
-                    "similarity_p_value", "boundary_f1", "covering", "runtime_s", "cached"]]
+        table = ok[[c for c in ablation_columns() if c in ok]]
         lines += [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
         if len(ok):
             plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",

@@ -9,14 +9,10 @@ from evaluation.controls import (DEFAULT_DRAWS, DEFAULT_LEVEL, DEFAULT_MAX_STAND
                                  control_fields, similarity_metric)
 from evaluation.matching import READINGS, RULES, check_reading, check_rule, check_tolerance, match_segments, similarity_curve
 from evaluation.metrics import boundary_scores, hausdorff_distance, segment_covering
+from evaluation.metrics.registry import computed_metrics, controlled_metrics
 from evaluation.segments import ReferenceSegments, Segments
 
 log = logging.getLogger("tumbench")
-
-#: Metrics that get chance controls, besides ``similarity_<reading>`` of every reading.
-CONTROLLED_METRICS = ("boundary_f1", "covering", "hausdorff")
-#: Every controlled metric of a record (the headline ``similarity`` shares its reading's controls).
-ALL_CONTROLLED = (*(similarity_metric(r) for r in READINGS), *CONTROLLED_METRICS)
 
 
 def check_matching_config(matching_cfg) -> None:
@@ -117,6 +113,8 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
     for r, mr in matches.items():
         record[f"n_similar_{r}"] = mr.n_similar
         record[similarity_metric(r)] = mr.similarity
+    for metric in computed_metrics():  # every registered metric with a function of its own
+        record[metric.name] = metric.compute(reference, predicted)
 
     controls = None
     if len(predicted) and predicted.n_frames:
@@ -124,11 +122,13 @@ def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, mat
                                    rule=rule, readings=READINGS, n_draws=draws, random_state=seed, level=level,
                                    max_standard_error=max_se)
         record.update(chance_draws=controls.n_draws, chance_level=level, chance_seed=seed)
-        for metric in ALL_CONTROLLED:
-            record.update(_control_record(metric, controls.summary(metric, record[metric])))
-        # The headline similarity's controls are those of its reading.
+        # Every controlled metric but the headline similarity, whose controls are its reading's.
+        controlled = [c for c in controlled_metrics() if c.name != "similarity"]
+        for metric in controlled:
+            record.update(_control_record(metric.name, controls.summary(metric.name, record[metric.name])))
         record.update(_control_record("similarity", controls.summary(similarity_metric(reading), m.similarity)))
-        ses = [record[control_fields(m)["se"]] for m in ALL_CONTROLLED if m != "hausdorff"]  # frames, not a fraction
+        # The standard-error cap is in points of a fraction (not frames: not the Hausdorff distance).
+        ses = [record[control_fields(c.name)["se"]] for c in controlled if c.unit == "fraction"]
         se = max((x for x in ses if x is not None and not math.isnan(x)), default=0.0)
         if max_se and controls.n_draws > 1 and se >= max_se:  # only when capped at MAX_DRAWS
             log.warning("a random control's mean has a standard error of %.2f points (>= %.2f) after %d draws "

@@ -11,8 +11,8 @@ from omegaconf import OmegaConf
 
 from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from evaluation.tables import (OTHER_CONTROLLED, counts_as_integers, TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
-                               metric_columns, reading_columns)
+from evaluation.tables import (TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
+                               metric_columns, other_metrics, reading_columns)
 from pipeline.cache import atomic_write_text
 from pipeline.records import curve_frame, results_frame, write_records
 from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
@@ -67,7 +67,7 @@ def chance_columns(record: dict) -> dict:
                            ("high", record.get(f["high"])), ("lift", record.get(f["lift"]))):
             out[c[key]] = None if value is None else 100 * value
         out[c["p_value"]] = record.get(f["p_value"])
-    for metric, _, _ in OTHER_CONTROLLED:
+    for metric, _, _ in other_metrics():
         if record.get(metric) is not None:
             out.update({name: record.get(name) for name in metric_columns(metric).values()})
     return out
@@ -141,8 +141,8 @@ def _write_episode_files(outcome, out_dir: Path, dpi: int) -> list[Path]:
                                   "components), reference segments shaded, predicted boundaries dashed",
                                   out_dir / "display.png", dpi=dpi))
     fitted = seg.segmenter if seg is not None else None
-    # A segmenter with figures of its own (the paper's: BIC sweep, BIC curve, GMM over time)
-    # offers them as report_figures(out_dir, dpi=...) -> list of paths.
+    # The segmenter's own figures (Segmenter.report_figures; the paper's: BIC sweep, BIC curve,
+    # GMM over time).
     plot_fn = getattr(fitted, "report_figures", None)
     if callable(plot_fn):
         try:

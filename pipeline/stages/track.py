@@ -10,8 +10,7 @@ import time
 
 from omegaconf import DictConfig, OmegaConf
 
-from evaluation.controls import control_fields, similarity_metric
-from evaluation.matching import READINGS
+from evaluation.metrics.registry import mlflow_keys
 from pipeline.hydra_context import SWEEP_KEYS_ENV, task_overrides
 from pipeline.run_folder import git_commit
 from pipeline.tracking import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
@@ -23,16 +22,6 @@ log = logging.getLogger("tumbench")
 PACKAGES = ("tumbench", "numpy", "scipy", "scikit-learn", "pandas", "hydra-core", "omegaconf", "mlflow",
             "matplotlib", "ruptures", "hmmlearn", "joblib")
 
-#: Metrics of a record that go to MLflow (when present and finite).
-METRIC_KEYS = ("similarity", "n_similar", "n_segments", "n_dims", "cumulative_ratio", "n_components",
-               "n_never_dominant", "n_dims_at_k_cap", "n_dims_tried", "boundary_f1", "boundary_precision", "boundary_recall", "covering",
-               "hausdorff", "mean_offset", "mean_start_offset", "mean_end_offset", "n_predicted",
-               "n_reference", "n_reference_all", "n_reference_short", "runtime_s", "frames",
-               # every reading of "similar", and the chance controls of each controlled metric
-               *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS), "chance_draws",
-               *(name for m in ("similarity", *(similarity_metric(r) for r in READINGS), "boundary_f1", "covering",
-                                "hausdorff")
-                 for name in control_fields(m).values()))
 #: Chance columns of the headline curve logged as a series over the tolerance (metric name ->
 #: curve column); the similarity curves themselves come from :func:`curve_series`.
 CURVE_SERIES = {"uniform_similarity_at_tolerance": "uniform_similarity",
@@ -136,8 +125,8 @@ def headline_metrics(records: list[dict]) -> dict[str, float]:
     out = {"n_episodes": len(records), "n_success": len(ok),
            "n_failed": sum(r["status"] in FAILURE_STATUSES for r in records),
            "n_labels_only": sum(r["status"] == "labels_only" for r in records)}
-    for key in METRIC_KEYS:
-        values = [float(r[key]) for r in ok if isinstance(r.get(key), (int, float)) and r[key] == r[key]]
+    for field, key in mlflow_keys().items():  # every metric aggregates by its mean (the registry's rule)
+        values = [float(r[field]) for r in ok if isinstance(r.get(field), (int, float)) and r[field] == r[field]]
         if values:
             out[f"mean.{key}"] = sum(values) / len(values)
     return out
@@ -199,7 +188,7 @@ class RunTracking:
             })
             try:
                 self.tracker.log(run_id, params=params,
-                                 metrics={k: rec[k] for k in METRIC_KEYS if rec.get(k) is not None})
+                                 metrics={key: rec[f] for f, key in mlflow_keys().items() if rec.get(f) is not None})
                 # One curve per rule and reading; the headline's chance level beside its curve.
                 for key, series in curve_series(rec).items():
                     self.tracker.log_metric_series(run_id, key, series)
