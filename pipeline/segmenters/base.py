@@ -28,6 +28,14 @@ class Segmenter:
 
     Attributes set by :meth:`fit` for every segmenter: ``n_frames_``, ``n_features_in_``,
     ``fps_``.
+
+    What the harness asks of a fitted segmenter, each with a default here (override to add):
+
+    - :meth:`run_summary`: the scalars its run record holds (segments, D', K, ...);
+    - :meth:`report_figures`: its own figures in the episode's report folder;
+    - :meth:`report_notes`: its own sentences in the episode's section of the report;
+    - :attr:`result_invariant_params`: parameters that never change the result (left out of the
+      stage cache's key).
     """
 
     #: Short name used in tables and MLflow; subclasses override.
@@ -35,6 +43,14 @@ class Segmenter:
     #: True only for oracle baselines that read the reference segmentation in ``fit``; the
     #: harness passes the reference (and keys its cache on it) only to those.
     uses_reference: bool = False
+    #: Parameters that change where or how fast the work runs, never its result (e.g. ``n_jobs``):
+    #: the stage cache leaves them out of its key, so a fit made with 2 workers serves a run that
+    #: asks for 1.
+    result_invariant_params: tuple[str, ...] = ()
+    #: Fitted attributes that :meth:`run_summary` reports when a subclass sets them to a scalar:
+    #: attribute -> record field (a metric of :data:`evaluation.metrics.registry.METRICS`).
+    summary_attributes = {"n_dims_": "n_dims", "cumulative_ratio_": "cumulative_ratio",
+                          "n_components_": "n_components", "n_never_dominant_": "n_never_dominant"}
 
     def fit(self, X, fps: float = 25.0, *, reference=None):
         """Segment one demonstration.
@@ -86,14 +102,42 @@ class Segmenter:
     def fit_predict(self, X, fps: float = 25.0, **kw) -> Segments:
         return self.fit(X, fps, **kw).segments_
 
+    # -- what the harness reads of a fitted segmenter -------------------------------------------
+    def run_summary(self) -> dict:
+        """Scalars of this fit for its run record, tables and MLflow: ``n_segments`` and every
+        attribute of :attr:`summary_attributes` the fit set to a scalar. Keys are metrics of the
+        registry (:mod:`evaluation.metrics.registry`, source ``segmenter``); a subclass extends
+        the dict (``{**super().run_summary(), ...}``)."""
+        out = {"n_segments": int(len(self.boundaries_) + 1)}
+        for attr, key in self.summary_attributes.items():
+            v = getattr(self, attr, None)
+            if v is not None and np.isscalar(v):
+                out[key] = v.item() if hasattr(v, "item") else v
+        return out
+
+    def report_figures(self, out_dir, dpi: int = 120) -> list:
+        """Write this fit's own figures into ``out_dir``; returns their paths (none by default)."""
+        return []
+
+    def report_notes(self) -> list[str]:
+        """Sentences (Markdown) about this fit for its episode's section of the report (none by default)."""
+        return []
+
     # -- scikit-learn style parameter access ----------------------------------------------------
     @classmethod
     def _param_names(cls) -> list[str]:
         sig = inspect.signature(cls.__init__)
         return [p.name for p in sig.parameters.values() if p.name != "self" and p.kind != p.VAR_KEYWORD]
 
-    def get_params(self) -> dict:
-        return {k: getattr(self, k) for k in self._param_names()}
+    def get_params(self, deep: bool = True) -> dict:
+        """The constructor's parameters (scikit-learn's signature, so ``sklearn.base.clone``
+        works); ``deep`` also returns ``<param>__<sub>`` of parameters that are estimators."""
+        out = {k: getattr(self, k) for k in self._param_names()}
+        if deep:
+            for k, v in list(out.items()):
+                if hasattr(v, "get_params") and not isinstance(v, type):
+                    out.update({f"{k}__{sk}": sv for sk, sv in v.get_params().items()})
+        return out
 
     def set_params(self, **params):
         for k, v in params.items():
@@ -103,5 +147,5 @@ class Segmenter:
         return self
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params(deep=False).items())
         return f"{type(self).__name__}({args})"

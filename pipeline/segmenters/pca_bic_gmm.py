@@ -250,7 +250,10 @@ class PcaBicGmmSegmenter(Segmenter):
         identical (data, settings) pair is never fitted twice (across selection rules, D'
         ranges and runs). ``None``: no store.
     n_jobs : int
-        D' candidates fitted in parallel (joblib); results do not depend on it.
+        D' candidates fitted in parallel (joblib); results do not depend on it (declared in
+        ``result_invariant_params``, so the stage cache shares fits across values). Default 1,
+        as scikit-learn: one process unless asked; the harness's conf/segmenter/pca_bic_gmm.yaml
+        asks for 2 (both cores of the reference machine).
 
     Boundaries: ``boundaries_`` are frame indices where a new basis skill begins. Between
     frames ``f - 1`` and ``f`` where the dominant Gaussian changes, the real crossing time ``c``
@@ -296,6 +299,8 @@ class PcaBicGmmSegmenter(Segmenter):
     """
 
     name = "pca_bic_gmm"
+    #: The D' are fitted in parallel; each fit is the same whichever worker runs it.
+    result_invariant_params = ("n_jobs",)
 
     def __init__(
         self,
@@ -538,6 +543,29 @@ class PcaBicGmmSegmenter(Segmenter):
         out = Path(out_dir)
         return [plot_bic_sweep(self, out / "bic_sweep.png", dpi=dpi), plot_bic_curve(self, out / "bic_curve.png", dpi=dpi),
                 plot_gmm_time(self, out / "gmm_time.png", dpi=dpi)]
+
+    def run_summary(self) -> dict:
+        """The base summary (segments, D', cumulative ratio, K, Gaussians never dominant) and the
+        K cap: where BIC still fell at the largest K the frames allow, the K search cap, not BIC,
+        chose K. ``n_dims_at_k_cap`` of ``n_dims_tried`` D', and ``selected_at_k_cap``."""
+        out = super().run_summary()
+        summary = getattr(self, "sweep_summary_", None)
+        if summary is not None and "at_k_max" in summary:
+            out["n_dims_at_k_cap"] = int(summary["at_k_max"].sum())
+            out["n_dims_tried"] = int(len(summary))
+            sel = summary.loc[summary["n_dims"] == getattr(self, "n_dims_", None), "at_k_max"]
+            out["selected_at_k_cap"] = bool(sel.iloc[0]) if len(sel) else None
+        return out
+
+    def report_notes(self) -> list[str]:
+        """A sentence when the K cap, not BIC, set K at some D' (say so wherever the numbers are shown)."""
+        s = self.run_summary()
+        if not s.get("n_dims_at_k_cap"):
+            return []
+        chosen = "; the selected D' is one of them" if s.get("selected_at_k_cap") else ""
+        return [f"BIC was still falling at the largest K the frames allow (floor(N/(D'+2))) for "
+                f"{s['n_dims_at_k_cap']} of the {s['n_dims_tried']} D' tried{chosen}: there the "
+                "K search cap, not BIC, set K."]
 
     # -- using the model ----------------------------------------------------------------------
     def gmr(self, t):

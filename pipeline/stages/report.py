@@ -292,11 +292,10 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
                              f"{100 * r['random_similarity_mean']:.2f}% (95% of {r.get('chance_draws')} random splits "
                              f"in [{100 * r['random_similarity_low']:.2f}, {100 * r['random_similarity_high']:.2f}]); "
                              f"lift {100 * r['similarity_lift']:+.2f} points, p = {r['similarity_p_value']:.3g}.\n")
-            if r.get("n_dims_at_k_cap"):
-                chosen = "; the selected D' is one of them" if r.get("selected_at_k_cap") else ""
-                lines.append(f"BIC was still falling at the largest K the frames allow (floor(N/(D'+2))) for "
-                             f"{r['n_dims_at_k_cap']} of the {r['n_dims_tried']} D' tried{chosen}: there the "
-                             "K search cap, not BIC, set K.\n")
+            fitted = o.segmentation.segmenter if o.segmentation is not None else None
+            notes = getattr(fitted, "report_notes", None)  # the segmenter's own (Segmenter.report_notes)
+            for note in (notes() if callable(notes) else []):
+                lines.append(f"{note}\n")
         for p in figures.get(r["episode"], []):
             if p.suffix == ".png":
                 lines.append(f"![{p.stem}]({_rel(p, out)})")

@@ -98,12 +98,19 @@ def segmenter_code_version(target: str) -> str:
     return stable_hash({"sources": source_hash(files, root=PROJECT_ROOT), "libraries": _dependency_versions()})
 
 
+def _result_invariant_params(target: str) -> tuple[str, ...]:
+    from hydra.utils import get_class
+
+    return tuple(getattr(get_class(target), "result_invariant_params", ()))
+
+
 def segmentation_key(episode: Episode, segmenter_cfg: DictConfig, reference=None) -> str:
     """Hash of the data, the segmenter's resolved config, its code, and (oracles only) the reference."""
     cfg = OmegaConf.to_container(segmenter_cfg, resolve=True)
-    # n_jobs decides where the work runs, not what it computes: a fit made with 2 workers
-    # serves a sweep that asks for 1.
-    cfg.pop("n_jobs", None)
+    # Parameters the segmenter declares result-invariant (n_jobs: where the work runs, not what it
+    # computes) stay out: a fit made with 2 workers serves a sweep that asks for 1.
+    for name in _result_invariant_params(cfg["_target_"]):
+        cfg.pop(name, None)
     parts = {
         "data": episode.checksum,
         # The parsed motion itself and its rate: a parser fix or a new frame rate must refit.
@@ -119,22 +126,10 @@ def segmentation_key(episode: Episode, segmenter_cfg: DictConfig, reference=None
 
 
 def _summary(seg) -> dict:
-    """Scalar facts a segmenter exposes (D', cumulative ratio, K, ...) for tables and MLflow."""
-    out = {"n_segments": int(len(seg.boundaries_) + 1)}
-    summary = getattr(seg, "sweep_summary_", None)
-    if summary is not None and "at_k_max" in summary:
-        # Where BIC still fell at the largest K the frames allow, the K search cap, not BIC,
-        # chose K: say so wherever the numbers are shown.
-        out["n_dims_at_k_cap"] = int(summary["at_k_max"].sum())
-        out["n_dims_tried"] = int(len(summary))
-        sel = summary.loc[summary["n_dims"] == getattr(seg, "n_dims_", None), "at_k_max"]
-        out["selected_at_k_cap"] = bool(sel.iloc[0]) if len(sel) else None
-    for attr, key in (("n_dims_", "n_dims"), ("cumulative_ratio_", "cumulative_ratio"),
-                      ("n_components_", "n_components"), ("n_never_dominant_", "n_never_dominant")):
-        v = getattr(seg, attr, None)
-        if v is not None and np.isscalar(v):
-            out[key] = v.item() if hasattr(v, "item") else v
-    return out
+    """The fitted segmenter's own scalars for its record (:meth:`Segmenter.run_summary`); an
+    object without the hook (a duck-typed segmenter) gives its segment count."""
+    hook = getattr(seg, "run_summary", None)
+    return dict(hook()) if callable(hook) else {"n_segments": int(len(seg.boundaries_) + 1)}
 
 
 def _fit(segmenter, X, fps, reference):
