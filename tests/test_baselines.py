@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydra.utils import instantiate
 
 from evaluation.segments import Segments
 from pipeline.segmenters.base import Segmenter
@@ -233,7 +232,7 @@ def test_same_input_same_boundaries(make):
     "segmenter, message",
     [
         (VelocitySegmenter(method="speed"), "method must be one of"),
-        (VelocitySegmenter(cutoff_hz=20.0), "Nyquist"),
+        (VelocitySegmenter(cutoff_hz=20.0, above_nyquist="error"), "Nyquist"),
         (VelocitySegmenter(threshold=-1.0), "threshold must be"),
         (VelocitySegmenter(threshold_mode="quantile", threshold=2.0), "quantile threshold must lie in"),
         (VelocitySegmenter(zvc_window=4), "zvc_window must be odd"),
@@ -257,20 +256,7 @@ def test_bad_parameters_raise_a_clear_error(segmenter, message):
 
 
 # -- Hydra configs ----------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["velocity", "kernel_cpd", "pelt", "hmm", "uniform"])
-def test_yaml_instantiates_with_every_parameter_at_its_value(name):
-    from conftest import segmenter_config
-
-    cfg = segmenter_config(name)  # as the harness resolves it (random_state = ${seed})
-    seg = instantiate(cfg)
-    assert isinstance(seg, Segmenter)
-    expected = {k: v for k, v in cfg.items() if k != "_target_"}
-    params = seg.get_params()
-    assert set(expected) == set(params), "the YAML must list every parameter of the class"
-    for key, value in expected.items():
-        got = params[key]
-        got = list(got) if not isinstance(got, (str, bytes)) and hasattr(got, "__iter__") else got
-        assert got == value, key
+# The YAML-vs-class defaults of every segmenter: tests/test_segmenter_interface.py.
 
 
 # -- real data (fast baselines only; the HMM takes ~30 s on 0-0) -------------------------------------------
@@ -292,8 +278,8 @@ def test_fast_baselines_on_tum_0_0(data_mirror):
 def test_velocity_cutoff_above_nyquist_can_skip_the_filter():
     X, _ = piecewise_constant(n=300, d=5)
     with pytest.raises(ValueError, match="Nyquist"):
-        VelocitySegmenter(cutoff_hz=6.0).fit(X, 10.0)
-    skip = VelocitySegmenter(cutoff_hz=6.0, above_nyquist="skip").fit(X, 10.0)
+        VelocitySegmenter(cutoff_hz=6.0, above_nyquist="error").fit(X, 10.0)
+    skip = VelocitySegmenter(cutoff_hz=6.0).fit(X, 10.0)  # the default skips
     unfiltered = VelocitySegmenter(cutoff_hz=None).fit(X, 10.0)
     assert skip.filtered_ is False
     np.testing.assert_array_equal(skip.boundaries_, unfiltered.boundaries_)

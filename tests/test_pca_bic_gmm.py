@@ -3,7 +3,6 @@ robustness, GMR/reorganisation round trips, the Hydra config and the figures."""
 
 from __future__ import annotations
 
-import inspect
 import os
 
 import matplotlib
@@ -163,25 +162,7 @@ def test_k_beyond_what_the_frames_allow_is_capped_with_a_warning():
 
 
 # -- config and figures ---------------------------------------------------------------------------
-def test_hydra_config_lists_every_parameter_with_its_default():
-    from hydra.utils import instantiate
-
-    from conftest import segmenter_config
-
-    conf = segmenter_config("pca_bic_gmm")  # as the harness resolves it: random_state = ${seed} = 0
-    seg = instantiate(conf)
-    assert isinstance(seg, PcaBicGmmSegmenter)
-    defaults = {k: p.default for k, p in inspect.signature(PcaBicGmmSegmenter.__init__).parameters.items() if k != "self"}
-    conf.pop("_target_")
-    assert set(conf) == set(defaults)
-    for k, v in defaults.items():
-        if k == "n_jobs":  # a resource setting (results do not depend on it): the YAML uses 2 cores
-            assert conf[k] == 2
-            continue
-        if k == "sweep_cache":  # where fits are stored (results do not depend on it): the harness's cache
-            assert str(conf[k]).endswith("pca_bic_gmm_sweep")
-            continue
-        assert (list(v) if isinstance(v, tuple) else v) == conf[k], k
+# The YAML-vs-class defaults (every segmenter): tests/test_segmenter_interface.py.
 
 
 def test_figures_are_written_atomically_or_drawn_on_axes(fitted, tmp_path):

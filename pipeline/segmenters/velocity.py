@@ -80,10 +80,10 @@ class VelocitySegmenter(Segmenter):
         multi-dimension zero-velocity crossings, motionless segments merged (module docstring).
     cutoff_hz : float or None
         Cut-off of the Butterworth low-pass filter in Hz; must be below fps / 2. ``None``: no filter.
-    above_nyquist : {"error", "skip"}
-        What a cut-off at or above fps / 2 does: ``"error"`` raises; ``"skip"`` fits without the
-        filter (a sampled signal holds nothing above fps / 2, so there is nothing to remove) and
-        sets ``filtered_ = False``. One config can then serve data at 25 Hz and at 10 Hz.
+    above_nyquist : {"skip", "error"}
+        What a cut-off at or above fps / 2 does: ``"skip"`` (default) fits without the filter (a
+        sampled signal holds nothing above fps / 2, so there is nothing to remove) and sets
+        ``filtered_ = False``, so one config serves data at 25 Hz and at 10 Hz; ``"error"`` raises.
     filter_order : int
         Order of the Butterworth filter (applied twice by ``filtfilt``: the effective order doubles).
     threshold_mode : {"mean", "quantile"}
@@ -122,7 +122,7 @@ class VelocitySegmenter(Segmenter):
         self,
         method: str = "msv",
         cutoff_hz: float | None = 6.0,
-        above_nyquist: str = "error",
+        above_nyquist: str = "skip",
         filter_order: int = 2,
         threshold_mode: str = "mean",
         threshold: float = 0.1,
