@@ -11,6 +11,7 @@ from __future__ import annotations
 import atexit
 import logging
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -57,6 +58,14 @@ class SweepCallback(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         _enable_hydra_resolver(config)
+        from pipeline.errors import ConfigError
+        from pipeline.stages.aggregate import aggregate_kind
+
+        try:  # before any job runs: a sweep whose aggregate cannot exist does no work
+            aggregate_kind(config)
+        except ConfigError as exc:
+            print(f"tumbench: bad setting: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
         from pipeline.run_folder import git_commit, utc_now, write_status
 
         self.t0 = time.perf_counter()

@@ -114,6 +114,10 @@ def _check_experiment(cfg) -> None:
     variants = _value(cfg, "experiment.variants") or {}
     if variant and variant not in variants:
         raise ConfigError("experiment.variant", f"got {variant!r}; choose one of {', '.join(variants) or '(none defined)'}")
+    if _value(cfg, "experiment.aggregate") is not None:  # a sweep experiment: its kind must exist
+        from pipeline.stages.aggregate import aggregate_kind
+
+        aggregate_kind(cfg)
 
 
 def _check_report(cfg) -> None:

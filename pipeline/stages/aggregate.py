@@ -142,50 +142,107 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
 
 
 def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_time_s: float = 0.0) -> Path | None:
-    """Aggregate the job records of one sweep (folders: :func:`sweep_dirs`). Returns the folder
-    written, or None without records."""
+    """Aggregate the job records of one sweep (folders: :func:`sweep_dirs`) with the experiment's
+    kind (:func:`aggregate_kind`). Returns the folder written, or None without records."""
     root, jobs_dir = sweep_dirs(sweep_dir)
-    if ((config.experiment.get("aggregate") or {}).get("kind")) == "study":
-        from pipeline.stages.study import aggregate_study
+    return aggregate_kind(config)(root, jobs_dir, config, sweep_id=sweep_id, wall_time_s=wall_time_s)
 
-        return aggregate_study(root, jobs_dir, config, sweep_id=sweep_id, wall_time_s=wall_time_s)
-    frame = load_sweep_records(jobs_dir)
-    if frame.empty:
-        return None
-    runs_link = f"{jobs_dir.relative_to(root)}/"
-    root.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(root / "sweep_results.csv", frame.to_csv(index=False))
-    exp = config.experiment
-    kind = (exp.get("aggregate") or {}).get("kind", "ablation")
+
+def _sweep_table(section):
+    """An aggregate kind from ``section(root, frame, config) -> lines``: the sweep's records as one
+    table (``sweep_results.csv``), a heading, the section, index.md."""
+
+    def aggregate(root: Path, jobs_dir: Path, config: DictConfig, *, sweep_id: str = "",
+                  wall_time_s: float = 0.0) -> Path | None:
+        frame = load_sweep_records(jobs_dir)
+        if frame.empty:
+            return None
+        runs_link = f"{jobs_dir.relative_to(root)}/"
+        root.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(root / "sweep_results.csv", frame.to_csv(index=False))
+        exp = config.experiment
+        lines = [f"# {exp.name} (sweep {sweep_id})", "", str(exp.get("description", "")), "",
+                 f"{frame['job'].nunique()} jobs, {len(frame)} records; wall time {wall_time_s:.1f} s. "
+                 f"Per-job reports: [{runs_link}]({runs_link}). All records: [sweep_results.csv](sweep_results.csv).", ""]
+        lines += section(root, frame, config)
+        atomic_write_text(root / "index.md", "\n".join(lines) + "\n")
+        return root
+
+    aggregate.__doc__ = section.__doc__
+    return aggregate
+
+
+def _leaderboard_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[str]:
+    """The leaderboard (:func:`leaderboard`), its figure, and the failures."""
     tol = config.matching.tolerance
-    lines = [f"# {exp.name} (sweep {sweep_id})", "", str(exp.get("description", "")), "",
-             f"{frame['job'].nunique()} jobs, {len(frame)} records; wall time {wall_time_s:.1f} s. "
-             f"Per-job reports: [{runs_link}]({runs_link}). All records: [sweep_results.csv](sweep_results.csv).", ""]
-    if kind == "leaderboard":
-        board = leaderboard(frame)
-        atomic_write_text(root / "leaderboard.csv", board.to_csv(index=False))
-        lines += [f"## Leaderboard (similarity and boundary F1 at tolerance {tol} frames)", "",
-                  "Means over the episodes where the segmenter succeeded; `failed` counts failures and "
-                  "timeouts, which rank last on their episode. Chance level: `uniform_similarity` (equal "
-                  "segments) and `random_similarity_mean` (random splits), each with the segmenter's own "
-                  "number of segments; `*_lift` = ours - random mean; `p_below_0.05` counts the episodes "
-                  "where fewer than 5% of random splits score at least as well.", "",
-                  _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
-        plot_ranks(board, root / "ranks.png")
-        lines += ["![mean rank per segmenter, and similarity beside chance](ranks.png)", ""]
-        bad = frame[~frame["status"].isin(["success", "labels_only"])]
-        if len(bad):
-            lines += ["## Failures and timeouts", "", _markdown(bad[["dataset", "episode", "segmenter", "status", "error"]]), ""]
-    else:
-        ok = frame[frame["status"] == "success"]
-        table = ok[[c for c in ablation_columns() if c in ok]]
-        lines += [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
-        if len(ok):
-            plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",
-                                                   "n_segments": "segments predicted"},
-                                   root / "ablation.png", group="episode", xlabel="setting",
-                                   title=f"{exp.name}: similarity and segment count per setting",
-                                   chance={"similarity": "random_similarity_mean"})
-            lines += ["![metrics against setting](ablation.png)", ""]
-    atomic_write_text(root / "index.md", "\n".join(lines) + "\n")
-    return root
+    board = leaderboard(frame)
+    atomic_write_text(root / "leaderboard.csv", board.to_csv(index=False))
+    lines = [f"## Leaderboard (similarity and boundary F1 at tolerance {tol} frames)", "",
+             "Means over the episodes where the segmenter succeeded; `failed` counts failures and "
+             "timeouts, which rank last on their episode. Chance level: `uniform_similarity` (equal "
+             "segments) and `random_similarity_mean` (random splits), each with the segmenter's own "
+             "number of segments; `*_lift` = ours - random mean; `p_below_0.05` counts the episodes "
+             "where fewer than 5% of random splits score at least as well.", "",
+             _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
+    plot_ranks(board, root / "ranks.png")
+    lines += ["![mean rank per segmenter, and similarity beside chance](ranks.png)", ""]
+    bad = frame[~frame["status"].isin(["success", "labels_only"])]
+    if len(bad):
+        lines += ["## Failures and timeouts", "", _markdown(bad[["dataset", "episode", "segmenter", "status", "error"]]), ""]
+    return lines
+
+
+def _ablation_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[str]:
+    """Metrics against the swept setting (:func:`ablation_columns`), and their figure."""
+    exp, tol = config.experiment, config.matching.tolerance
+    ok = frame[frame["status"] == "success"]
+    table = ok[[c for c in ablation_columns() if c in ok]]
+    lines = [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
+    if len(ok):
+        plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",
+                                               "n_segments": "segments predicted"},
+                               root / "ablation.png", group="episode", xlabel="setting",
+                               title=f"{exp.name}: similarity and segment count per setting",
+                               chance={"similarity": "random_similarity_mean"})
+        lines += ["![metrics against setting](ablation.png)", ""]
+    return lines
+
+
+def _study(root: Path, jobs_dir: Path, config: DictConfig, **kw) -> Path | None:
+    """The reproduction study (:func:`pipeline.stages.study.aggregate_study`)."""
+    from pipeline.stages.study import aggregate_study
+
+    return aggregate_study(root, jobs_dir, config, **kw)
+
+
+#: The aggregate kinds an experiment can name (``experiment.aggregate.kind``): name -> function
+#: ``(root, jobs_dir, config, *, sweep_id, wall_time_s) -> folder written, or None``. A sweep
+#: without ``experiment.aggregate`` (``tumbench -m ...``) is an ablation of what it varies.
+AGGREGATE_KINDS = {"ablation": _sweep_table(_ablation_section),
+                   "leaderboard": _sweep_table(_leaderboard_section),
+                   "study": _study}
+DEFAULT_KIND = "ablation"
+
+
+def aggregate_kind(config: DictConfig):
+    """The aggregate function of ``experiment.aggregate.kind``: a name of :data:`AGGREGATE_KINDS`,
+    or the dotted path of a function of the same signature (``mypackage.aggregates.my_table``).
+    Anything else is a :class:`~pipeline.errors.ConfigError` naming the key and the known kinds."""
+    from pipeline.errors import ConfigError
+
+    kind = str((config.experiment.get("aggregate") or {}).get("kind") or DEFAULT_KIND)
+    if kind in AGGREGATE_KINDS:
+        return AGGREGATE_KINDS[kind]
+    if "." in kind:
+        import importlib
+
+        module, _, name = kind.rpartition(".")
+        try:
+            fn = getattr(importlib.import_module(module), name)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError("experiment.aggregate.kind", f"{kind!r} cannot be imported ({exc}); known kinds: "
+                              f"{', '.join(AGGREGATE_KINDS)}, or the dotted path of a function") from None
+        if callable(fn):
+            return fn
+    raise ConfigError("experiment.aggregate.kind", f"got {kind!r}; known kinds: {', '.join(AGGREGATE_KINDS)}, "
+                      "or the dotted path of a function (root, jobs_dir, config, *, sweep_id, wall_time_s)")

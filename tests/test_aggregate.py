@@ -1,0 +1,148 @@
+"""The pure functions of the report, the sweep's aggregate and tracking, on records made here
+(no CLI, no fit): the slow end-to-end tests check the wiring only."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from evaluation.metrics.registry import METRICS, leaderboard_columns, mlflow_keys
+from pipeline.errors import ConfigError
+from pipeline.records import read_records, result_columns, results_frame, write_records
+from pipeline.stages import aggregate
+from pipeline.stages.report import fig13_rows, headline_curves, report_heading
+from pipeline.stages.track import headline_metrics
+
+
+def _rec(episode, segmenter, similarity, *, status="success", dataset="d", p=0.5, variant=None, overrides=()):
+    rec = {"dataset": dataset, "episode": episode, "segmenter": segmenter, "status": status,
+           "variant": variant, "overrides": list(overrides), "frames": 100, "n_reference_all": 12,
+           "n_reference_short": 2, "n_reference": 10}
+    if status == "success":
+        rec.update(similarity=similarity, n_similar=int(10 * similarity), n_segments=8, boundary_f1=similarity / 2,
+                   covering=0.5, count_difference=-4, runtime_s=1.0, uniform_similarity=0.1,
+                   random_similarity_mean=0.2, similarity_lift=similarity - 0.2, similarity_p_value=p,
+                   boundary_f1_lift=0.0, covering_lift=0.1)
+    return rec
+
+
+def test_records_round_trip_and_results_columns(tmp_path):
+    recs = [_rec("e1", "a", 0.5), {**_rec("e2", "a", None, status="labels_only"), "error": "no motion"}]
+    recs[0]["nan_metric"] = float("nan")
+    write_records(tmp_path / "records.jsonl", recs)
+    back = read_records(tmp_path / "records.jsonl")
+    assert back[0]["similarity"] == 0.5 and back[0]["nan_metric"] is None and back[1]["error"] == "no motion"
+    frame = results_frame(back)
+    assert list(frame.columns) == list(result_columns())
+    assert "count_difference" in frame and frame["count_difference"].tolist()[0] == -4
+    assert str(frame["n_segments"].dtype) == "Int64"  # a count, blank where missing
+
+
+def test_leaderboard_means_over_successes_and_ranks_failures_last():
+    frame = results_frame([_rec("e1", "a", 0.8, p=0.01), _rec("e2", "a", 0.4, p=0.2),
+                           _rec("e1", "b", 0.6), _rec("e2", "b", None, status="failed"),
+                           _rec("e3", "b", None, status="labels_only")])
+    board = aggregate.leaderboard(frame).set_index("segmenter")
+    assert board.loc["a", "similarity"] == pytest.approx(0.6) and board.loc["a", "mean_rank"] == 1.0
+    assert board.loc["b", "similarity"] == pytest.approx(0.6) and board.loc["b", "mean_rank"] == 2.0
+    assert board.loc["b", "failed"] == 1 and board.loc["b", "episodes"] == 2  # labels_only left out
+    assert board.loc["a", "p_below_0.05"] == 1
+    assert set(leaderboard_columns()) <= set(board.columns) and "count_difference" in board
+
+
+def test_markdown_cells_write_counts_as_counts_and_escape_separators():
+    df = pd.DataFrame({"n_segments": [47.0, np.nan], "similarity": [1.0, 0.25], "error": ["a|b\nc", None]})
+    text = aggregate._markdown(df)
+    assert text.splitlines()[2] == "| 47 | 1.000 | a\\|b c |"
+    assert text.splitlines()[3] == "|  | 0.250 |  |"
+
+
+def test_sweep_settings_come_from_the_variant_or_the_differing_overrides(tmp_path):
+    for job, rec in enumerate([_rec("e1", "a", 0.5, overrides=["segmenter=a", "seed=0"]),
+                               _rec("e1", "b", 0.5, overrides=["segmenter=b", "seed=0"]),
+                               _rec("e1", "b", 0.5, variant="fixed_d8", overrides=["seed=0"])]):
+        (tmp_path / str(job)).mkdir()
+        write_records(tmp_path / str(job) / "records.jsonl", [rec])
+    frame = aggregate.load_sweep_records(tmp_path)
+    assert frame["setting"].tolist() == ["segmenter=a", "segmenter=b", "fixed_d8"]
+    assert frame["job"].tolist() == ["0", "1", "2"]
+
+
+def _config(kind=None):
+    exp = {"name": "x", "description": ""}
+    if kind is not None:
+        exp["aggregate"] = {"kind": kind}
+    return OmegaConf.create({"experiment": exp, "matching": {"tolerance": 4}})
+
+
+def test_experiment_kinds_are_declared_and_an_unknown_one_is_an_error():
+    assert aggregate.aggregate_kind(_config()) is aggregate.AGGREGATE_KINDS["ablation"]
+    assert aggregate.aggregate_kind(_config("leaderboard")) is aggregate.AGGREGATE_KINDS["leaderboard"]
+    assert aggregate.aggregate_kind(_config("pipeline.stages.study.aggregate_study")).__name__ == "aggregate_study"
+    with pytest.raises(ConfigError, match=r"experiment.aggregate.kind: got 'nope'; known kinds: ablation, "
+                                          r"leaderboard, study"):
+        aggregate.aggregate_kind(_config("nope"))
+    with pytest.raises(ConfigError, match="cannot be imported"):
+        aggregate.aggregate_kind(_config("no.such.module"))
+
+
+def test_ablation_and_leaderboard_aggregates_write_their_tables(tmp_path):
+    jobs = tmp_path / "runs"
+    for job, rec in enumerate([_rec("e1", "a", 0.5, variant="v1"), _rec("e1", "a", 0.7, variant="v2")]):
+        (jobs / str(job)).mkdir(parents=True)
+        write_records(jobs / str(job) / "records.jsonl", [rec])
+    out = aggregate.aggregate_sweep(tmp_path, "s1", _config("ablation"))
+    text = (out / "index.md").read_text()
+    assert "## Results per setting (tolerance 4 frames)" in text and "| v2 | e1 |" in text
+    assert "count_difference" in text.splitlines()[text.splitlines().index("## Results per setting (tolerance 4 frames)") + 2]
+    assert (out / "ablation.png").exists() and (out / "sweep_results.csv").exists()
+    out = aggregate.aggregate_sweep(tmp_path, "s2", _config("leaderboard"))
+    assert (out / "leaderboard.csv").exists() and "## Leaderboard" in (out / "index.md").read_text()
+    assert aggregate.aggregate_sweep(tmp_path / "empty", "s3", _config()) is None
+
+
+def test_fig13_rows_from_records():
+    rows = fig13_rows([_rec("e1", "a", 0.5), {**_rec("e2", "a", None, status="labels_only"), "error": "no motion"},
+                       {"dataset": "d", "episode": "e3", "status": "data_error", "error": "bad file"}])
+    assert rows[0]["similarity_percent"] == 50.0 and rows[0]["basis_skills"] == 8 and rows[0]["note"] == ""
+    assert rows[0]["count_difference"] == -4
+    assert rows[1]["note"] == "no motion" and "similarity_percent" not in rows[1]
+    assert rows[2] == {"episode": "e3", "note": "bad file"}
+
+
+def test_report_heading_says_when_the_data_is_not_the_experiments():
+    cfg = OmegaConf.create({"experiment": {"name": "fig13", "description": "Fig. 13",
+                                           "episodes": {"tum_kitchen": ["0-0"]}}, "dataset": {}})
+    assert report_heading(cfg, [{"dataset": "tum_kitchen"}])[0] == "# fig13 on tum_kitchen"
+    assert report_heading(cfg, [{"dataset": "mocap6"}])[0] == "# fig13 settings on mocap6"
+
+
+def test_headline_curves_keep_the_configured_reading():
+    curves = pd.DataFrame({"reading": ["both_ends", "averaged", None], "similarity": [1, 2, 3]})
+    cfg = OmegaConf.create({"matching": {"reading": "both_ends"}})
+    assert headline_curves(curves, cfg)["similarity"].tolist() == [1, 3]
+
+
+def test_headline_metrics_average_every_registered_metric_over_successes():
+    head = headline_metrics([_rec("e1", "a", 0.8), _rec("e2", "a", 0.4), _rec("e3", "a", None, status="timeout")])
+    assert (head["n_success"], head["n_failed"], head["n_episodes"]) == (2, 1, 3)
+    assert head["mean.similarity"] == pytest.approx(0.6) and head["mean.count_difference"] == -4
+    keys = mlflow_keys()
+    assert keys["count_difference"] == "count_difference" and "random_boundary_f1_se" in keys
+    assert all(METRICS[f].mlflow_key for f in keys if f in METRICS)
+    assert not any(math.isnan(v) for v in head.values())
+
+
+def test_validation_refuses_an_unknown_kind_before_any_work():
+    from conftest import compose_config
+
+    from pipeline.validation import validate_config
+
+    cfg = compose_config("experiment=compare_segmenters", "experiment.aggregate.kind=nope", "cache_dir=.cache/x",
+                         "hydra.mode=RUN")
+    with pytest.raises(ConfigError, match="experiment.aggregate.kind: got 'nope'; known kinds"):
+        validate_config(cfg)
