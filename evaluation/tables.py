@@ -29,7 +29,7 @@ from typing import Iterable, Mapping
 import numpy as np
 import pandas as pd
 
-from evaluation.controls import control_fields
+from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS, MatchResult
 from evaluation.segments import ReferenceSegments
 from evaluation.errors import DataFormatError
@@ -142,6 +142,47 @@ def load_paper_fig13(path: str | Path = PAPER_FIG13_CSV) -> pd.DataFrame:
     return df.set_index("episode")[list(QUANTITY_COLUMNS)].astype(float)
 
 
+def fig13_row_from_record(record: Mapping) -> dict:
+    """One row of the table from one run record (a mapping as in ``records.jsonl``): the
+    reference columns always (when the record has them); ours where a segmentation was
+    evaluated; the chance columns (:func:`record_chance_columns`); ``note``: the error or
+    status of a record that is not a success. The one row builder: :func:`fig13_row` and the
+    reports both go through it."""
+    r = record
+    if "n_reference_all" not in r:
+        return {"episode": str(r["episode"]), "note": r.get("error") or r["status"]}
+    row = {"episode": str(r["episode"]), "frames": r.get("frames"), "reference_segments": r["n_reference_all"],
+           "short_segments": r["n_reference_short"],
+           "note": "" if r["status"] == "success" else (r.get("error") or r["status"])}
+    if r["status"] == "success" and "n_similar" in r:
+        row.update(pca_dims=r.get("n_dims"), cumulative_ratio=r.get("cumulative_ratio"),
+                   basis_skills=r.get("n_segments"), similar=r["n_similar"],
+                   similarity_percent=None if r.get("similarity") is None else 100 * r["similarity"],
+                   mean_offset=r.get("mean_offset"))
+        row.update(record_chance_columns(r))
+    return row
+
+
+def record_chance_columns(record: Mapping) -> dict:
+    """The table's chance columns of one record: per reading in percent and points
+    (:func:`reading_columns`), and every other metric as in the record (:func:`metric_columns`)."""
+    out = {}
+    for reading in READINGS:
+        metric = similarity_metric(reading)
+        if record.get(metric) is None:
+            continue
+        c, f = reading_columns(reading), control_fields(metric)
+        for key, value in (("ours", record.get(metric)), ("uniform", record.get(f["uniform"])),
+                           ("mean", record.get(f["mean"])), ("low", record.get(f["low"])),
+                           ("high", record.get(f["high"])), ("lift", record.get(f["lift"]))):
+            out[c[key]] = None if value is None else 100 * value
+        out[c["p_value"]] = record.get(f["p_value"])
+    for metric, _, _ in other_metrics():
+        if record.get(metric) is not None:
+            out.update({name: record.get(name) for name in metric_columns(metric).values()})
+    return out
+
+
 def fig13_row(
     episode: str,
     reference: ReferenceSegments,
@@ -155,25 +196,22 @@ def fig13_row(
 ) -> dict:
     """One row of the table from an episode's reference segments and, when there is one, the
     match of its basis skills (``match_segments(reference.kept, skills, ...)``); ``chance``: any
-    of :func:`chance_columns` (see :func:`reading_columns`)."""
+    of :func:`chance_columns` (see :func:`reading_columns`). The fields are put into a record
+    and built by :func:`fig13_row_from_record`."""
     if match is not None and match.n_reference != len(reference.kept):
         raise ValueError(
             f"episode {episode}: the match has {match.n_reference} reference segments but the "
             f"reference keeps {len(reference.kept)}; match against reference.kept"
         )
-    row = {
-        "episode": str(episode),
-        "frames": reference.all.n_frames if n_frames is None else n_frames,
-        "pca_dims": pca_dims,
-        "cumulative_ratio": cumulative_ratio,
-        "reference_segments": len(reference.all),
-        "short_segments": reference.n_short,
-        "note": note,
-    }
+    record = {"episode": str(episode), "status": "success" if match is not None else "labels_only",
+              "frames": reference.all.n_frames if n_frames is None else n_frames,
+              "n_reference_all": len(reference.all), "n_reference_short": reference.n_short,
+              "n_dims": pca_dims, "cumulative_ratio": cumulative_ratio}
     if match is not None:
-        row.update(basis_skills=match.n_predicted, similar=match.n_similar,
-                   similarity_percent=100 * match.similarity, mean_offset=match.mean_offset)
-    row.update(chance or {})
+        record.update(n_segments=match.n_predicted, n_similar=match.n_similar, similarity=match.similarity,
+                      mean_offset=match.mean_offset)
+    row = fig13_row_from_record(record)
+    row.update(pca_dims=pca_dims, cumulative_ratio=cumulative_ratio, note=note, **(chance or {}))
     return row
 
 
@@ -264,18 +302,33 @@ def _cell(value: float, decimals: int, signed: bool = False) -> str:
     return "0" if signed and float(text) == 0 else text
 
 
+def markdown_cell(value) -> str:
+    """A value as one Markdown table cell: on one line, its ``|`` escaped (None: blank)."""
+    return "" if value is None else " ".join(str(value).split()).replace("|", "\\|")
+
+
+def markdown_table(header, rows) -> list[str]:
+    """The lines of a Markdown table: ``header`` (cells), the rule, and one line per row of
+    ``rows`` (each an iterable of cells, already formatted; :func:`markdown_cell` keeps each on
+    its line). Every Markdown table tumbench writes goes through here."""
+    header = [markdown_cell(h) for h in header]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(markdown_cell(c) for c in row) + " |" for row in rows]
+    return lines
+
+
 def format_table_markdown(df: pd.DataFrame, settings: TableSettings) -> str:
     """The table as Markdown, laid out like Fig. 13: a row per quantity, and per episode the
     columns ours / paper / diff (ours - paper). Missing values are blank."""
     lines = [f"Fig. 13 reproduction. {settings.describe()}.", ""]
     header = ["quantity"] + [f"{ep} {w}" for ep in df.episode for w in ("ours", "paper", "diff")]
-    lines.append("| " + " | ".join(header) + " |")
-    lines.append("|" + "---|" * len(header))
+    rows = []
     for q, label, decimals in QUANTITIES:
         cells = [label]
         for _, r in df.iterrows():
             cells += [_cell(r[q], decimals), _cell(r[f"paper_{q}"], decimals), _cell(r[f"diff_{q}"], decimals, True)]
-        lines.append("| " + " | ".join(cells) + " |")
+        rows.append(cells)
+    lines += markdown_table(header, rows)
     notes = [f"- {r.episode} ({r.status}): {r.note}" for _, r in df.iterrows() if r.note or r.status != "complete"]
     if notes:
         lines += ["", *notes]
@@ -294,9 +347,8 @@ def format_readings_markdown(df: pd.DataFrame, settings: TableSettings) -> list[
     lines = ["", f"Similarity (%) under each reading of \"similar\" at tolerance {settings.tolerance} frames, beside "
              f"chance: a uniform split and random splits (at least {settings.chance_draws if settings.chance_draws is not None else 'R'} "
              f"draws, more where the random mean's standard error would reach 0.5 points) with the same number of segments. Lift = ours - random mean (points); p = (1 + draws scoring "
-             "at least ours) / (1 + draws).", "",
-             f"| episode | reading | ours | uniform | random mean | random {level} interval | lift (points) | p-value |",
-             "|---|---|---|---|---|---|---|---|"]
+             "at least ours) / (1 + draws).", ""]
+    rows = []
     for _, r in df.iterrows():
         for reading in have:
             c = reading_columns(reading)
@@ -304,10 +356,10 @@ def format_readings_markdown(df: pd.DataFrame, settings: TableSettings) -> list[
                 continue
             name = f"**{reading}** (headline)" if reading == settings.reading else reading
             interval = "" if math.isnan(r[c["low"]]) else f"[{r[c['low']]:.2f}, {r[c['high']]:.2f}]"
-            lines.append(f"| {r.episode} | {name} | {_cell(r[c['ours']], 2)} | {_cell(r[c['uniform']], 2)} | "
-                         f"{_cell(r[c['mean']], 2)} | {interval} | {_cell(r[c['lift']], 2, True)} | "
-                         f"{_p_cell(r[c['p_value']])} |")
-    return lines
+            rows.append([r.episode, name, _cell(r[c["ours"]], 2), _cell(r[c["uniform"]], 2), _cell(r[c["mean"]], 2),
+                         interval, _cell(r[c["lift"]], 2, True), _p_cell(r[c["p_value"]])])
+    return lines + markdown_table(["episode", "reading", "ours", "uniform", "random mean",
+                                   f"random {level} interval", "lift (points)", "p-value"], rows)
 
 
 def format_other_metrics_markdown(df: pd.DataFrame) -> list[str]:
@@ -318,9 +370,8 @@ def format_other_metrics_markdown(df: pd.DataFrame) -> list[str]:
         return []
     lines = ["", "Other metrics beside the same controls (boundary F1 at the margin, covering, Hausdorff distance: "
              "lower is better, so its p-value counts the random splits at least as close; a metric without "
-             "controls, such as the difference in segment counts, shows ours only).", "",
-             "| episode | metric | ours | uniform | random mean | random 95% interval | lift | p-value |",
-             "|---|---|---|---|---|---|---|---|"]
+             "controls, such as the difference in segment counts, shows ours only).", ""]
+    rows = []
     for _, r in df.iterrows():
         for metric, label, d in have:
             c = metric_columns(metric)
@@ -328,10 +379,10 @@ def format_other_metrics_markdown(df: pd.DataFrame) -> list[str]:
                 continue
             v = {k: r[c[k]] if k in c else math.nan for k in ("uniform", "mean", "low", "high", "lift", "p_value")}
             interval = "" if math.isnan(v["low"]) else f"[{v['low']:.{d}f}, {v['high']:.{d}f}]"
-            lines.append(f"| {r.episode} | {label} | {_cell(r[c['ours']], d)} | {_cell(v['uniform'], d)} | "
-                         f"{_cell(v['mean'], d)} | {interval} | {_cell(v['lift'], d, True)} | "
-                         f"{_p_cell(v['p_value'])} |")
-    return lines
+            rows.append([r.episode, label, _cell(r[c["ours"]], d), _cell(v["uniform"], d), _cell(v["mean"], d),
+                         interval, _cell(v["lift"], d, True), _p_cell(v["p_value"])])
+    return lines + markdown_table(["episode", "metric", "ours", "uniform", "random mean", "random 95% interval",
+                                   "lift", "p-value"], rows)
 
 
 def _p_cell(p: float) -> str:

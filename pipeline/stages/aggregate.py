@@ -25,6 +25,7 @@ import pandas as pd
 from omegaconf import DictConfig
 
 from evaluation.metrics.registry import METRICS, is_count, leaderboard_columns
+from evaluation.tables import markdown_table
 from pipeline.cache import atomic_write_text
 from pipeline.stages.figures import plot_metric_vs_setting, save_figure
 from pipeline.records import read_records, results_frame
@@ -88,17 +89,12 @@ def _cell(column: str, v, floatfmt: str) -> str:
         if v.is_integer() and (is_count(column) or column in COUNT_COLUMNS):
             return str(int(v))
         return format(v, floatfmt)
-    # One table row per record: no line breaks, no stray column separators.
-    return " ".join(str(v).split()).replace("|", "\\|")
+    return str(v)  # markdown_table keeps it on one line, its | escaped
 
 
 def _markdown(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
     cols = list(df.columns)
-    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, r in df.iterrows():
-        cells = [_cell(c, r[c], floatfmt) for c in cols]
-        out.append("| " + " | ".join(cells) + " |")
-    return "\n".join(out)
+    return "\n".join(markdown_table(cols, ([_cell(c, r[c], floatfmt) for c in cols] for _, r in df.iterrows())))
 
 
 def ablation_columns() -> list[str]:

@@ -9,10 +9,9 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import OmegaConf
 
-from evaluation.controls import control_fields, similarity_metric
 from evaluation.matching import READINGS
-from evaluation.tables import (TableSettings, build_fig13_table, format_table_csv, format_table_markdown,
-                               metric_columns, other_metrics, reading_columns)
+from evaluation.tables import (TableSettings, build_fig13_table, fig13_row_from_record, format_table_csv,
+                               format_table_markdown, markdown_table)
 from pipeline.cache import atomic_write_text
 from pipeline.records import curve_frame, results_frame, write_records
 from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
@@ -35,42 +34,8 @@ def write_table_markdown(df: pd.DataFrame, path, settings: TableSettings) -> Pat
 
 
 def fig13_rows(records: list[dict]) -> list[dict]:
-    """Fig. 13 rows from run records: reference columns always; ours where a segmentation exists."""
-    rows = []
-    for r in records:
-        if "n_reference_all" not in r:
-            rows.append({"episode": r["episode"], "note": r.get("error") or r["status"]})
-            continue
-        row = {"episode": r["episode"], "frames": r.get("frames"), "reference_segments": r["n_reference_all"],
-               "short_segments": r["n_reference_short"],
-               "note": "" if r["status"] == "success" else (r.get("error") or r["status"])}
-        if r["status"] == "success" and "n_similar" in r:
-            row.update(pca_dims=r.get("n_dims"), cumulative_ratio=r.get("cumulative_ratio"),
-                       basis_skills=r.get("n_segments"), similar=r["n_similar"],
-                       similarity_percent=None if r.get("similarity") is None else 100 * r["similarity"],
-                       mean_offset=r.get("mean_offset"))
-            row.update(chance_columns(r))
-        rows.append(row)
-    return rows
-
-
-def chance_columns(record: dict) -> dict:
-    """The Fig. 13 table's chance columns (percent, points) of one record."""
-    out = {}
-    for reading in READINGS:
-        metric = similarity_metric(reading)
-        if record.get(metric) is None:
-            continue
-        c, f = reading_columns(reading), control_fields(metric)
-        for key, value in (("ours", record.get(metric)), ("uniform", record.get(f["uniform"])),
-                           ("mean", record.get(f["mean"])), ("low", record.get(f["low"])),
-                           ("high", record.get(f["high"])), ("lift", record.get(f["lift"]))):
-            out[c[key]] = None if value is None else 100 * value
-        out[c["p_value"]] = record.get(f["p_value"])
-    for metric, _, _ in other_metrics():
-        if record.get(metric) is not None:
-            out.update({name: record.get(name) for name in metric_columns(metric).values()})
-    return out
+    """Fig. 13 rows from run records (:func:`evaluation.tables.fig13_row_from_record`)."""
+    return [fig13_row_from_record(r) for r in records]
 
 
 def table_settings(cfg) -> TableSettings:
@@ -265,11 +230,9 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
             pivot = pivot.join(chance)
         lines += [f"## Similarity (%) against tolerance (reading {_reading(cfg)})", "",
                   "The random mean is the chance level: the mean similarity of random splits with the "
-                  "same number of segments (every reading and its 95% band: the CSV).", "",
-                  "| tolerance (frames) | " + " | ".join(map(str, pivot.columns)) + " |",
-                  "|---|" + "---|" * len(pivot.columns)]
-        for tau, row in pivot.iterrows():
-            lines.append(f"| {tau} | " + " | ".join("" if pd.isna(v) else f"{100 * v:.2f}" for v in row) + " |")
+                  "same number of segments (every reading and its 95% band: the CSV).", ""]
+        lines += markdown_table(["tolerance (frames)", *pivot.columns],
+                                ([tau, *("" if pd.isna(v) else f"{100 * v:.2f}" for v in row)] for tau, row in pivot.iterrows()))
         lines += ["", "CSV: [tolerance_curve.csv](tolerance_curve.csv)", ""]
         for p in figures.get("tolerance", []):
             lines += [f"![similarity against tolerance]({_rel(p, out)})", ""]

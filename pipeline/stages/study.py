@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from evaluation.matching import READINGS
+from evaluation.tables import markdown_table
 from pipeline.cache import atomic_write_text
 
 #: Where the study's aggregate lives, relative to the reports folder.
@@ -199,7 +200,7 @@ def study_table_markdown(rows: pd.DataFrame) -> str:
     for r in READINGS:
         head += [f"{r} %", f"{r} chance %", f"{r} lift (pts)", f"{r} p"]
     head += ["fit (s)", "cached"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    table = []
     for _, row in rows.iterrows():
         cells = []
         for c in cols:
@@ -215,9 +216,9 @@ def study_table_markdown(rows: pd.DataFrame) -> str:
             elif c in ("n_dims", "n_components", "n_segments", "n_dims_at_k_cap", "n_dims_tried"):
                 cells.append(str(int(v)))
             else:
-                cells.append(str(v).replace("|", "\\|"))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+                cells.append(str(v))
+        table.append(cells)
+    return "\n".join(markdown_table(head, table))
 
 
 def plot_lift(rows: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
@@ -332,15 +333,16 @@ def explain_differences(records: list[dict], study: pd.DataFrame | None, study_p
         if cap is not None:
             head += (f". The K cap floor(N/(D'+2)), not BIC, decided K at {int(cap)} of the {r.get('n_dims_tried')} D' "
                      f"tried{' (the selected D' + chr(39) + ' among them)' if r.get('selected_at_k_cap') else ' (not at the selected one)'}")
-        lines += [head + ".", "", "| reading | ours % | chance (random mean) % | uniform % | lift (points) | p-value |",
-                  "|---|---|---|---|---|---|"]
+        lines += [head + ".", ""]
+        table = []
         for rd in READINGS:
             m = f"similarity_{rd}"
             cells = [r.get(m), r.get(f"random_{m}_mean"), r.get(f"uniform_{m}"), r.get(f"{m}_lift")]
-            fmt = ["" if v is None else f"{100 * v:.2f}" for v in cells]
             p = r.get(f"{m}_p_value")
-            lines.append(f"| {rd}{' (headline)' if rd == reading else ''} | " + " | ".join(fmt)
-                         + f" | {'' if p is None else f'{p:.3g}'} |")
+            table.append([f"{rd}{' (headline)' if rd == reading else ''}", *("" if v is None else f"{100 * v:.2f}" for v in cells),
+                          "" if p is None else f"{p:.3g}"])
+        lines += markdown_table(["reading", "ours %", "chance (random mean) %", "uniform %", "lift (points)", "p-value"],
+                                table)
         lines.append("")
     if study is None or study.empty:
         lines += [f"No reproduction study results were found at `{study_path}`: run "
@@ -352,12 +354,12 @@ def explain_differences(records: list[dict], study: pd.DataFrame | None, study_p
               f"{study['setting'].nunique()} settings):", ""]
     effects = factor_effects(study, reading)
     if not effects.empty:
-        lines += ["| episode | factor | settings | K range | largest |K change| | largest |similarity change| (points) "
-                  "| largest |lift change| (points) | setting that moves similarity most |", "|---|---|---|---|---|---|---|---|"]
-        for _, e in effects.iterrows():
-            lines.append(f"| {e['episode']} | {e['factor']} | {e['settings']} | {e['K_min']}-{e['K_max']} | "
-                         f"{e['max_abs_K_change']:.0f} | {100 * e['max_abs_similarity_change']:.1f} | "
-                         f"{100 * e['max_abs_lift_change']:.1f} | `{e['largest_mover']}` |")
+        lines += markdown_table(
+            ["episode", "factor", "settings", "K range", "largest |K change|", "largest |similarity change| (points)",
+             "largest |lift change| (points)", "setting that moves similarity most"],
+            ([e["episode"], e["factor"], e["settings"], f"{e['K_min']}-{e['K_max']}", f"{e['max_abs_K_change']:.0f}",
+              f"{100 * e['max_abs_similarity_change']:.1f}", f"{100 * e['max_abs_lift_change']:.1f}",
+              f"`{e['largest_mover']}`"] for _, e in effects.iterrows()))
         lines.append("")
     lines += [f"- {s}" for s in paper_position(study, paper, reading)]
     ours = {(r["episode"], r.get("n_components"), r.get("n_dims")) for r in records if r.get("status") == "success"}
