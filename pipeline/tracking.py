@@ -51,7 +51,8 @@ def _retry(fn: Callable, *args, attempts: int = 12, base_delay: float = 0.1, **k
 
 
 def flatten(d: Mapping, prefix: str = "") -> dict[str, Any]:
-    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``; lists become their string form."""
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``: nested mappings become dotted keys; every other
+    value (a list too) is kept as it is (:meth:`Tracker.log` writes each param as its string)."""
     out: dict[str, Any] = {}
     for k, v in d.items():
         key = f"{prefix}{k}"

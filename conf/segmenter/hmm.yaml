@@ -1,7 +1,7 @@
 # Gaussian HMM (hmmlearn), number of states by BIC, boundaries at Viterbi state changes.
 # See pipeline/segmenters/hmm.py for exactly what is implemented.
 _target_: pipeline.segmenters.hmm.GaussianHmmSegmenter
-# Candidate numbers of states (a sparse grid: the full range 2..40 took ~4 min on TUM 0-0).
+# Candidate numbers of states (a sparse grid over 2..30: 12 fits instead of the 39 of 2..40).
 n_states: [2, 4, 6, 8, 10, 12, 15, 18, 21, 24, 27, 30]
 # true: read n_states as [min, max], every integer in between.
 n_states_range: false

@@ -45,6 +45,6 @@ selection: most_gaussians
 # Per-D' sweep results, keyed by their exact EM input and settings: an identical (data, settings)
 # pair is never fitted twice. null = keep nothing.
 sweep_cache: ${cache_dir}/pca_bic_gmm_sweep
-# D' candidates fitted in parallel (joblib; both cores of the reference machine); results do not
+# D' candidates fitted in parallel (joblib; the class defaults to 1, this config asks for 2); results do not
 # depend on it. Use 1 inside a parallel sweep (hydra/launcher=joblib) to avoid oversubscription.
 n_jobs: 2

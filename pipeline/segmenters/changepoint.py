@@ -43,8 +43,8 @@ What is implemented, exactly
 4. ruptures returns the end index n as the last breakpoint; it is dropped, and the rest (the
    first frame of every new segment) are the boundaries.
 
-Runtime on TUM Kitchen 0-0 (1241 x 84, standardised, no PCA): KernelCPD rbf ~0.3 s, linear
-~0.01 s; Pelt l2 ~2 s, rbf ~1 s (measured on the shared 2-core machine).
+Runtime: each fit's is in its record (``runtime_s``); the compare_segmenters leaderboard shows
+it per dataset beside every other segmenter's.
 """
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ What is implemented, exactly
    reaching that explained-variance ratio), or ``None`` (no PCA). Default 0.9: a full-covariance
    HMM on TUM Kitchen's 84 coordinates has 84 + 84*85/2 = 3654 parameters per state for 1241
    frames, an ill-posed fit; 0.9 keeps a handful of components (5 on TUM 0-0), the same
-   lower end of the range of variance ratios the paper's method sweeps (METHOD.md, step d).
+   lower end of the range of variance ratios the paper's method sweeps (its ``ratio_range``
+   starts at 0.9).
 2. For every number of states K in ``n_states`` (a list, or ``[min, max]`` with
    ``n_states_range=True``), a ``GaussianHMM(K, covariance_type, n_iter, tol, random_state)`` is
    fitted by Baum-Welch (hmmlearn's default initialisation: k-means means, uniform start and
@@ -31,9 +32,9 @@ What is implemented, exactly
    emission log-likelihood (ties: the left one). Runs are merged until none is shorter (or one
    run is left). ``min_duration=1`` keeps the raw Viterbi path.
 
-Runtime: one full-covariance fit on TUM 0-0 (1241 frames, 5 PCA dimensions) takes 1-6 s, mostly
-set by the number of EM iterations; the whole range 2..40 took ~4 minutes on the shared 2-core
-machine, so the default candidate list is a sparser grid over 2..30 (12 fits).
+Runtime: one Baum-Welch fit per candidate K, each costing O(n_iter N K^2) plus the emission
+densities, so the cost grows with K and with the number of EM iterations; the whole range 2..40
+(39 fits) is several times the default candidate list, a sparser grid over 2..30 (12 fits).
 """
 
 from __future__ import annotations

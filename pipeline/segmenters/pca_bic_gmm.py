@@ -1,5 +1,7 @@
 """The paper's segmenter: adaptive PCA + BIC + GMM over [t, Psi'], segmentation points where the
-dominant time responsibility changes, basis skills, GMR and reorganisation (METHOD.md a-g)."""
+dominant time responsibility changes, basis skills, GMR and reorganisation (Lee, Suh, Calinon &
+Johansson, "Learning Basis Skills by Autonomous Segmentation of Humanoid Motion Trajectories",
+Humanoids 2012)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Uniform segmentation: equal-length segments, as many as the reference has (an oracle floor).
 
-Source: none; this is the floor the harness compares every method with (issue 6, item 2). It
+Source: none; this is the floor the harness compares every method with. It
 reads the number of reference segments, nothing else of the reference, and ignores the motion.
 A score no better than this one says a method has found no more than the number of segments.
 

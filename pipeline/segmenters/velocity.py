@@ -10,12 +10,11 @@ Sources
   individual degrees of freedom, with a threshold on the summed velocity so that noise crossings
   during a rest do not count as movements.
 - E. Drumwright, O. C. Jenkins, M. J. Mataric, "Exemplar-Based Primitives for Humanoid Movement
-  Classification and Control", ICRA 2004, cited with Fod et al. for velocity-based segmentation
-  in issue 6.
+  Classification and Control", ICRA 2004, which uses velocity-based segmentation after Fod et al.
 
 Neither paper's full text could be read while this was written (only abstracts were reachable),
-so the two rules above are restated from the task description (issue 6) and from memory of Fod
-et al., not checked against the text; every detail below that is not in that summary is a
+so the two rules above are restated from the abstracts and from memory of Fod et al., not
+checked against the text; every detail below that is not in that summary is a
 choice made here (4, 5 and 6 say which).
 
 What is implemented, exactly

@@ -88,8 +88,9 @@ def segmenter_code_version(target: str) -> str:
 
     Every source file of :data:`CODE_PACKAGES`, the segmenter's own module wherever it lives (a
     user's segmenter outside the project), and the versions of :data:`FIT_DEPENDENCIES`. Coarser
-    than following imports (editing the report code also refits), but it cannot miss code: a
-    stale cached fit is worse than a refit.
+    than following imports (editing the report code also refits): a stale cached fit is worse
+    than a refit. Not covered: other modules of a user's own package that the segmenter's module
+    imports (only that one file is hashed); after editing one of those, remove the cache folder.
     """
     module = importlib.import_module(target.rpartition(".")[0])
     files = _package_sources(CODE_PACKAGES)
