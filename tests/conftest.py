@@ -22,6 +22,17 @@ def _require(path: Path, what: str) -> Path:
     pytest.skip(msg)
 
 
+#: The fixtures that read the real data: a test that uses one (directly or through another
+#: fixture) is marked ``realdata``, so ``-m "not realdata"`` never needs the data.
+DATA_FIXTURES = {"data_mirror", "tum_dir", "mocap6_dir", "robot_demos_dir"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if DATA_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.realdata)
+
+
 @pytest.fixture(scope="session")
 def data_mirror() -> Path:
     """The mirror root (the directory that holds tum-kitchen/, mocap6/, robot-demos/)."""

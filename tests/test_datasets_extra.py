@@ -122,6 +122,7 @@ def test_hydra_config_builds_the_dataset_with_every_episode(dataset, cls, stream
     assert load_dataset(dataset, mirror=data_mirror).episode_names() == ds.episode_names()
 
 
+@pytest.mark.realdata  # its data fixture is requested by name, which the conftest's marking cannot see
 @pytest.mark.parametrize("dataset, episodes, stream, expected", [
     ("mocap6", "mocap6_episodes", "action", MOCAP6_SEGMENTS),
     ("robot_demos", "robot_episodes", "state", ROBOT_SEGMENTS),

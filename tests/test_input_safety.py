@@ -204,7 +204,9 @@ def test_editing_a_function_level_dependency_changes_the_cache_key(tmp_path, mon
     after_em = segment.segmenter_code_version(target)
     assert after_em != before
     seg = copy / "pipeline" / "stages" / "segment.py"
-    seg.write_text(seg.read_text().replace('out = {"n_segments"', 'out = {"n_segments" ', 1))
+    text = seg.read_text()
+    assert "def run_segment_stage(" in text
+    seg.write_text(text.replace("def run_segment_stage(", "def  run_segment_stage(", 1))
     assert segment.segmenter_code_version(target) != after_em
 
 
