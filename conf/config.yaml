@@ -17,6 +17,9 @@ progress: true
 # A segmenter that runs longer than this on one episode is stopped and recorded as timed out
 # (null = no limit). Either way the fit runs in a child process group, killed as a whole.
 segment_timeout_s: null
+# Python modules imported before anything runs (and before the settings are checked), e.g. a
+# module that registers a metric of your own (README, "Adding a metric"): [mymetrics.longest_segment].
+imports: []
 # Where the stage cache (fitted segmentations, keyed by a hash of their inputs) lives.
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
 # Exit non-zero when any episode failed, timed out or had a data error (otherwise only when every

@@ -40,9 +40,10 @@ def run(cfg: DictConfig):
     """Validate ``cfg``, then run the stage(s) ``cfg.stage`` names. Returns the stage's result."""
     from pipeline.run_folder import git_commit
     from pipeline.stages.runner import apply_variant
-    from pipeline.validation import validate_config
+    from pipeline.validation import import_user_modules, validate_config
 
     git_commit()  # read the commit before the run writes anything
+    import_user_modules(cfg)  # a user's metrics register themselves before anything reads the registry
     overrides, groups, _, _ = _hydra_context()
     try:
         cfg = apply_variant(cfg)

@@ -61,7 +61,10 @@ class SweepCallback(Callback):
         from pipeline.errors import ConfigError
         from pipeline.stages.aggregate import aggregate_kind
 
+        from pipeline.validation import import_user_modules
+
         try:  # before any job runs: a sweep whose aggregate cannot exist does no work
+            import_user_modules(config)  # the aggregate (in this process) reads their metrics
             aggregate_kind(config)
         except ConfigError as exc:
             print(f"tumbench: bad setting: {exc}", file=sys.stderr)

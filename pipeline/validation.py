@@ -240,6 +240,26 @@ def _flat_keys(d, prefix: str = ""):
         yield prefix.rstrip(".")
 
 
+def import_user_modules(cfg) -> list[str]:
+    """Import every module of the top-level ``imports`` (what a user's metric or aggregate kind
+    registers happens then); a module that cannot be imported is a :class:`ConfigError` naming
+    the key. Returns the names imported."""
+    import importlib
+
+    names = _value(cfg, "imports") if "imports" in cfg else None
+    if names is None:
+        return []
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ConfigError("imports", f"got {names!r}; it must be a list of module names, e.g. [mymetrics.longest_segment]")
+    for name in names:
+        try:
+            importlib.import_module(name)
+        except Exception as exc:  # ImportError, or the module's own error while registering
+            raise ConfigError("imports", f"{name!r} cannot be imported: {type(exc).__name__}: {exc} "
+                              "(is its folder on PYTHONPATH?)") from None
+    return list(names)
+
+
 def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, groups=()) -> DictConfig:
     """Check every value a run will use; raise :class:`~pipeline.errors.ConfigError` on the first
     bad one. Logs a warning for each appended key nothing reads. Returns ``cfg``."""
