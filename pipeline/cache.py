@@ -5,7 +5,7 @@ and the code (a hash of the source files that compute it). Entries are written t
 name and renamed, so a job killed mid-write leaves no half entry and a rerun recomputes only what
 is missing. A write that fails (disk full, read-only or foreign cache folder) is a warning naming
 the path, never a lost result: the run keeps what it computed, only the next run recomputes it.
-Files get the mode the umask gives (``tempfile.mkstemp`` alone would make them 0600).
+Files get the mode the umask gives (:mod:`pipeline.atomic`).
 """
 
 from __future__ import annotations
@@ -15,13 +15,13 @@ import json
 import logging
 import os
 import pickle
-import tempfile
-import threading
 from pathlib import Path
 from typing import Any, Iterable
 
+# The atomic-write helpers live in pipeline.atomic; also importable from here, as before.
+from pipeline.atomic import atomic_write_bytes, atomic_write_text, current_umask, make_temp_file, umask_file_mode  # noqa: F401
+
 log = logging.getLogger(__name__)
-_UMASK_LOCK = threading.Lock()
 
 
 def stable_hash(obj: Any) -> str:
@@ -43,63 +43,6 @@ def source_hash(paths: Iterable[Path], root: Path | None = None) -> str:
         h.update(name.encode() + b"\0")
         h.update(hashlib.sha256(p.read_bytes()).digest())
     return h.hexdigest()[:20]
-
-
-def current_umask() -> int:
-    """The process's umask, read without changing it (``os.umask`` sets it, racing other threads)."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    with _UMASK_LOCK:  # reading the umask means setting it: keep other threads out meanwhile
-        mask = os.umask(0o022)
-        os.umask(mask)
-    return mask
-
-
-def umask_file_mode() -> int:
-    """The mode a new file gets from ``open()`` under the current umask (``0o666 & ~umask``)."""
-    return 0o666 & ~current_umask()
-
-
-def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
-    """A temporary file beside ``path`` (for write-then-rename), with the umask's mode, not 0600."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
-    try:
-        os.fchmod(fd, umask_file_mode())
-    except OSError:
-        pass  # a file system without modes (some network mounts): keep mkstemp's
-    return fd, tmp
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory, then rename.
-
-    The file gets the mode an ordinary ``open`` would give it (0666 less the umask), not the
-    0600 of :func:`tempfile.mkstemp` (see :func:`make_temp_file`).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = make_temp_file(path)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 class StageCache:

@@ -44,7 +44,7 @@ import urllib.request
 from pathlib import Path, PurePosixPath
 
 from pipeline import __version__
-from pipeline.cache import atomic_write_text
+from pipeline.atomic import atomic_write_text
 from pipeline.errors import FetchError
 from pipeline.manifest import SourceFile, unsafe_name_reason
 

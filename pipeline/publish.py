@@ -174,7 +174,7 @@ def publish(folder: Path, *, allow_failures: bool = False, reports_root: Path | 
 
 
 def _umask() -> int:
-    from pipeline.cache import current_umask
+    from pipeline.atomic import current_umask
 
     return current_umask()
 

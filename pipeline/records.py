@@ -16,7 +16,7 @@ import pandas as pd
 
 from evaluation.metrics.registry import METRICS, is_count
 from evaluation.tables import counts_as_integers
-from pipeline.cache import atomic_write_text
+from pipeline.atomic import atomic_write_text
 
 class RunRecord(TypedDict, total=False):
     """One record of ``records.jsonl``: one (episode, configuration) of a run.

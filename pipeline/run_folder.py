@@ -89,7 +89,7 @@ def manifest_name(manifest) -> str:
 
 def write_status(folder: Path, **fields) -> dict:
     """Write (or update) ``folder/run.json`` atomically; returns the record."""
-    from pipeline.cache import atomic_write_text
+    from pipeline.atomic import atomic_write_text
 
     path = Path(folder) / RUN_STATUS
     record = read_status(folder) or {}

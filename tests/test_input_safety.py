@@ -244,7 +244,7 @@ def test_huge_value_in_a_bvh_motion_is_named_by_file_line_and_column(tum_dir, tm
 
 
 def test_huge_value_in_a_numeric_table_is_refused():
-    from pipeline.parsers._text import parse_float_table
+    from pipeline.parsers.text import parse_float_table
 
     with pytest.raises(DataFormatError, match=r"t.csv, line 3, column 'b'.*'1e308' is too large"):
         parse_float_table("t.csv", ["1,2", "3,1e308"], first_line=2, n_fields=2, delimiter=",",

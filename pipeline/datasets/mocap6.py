@@ -11,7 +11,7 @@ import pandas as pd
 from pipeline.datasets.base import Dataset
 from pipeline.episode import Episode
 from pipeline.errors import DataFormatError
-from pipeline.parsers._text import check_rows, last_line_hint, parse_float_table, read_lines, split_fields
+from pipeline.parsers.text import check_rows, last_line_hint, parse_float_table, read_lines, split_fields
 
 #: The two key columns that start every per-time-step CSV of the bnpy export.
 KEY_COLUMNS = ("seq_id", "tstep_id")

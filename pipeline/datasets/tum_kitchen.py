@@ -234,7 +234,7 @@ class TumKitchen(Dataset):
         rows = tuple(rows) if rows else None
         if file_name.endswith(".bvh"):
             from pipeline.parsers.bvh import bvh_to_angles, bvh_to_poses
-            from pipeline.parsers._text import check_rows
+            from pipeline.parsers.text import check_rows
 
             motion, skeleton, skeleton_file = self._motion_channels(file_name)
             start, stop = check_rows(path, rows, motion.n_frames, what="frames")

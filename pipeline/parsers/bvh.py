@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers._text import MAX_ABS_VALUE, REDOWNLOAD_HINT, check_rows, parse_float_table, read_lines
+from pipeline.parsers.text import MAX_ABS_VALUE, REDOWNLOAD_HINT, check_rows, parse_float_table, read_lines
 from pipeline.parsers.poses_csv import POSES_CSV_JOINTS, joint_columns
 
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")

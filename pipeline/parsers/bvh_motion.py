@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers._text import REDOWNLOAD_HINT, read_lines
+from pipeline.parsers.text import REDOWNLOAD_HINT, read_lines
 
 #: Largest magnitude accepted. TUM Kitchen positions are millimetres inside a kitchen (below 1e4)
 #: and angles are degrees (a few hundred, a few thousand unwrapped); 1e7 is 10 km or 27,000 turns:

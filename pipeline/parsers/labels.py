@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers._text import check_rows, last_line_hint, read_csv, split_csv_fields
+from pipeline.parsers.text import check_rows, last_line_hint, read_csv, split_csv_fields
 
 LABEL_STREAMS = ("lefthand", "righthand", "trunk")
 INSTANCE_COLUMN = "instance"

@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers._text import check_rows, parse_float_table, read_csv
+from pipeline.parsers.text import check_rows, parse_float_table, read_csv
 
 #: The 28 joints in the column order of the original poses.csv (see the data's SOURCES.md).
 POSES_CSV_JOINTS: tuple[str, ...] = (

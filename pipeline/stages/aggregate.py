@@ -26,7 +26,7 @@ from omegaconf import DictConfig
 
 from evaluation.metrics.registry import METRICS, is_count, leaderboard_columns
 from evaluation.tables import markdown_table
-from pipeline.cache import atomic_write_text
+from pipeline.atomic import atomic_write_text
 from pipeline.stages.figures import plot_metric_vs_setting, save_figure
 from pipeline.records import read_records, results_frame
 

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from evaluation.matching import READINGS
 from evaluation.tables import (TableSettings, build_fig13_table, fig13_row_from_record, format_table_csv,
                                format_table_markdown, markdown_table)
-from pipeline.cache import atomic_write_text
+from pipeline.atomic import atomic_write_text
 from pipeline.records import curve_frame, results_frame, write_records
 from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
 from pipeline.stages.report_html import write_report_html

@@ -14,7 +14,7 @@ import html
 import re
 from pathlib import Path
 
-from pipeline.cache import atomic_write_text
+from pipeline.atomic import atomic_write_text
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }

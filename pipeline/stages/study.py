@@ -22,7 +22,7 @@ import pandas as pd
 
 from evaluation.matching import READINGS
 from evaluation.tables import markdown_table
-from pipeline.cache import atomic_write_text
+from pipeline.atomic import atomic_write_text
 
 #: Where the study's aggregate lives, relative to the reports folder.
 STUDY_NAME = "reproduction_study"
