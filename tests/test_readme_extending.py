@@ -72,8 +72,8 @@ def user_folder(tmp_path, monkeypatch):
 def _compose(folder: Path, *overrides: str):
     from conftest import compose_config
 
-    return compose_config(f"hydra.searchpath=[file://{folder / 'conf'}]", f"cache_dir={folder / '.cache'}",
-                          "tracking=none", *overrides)
+    search = [f"hydra.searchpath=[file://{folder / 'conf'}]"] if (folder / "conf").is_dir() else []
+    return compose_config(*search, f"cache_dir={folder / '.cache'}", "tracking=none", *overrides)
 
 
 def test_every_section_names_its_files():
@@ -223,3 +223,22 @@ def test_adding_an_experiment_as_written(tmp_path, data_mirror):
     lines = (sweep / "index.md").read_text().splitlines()
     assert lines[0].startswith("# segment_counts (sweep ")
     assert sorted(l.split(":")[0] for l in lines[2:]) == ["- 0-0 uniform", "- 0-0 velocity"]
+
+
+def test_a_run_writes_only_declared_record_fields(user_folder):
+    """The run record's schema is real: every field a run writes is RunRecord's or a registered
+    metric's (run on the README's dataset, in this process)."""
+    from pipeline.records import known_fields, read_records, result_columns
+    from pipeline.stages.runner import run_stages
+
+    write_section("dataset", user_folder)
+    _make_steps_csv(user_folder)
+    cfg = _compose(user_folder, "dataset=steps", f"dataset.mirror={user_folder / 'mirror'}", "segmenter=velocity",
+                   f"report.dir={user_folder / 'run'}", f"report.study_results={user_folder / 'none.csv'}",
+                   "progress=false", "matching.chance.draws=20")
+    result = run_stages(cfg)
+    assert result.exit_code == 0 and [r["status"] for r in result.records] == ["success", "success"]
+    records = read_records(user_folder / "run" / "records.jsonl")
+    unknown = {k for r in records for k in r} - known_fields()
+    assert not unknown, f"fields written but not declared in RunRecord or the metric registry: {sorted(unknown)}"
+    assert set(result_columns()) <= known_fields()
