@@ -35,6 +35,9 @@ from evaluation.segments import ReferenceSegments
 from evaluation.errors import DataFormatError
 
 PAPER_FIG13_CSV = Path(__file__).with_name("paper_fig13.csv")
+#: The tolerance range (frames) of the paper's similarity: segments are "similar when timing
+#: differences of starting and ending points ... are allowed the averaged 3~4 frames".
+PAPER_TOLERANCE_FRAMES = (3, 4)
 
 #: (column, label in the Markdown table, decimals) of every Fig. 13 quantity, in Fig. 13 order.
 QUANTITIES: tuple[tuple[str, str, int], ...] = (

@@ -146,3 +146,61 @@ def test_feature_names_are_kept_from_a_dataframe():
     seg = PcaBicGmmSegmenter(k_max=4, n_jobs=1).fit(frame, 25.0)
     assert list(seg.feature_names_in_) == list(frame.columns)
     assert not hasattr(PcaBicGmmSegmenter(k_max=4, n_jobs=1).fit(X, 25.0), "feature_names_in_")
+
+
+def _curve(episode, sims, chance=None):
+    tau = np.arange(len(sims))
+    frame = pd.DataFrame({"episode": episode, "tolerance": tau, "similarity": sims})
+    if chance is not None:
+        frame["random_similarity_mean"] = chance
+        frame["random_similarity_low"] = np.asarray(chance) - 0.02
+        frame["random_similarity_high"] = np.asarray(chance) + 0.02
+    return frame
+
+
+def test_tolerance_figure_keeps_overlapping_rules_apart_and_marks_the_paper(tmp_path, monkeypatch):
+    seen = {}
+    real_save = figures.save_figure
+
+    def spy(fig, path, dpi=120):
+        ax = fig.axes[0]
+        seen["lines"] = {ln.get_label(): (ln.get_linestyle(), ln.get_marker()) for ln in ax.lines}
+        seen["legend"] = [t.get_text() for t in ax.get_legend().get_texts()]
+        seen["paper_bars"] = [ln.get_xydata().tolist() for ln in ax.lines if ln.get_linewidth() == 4]
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(figures, "save_figure", spy)
+    same = [0.1, 0.3, 0.5, 0.6, 0.7]                       # two rules that agree everywhere
+    curves = {"0-0 (optimal)": _curve("0-0", same, [0.05] * 5), "0-0 (greedy_reference)": _curve("0-0", same)}
+    figures.plot_similarity_vs_tolerance(curves, tmp_path / "t.png", chosen=4,
+                                         paper={"0-0 (optimal)": (90.54, (3, 4))})
+    styles = [seen["lines"][k] for k in curves]
+    assert styles[0] != styles[1]                           # distinct style, not only colour
+    assert seen["paper_bars"] == [[[3.0, 90.54], [4.0, 90.54]]]  # over the paper's tau range
+    assert "paper, Fig. 13 (tau 3-4 frames)" in seen["legend"]
+    assert any(t.startswith("chance") for t in seen["legend"])
+
+
+def test_paper_marks_only_for_tum_kitchen_episodes_of_fig13():
+    from pipeline.stages.report import paper_marks
+
+    curves = {"0-0": _curve("0-0", [0.2]), "0-1": _curve("0-1", [0.2]), "x": _curve("0-2", [0.2])}
+    records = [{"dataset": "tum_kitchen", "episode": "0-0"}, {"dataset": "tum_kitchen", "episode": "0-1"},
+               {"dataset": "mocap6", "episode": "0-2"}]
+    marks = paper_marks(curves, records)
+    assert marks == {"0-0": (pytest.approx(90.54), (3, 4))}  # 0-1 not in Fig. 13; 0-2 here is not TUM
+
+
+def test_ablation_figure_draws_fractions_in_percent(tmp_path, monkeypatch):
+    seen = {}
+    real_save = figures.save_figure
+
+    def spy(fig, path, dpi=120):
+        seen["y"] = [ln.get_ydata().tolist() for ln in fig.axes[0].lines]
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(figures, "save_figure", spy)
+    table = pd.DataFrame({"setting": ["a", "b"], "similarity": [0.25, 0.5], "random_similarity_mean": [0.1, 0.2]})
+    figures.plot_metric_vs_setting(table, "setting", {"similarity": "similarity (%)"}, tmp_path / "a.png",
+                                   chance={"similarity": "random_similarity_mean"}, percent=("similarity",))
+    assert seen["y"] == [[25.0, 50.0], [10.0, 20.0]]

@@ -112,23 +112,43 @@ def plot_display(X, reference, predicted, fps: float, title: str, path: Path, *,
     return save_figure(fig, path, dpi)
 
 
+#: Line styles and markers cycled together with the colours, so that curves which lie on top of
+#: each other (the rules agree at most tolerances) stay apart, also in grey print.
+_LINE_STYLES = ("-", "--", "-.", ":")
+_MARKERS = ("o", "s", "^", "D", "v", "P")
+
+
 def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None = None,
-                                 fps: float | None = None,
+                                 fps: float | None = None, paper: dict | None = None,
                                  title: str = "Similarity against matching tolerance", dpi: int = 120) -> Path:
-    """One line per episode (or configuration): similarity (%) at each tolerance (frames). Where a
-    curve carries its chance level (``random_similarity_low|mean|high``), the random control's
-    95% band is shaded in the line's colour and its mean drawn dashed."""
+    """One line per episode (or configuration): similarity (%) at each tolerance (frames).
+
+    Each line has its own colour, line style and marker. Where a curve carries its chance level
+    (``random_similarity_low|mean|high``), the random control's 95% band is shaded in the line's
+    colour and its mean drawn thin. ``paper`` maps a curve's label to ``(similarity_percent,
+    (tau_low, tau_high))``: the paper's value, drawn as a bar over the tolerance range the paper
+    gives ("an average of 3-4 frames"), in the line's colour."""
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    band_labelled = False
-    for label, curve in curves.items():
-        line, = ax.plot(curve["tolerance"], 100 * curve["similarity"], marker="o", label=label)
+    band_labelled = paper_labelled = False
+    for i, (label, curve) in enumerate(curves.items()):
+        line, = ax.plot(curve["tolerance"], 100 * curve["similarity"], label=label,
+                        linestyle=_LINE_STYLES[i % len(_LINE_STYLES)],
+                        marker=_MARKERS[(i // len(_LINE_STYLES)) % len(_MARKERS)] if len(curves) > 1 else "o",
+                        markersize=5, markerfacecolor="none" if i % 2 else None)
         if "random_similarity_mean" in curve and curve["random_similarity_mean"].notna().all():
             band = "chance: random splits, same count (mean, 95% band)" if not band_labelled else None
             ax.fill_between(curve["tolerance"], 100 * curve["random_similarity_low"],
-                            100 * curve["random_similarity_high"], color=line.get_color(), alpha=0.15, linewidth=0)
+                            100 * curve["random_similarity_high"], color=line.get_color(), alpha=0.12, linewidth=0)
             ax.plot(curve["tolerance"], 100 * curve["random_similarity_mean"], color=line.get_color(),
-                    linestyle="--", linewidth=1, label=band)
+                    linestyle=(0, (1, 1)), linewidth=0.8, label=band)
             band_labelled = True
+        if paper and label in paper:
+            value, (lo, hi) = paper[label]
+            ax.plot([lo, hi], [value, value], color=line.get_color(), linewidth=4, solid_capstyle="butt",
+                    alpha=0.8, label=None if paper_labelled else "paper, Fig. 13 (tau 3-4 frames)")
+            ax.plot([(lo + hi) / 2], [value], marker="*", markersize=11, color=line.get_color(),
+                    markeredgecolor="k", markeredgewidth=0.6, linestyle="none")
+            paper_labelled = True
     if chosen is not None:
         ax.axvline(chosen, color="0.5", linestyle="--", label=f"configured tolerance ({chosen} frames)")
     ax.set_xlabel("tolerance tau (frames" + (f"; 1 frame = {1000 / fps:.0f} ms at {fps:g} Hz)" if fps else ")"))
@@ -136,25 +156,29 @@ def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
     ax.set_title(title)
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", ncol=2 if len(curves) > 6 else 1)
     return save_figure(fig, path, dpi)
 
 
 def plot_metric_vs_setting(table, x: str, ys: dict[str, str], path: Path, *, group: str | None = None,
                            xlabel: str | None = None, title: str = "", dpi: int = 120,
-                           chance: dict[str, str] | None = None) -> Path:
+                           chance: dict[str, str] | None = None, percent: tuple[str, ...] = ()) -> Path:
     """Metrics (columns ``ys``: column -> axis label) against a swept setting ``x``, one line per
     ``group`` (e.g. episode). Settings that are not numbers are placed in order as categories.
-    ``chance``: metric column -> column of its chance level, drawn dashed in the line's colour."""
+    ``chance``: metric column -> column of its chance level, drawn dashed in the line's colour.
+    ``percent``: metric columns that hold fractions, drawn (with their chance level) in percent,
+    the unit of every score in the harness's figures."""
     chance = chance or {}
     fig, axes = plt.subplots(1, len(ys), figsize=(5.5 * len(ys), 4.2), squeeze=False)
     groups = [(None, table)] if group is None else list(table.groupby(group, sort=False))
     for ax, (col, label) in zip(axes[0], ys.items()):
         for g, sub in groups:
             xs = sub[x].astype(str).tolist()
-            line, = ax.plot(xs, sub[col].to_numpy(dtype=float), marker="o", label=str(g) if g is not None else col)
+            scale = 100.0 if col in percent else 1.0
+            line, = ax.plot(xs, scale * sub[col].to_numpy(dtype=float), marker="o",
+                            label=str(g) if g is not None else col)
             if chance.get(col) in sub:
-                ax.plot(xs, sub[chance[col]].to_numpy(dtype=float), linestyle="--", linewidth=1,
+                ax.plot(xs, scale * sub[chance[col]].to_numpy(dtype=float), linestyle="--", linewidth=1,
                         color=line.get_color(), label=f"{g if g is not None else col}: chance (random mean)")
         ax.set_xlabel(xlabel or x)
         ax.set_ylabel(label)

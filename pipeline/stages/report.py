@@ -25,7 +25,7 @@ CONTROLLED_METRICS = ("similarity", *(similarity_metric(r) for r in READINGS), "
 CONTROL_COLUMNS = tuple(name for m in CONTROLLED_METRICS for name in control_fields(m).values())
 
 #: Scalar record fields of results.csv, in order.
-RESULT_COLUMNS = ("dataset", "episode", "segmenter", "status", "frames", "n_dims", "cumulative_ratio",
+RESULT_COLUMNS = ("dataset", "episode", "segmenter", "oracle", "status", "frames", "n_dims", "cumulative_ratio",
                   "n_components", "n_segments", "n_reference_all", "n_reference_short", "n_reference",
                   "reading", "n_similar", "similarity", "mean_offset", "boundary_f1", "boundary_precision",
                   "boundary_recall", "covering", "hausdorff",
@@ -208,11 +208,12 @@ def write_report(result, cfg) -> Path:
             headline = headline_curves(curves, cfg)
             by_ep = {f"{e} ({r})" if headline["rule"].nunique() > 1 else f"{e}": g
                      for (e, r), g in headline.groupby(["episode", "rule"], sort=False)}
+            paper = paper_marks(by_ep, result.records)
             rules = "every matching rule" if headline["rule"].nunique() > 1 else f"{cfg.matching.rule} matching"
             rules += f", reading {_reading(cfg)}"
             fps = next((o.episode.fps for o in result.outcomes if o.episode is not None), None)
             figures["tolerance"] = [plot_similarity_vs_tolerance(
-                by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps,
+                by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps, paper=paper,
                 title=f"{cfg.experiment.name}: similarity against tolerance ({rules})", dpi=dpi)]
     atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures))
     # The same report as one self-contained page: MLflow's artifact viewer renders HTML, not Markdown.
@@ -237,6 +238,21 @@ def report_heading(cfg, records: list[dict]) -> list[str]:
 
 def _reading(cfg) -> str:
     return str(cfg.matching.get("reading") or READINGS[0])
+
+
+def paper_marks(curves_by_label: dict, records: list[dict]) -> dict:
+    """The paper's Fig. 13 similarity for each curve of a TUM Kitchen episode the paper reports:
+    label -> (percent, the paper's tolerance range), for :func:`plot_similarity_vs_tolerance`."""
+    from evaluation.tables import PAPER_TOLERANCE_FRAMES, load_paper_fig13
+
+    paper = load_paper_fig13()
+    tum = {str(r["episode"]) for r in records if r.get("dataset") == "tum_kitchen"}
+    marks = {}
+    for label, curve in curves_by_label.items():
+        episode = str(curve["episode"].iloc[0])
+        if episode in tum and episode in paper.index:
+            marks[label] = (float(paper.at[episode, "similarity_percent"]), PAPER_TOLERANCE_FRAMES)
+    return marks
 
 
 def headline_curves(curves: pd.DataFrame, cfg) -> pd.DataFrame:
