@@ -21,3 +21,33 @@ def test_help_names_the_tool_lists_experiments_and_shows_examples(tmp_path):
     examples = [line for line in text.splitlines() if line.strip().startswith("tumbench")]
     assert len(examples) >= 5
     assert not list(tmp_path.iterdir())                         # --help writes nothing
+
+
+def test_cfg_job_resolve_prints_no_unresolved_interpolation(tmp_path):
+    """The README's command for the resolved config prints values, not ``${...}``."""
+    out = subprocess.run(tumbench_cmd() + ["--cfg", "job", "--resolve"], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "matching:" in out.stdout and "${" not in out.stdout
+    assert not list(tmp_path.iterdir())
+
+
+def test_final_summary_puts_each_headline_beside_chance_and_the_paper():
+    from omegaconf import OmegaConf
+
+    from pipeline.stages.runner import headline_lines
+
+    cfg = OmegaConf.create({"matching": {"tolerance": 4, "rule": "optimal", "reading": "both_ends"}})
+    records = [{"dataset": "tum_kitchen", "episode": "0-0", "segmenter": "pca_bic_gmm", "similarity": 0.0575,
+                "random_similarity_mean": 0.0651, "similarity_lift": -0.0076, "similarity_p_value": 0.665},
+               {"dataset": "tum_kitchen", "episode": "1-0", "segmenter": "pca_bic_gmm", "similarity": 0.1},
+               {"dataset": "tum_kitchen", "episode": "0-1", "status": "labels_only"}]
+    lines = headline_lines(records, cfg)
+    assert "tau=4" in lines[0] and "both_ends" in lines[0]
+    assert lines[1].strip() == ("tum_kitchen/0-0 pca_bic_gmm: 5.75% vs chance 6.51% (lift -0.76 points, "
+                                "p=0.665); paper 90.54%")
+    assert "paper" not in lines[2] and "chance" not in lines[2]   # 1-0 is not in Fig. 13; no control
+    assert len(lines) == 3                                        # labels-only episodes have no line
+    many = headline_lines([dict(records[1], episode=str(i)) for i in range(10)], cfg, limit=3)
+    assert many[-1].strip() == "... 7 more; mean over 10 episodes 10.00%"
+    assert headline_lines(records[2:], cfg) == []

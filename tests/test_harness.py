@@ -334,6 +334,8 @@ def test_leaderboard_on_a_reduced_comparison(project, data_mirror):
     assert (b["episodes"] == 6).all()
     assert b.loc["toy_fail", "failed"] == 6 and b.loc["toy_fail", "mean_rank"] == 3.0
     assert b.loc["uniform", "failed"] == 0 and b.loc["uniform", "n_segments"] == b.loc["uniform", "n_reference"]
+    # uniform reads the reference's count: an oracle, marked so; the others are methods.
+    assert bool(b.loc["uniform", "oracle"]) and not b.loc[["toy", "toy_fail"], "oracle"].astype(bool).any()
     assert sorted(b["mean_rank"])[:2] == sorted(b.loc[["uniform", "toy"], "mean_rank"])
     assert b.loc[["uniform", "toy"], "mean_rank"].sum() == pytest.approx(3.0)  # ranks 1 and 2 per episode
     # The uniform segmenter is its own uniform control: same K, same placement.

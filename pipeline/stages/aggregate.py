@@ -83,6 +83,9 @@ def leaderboard(frame: pd.DataFrame) -> pd.DataFrame:
     f["p_below_0.05"] = (f["similarity_p_value"] < 0.05).astype(int)
     agg = {k: "mean" for k in LEADERBOARD_METRICS}
     agg.update({"rank": "mean", "episode": "count", "failed": "sum", "p_below_0.05": "sum"})
+    # An oracle baseline read the reference segmentation: it is a yardstick, not a competitor.
+    f["oracle"] = f["oracle"].fillna(False).astype(bool) if "oracle" in f else False
+    agg["oracle"] = "max"
     board = (f.groupby(["dataset", "segmenter"], sort=False).agg(agg)
              .rename(columns={"episode": "episodes", "rank": "mean_rank"}).reset_index())
     return board.sort_values(["dataset", "mean_rank", "segmenter"]).reset_index(drop=True)
@@ -119,7 +122,8 @@ def _markdown(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
 def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
     """Per dataset: the mean rank of every segmenter, and beside it its mean similarity against
     the mean similarity of its random control (same number of segments), so a rank won at chance
-    level shows as such."""
+    level shows as such. Oracle baselines (they read the reference segmentation) are hatched and
+    labelled "(oracle)"."""
     from pipeline.plotting import plt
 
     datasets = list(dict.fromkeys(board["dataset"]))
@@ -127,7 +131,10 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
                              layout="constrained")
     for (ax, ax_sim), ds in zip(axes, datasets):
         sub = board[board["dataset"] == ds].sort_values("mean_rank")
-        ax.barh(sub["segmenter"], sub["mean_rank"], color="tab:blue")
+        oracle = sub["oracle"].astype(bool).to_numpy() if "oracle" in sub else np.zeros(len(sub), bool)
+        names = [f"{s} (oracle)" if o else str(s) for s, o in zip(sub["segmenter"], oracle)]
+        hatch = ["//" if o else "" for o in oracle]
+        ax.barh(names, sub["mean_rank"], color="tab:blue", hatch=hatch, edgecolor="white")
         ax.invert_yaxis()
         ax.set_xlabel("mean rank across episodes (1 = best similarity)")
         n = int(sub["episodes"].max())
@@ -135,15 +142,22 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
         ax.grid(axis="x", alpha=0.3)
         y = np.arange(len(sub))
         ax_sim.barh(y - 0.2, 100 * sub["similarity"].to_numpy(dtype=float), height=0.4, color="tab:blue",
-                    label="similarity (mean over episodes)")
+                    hatch=hatch, edgecolor="white", label="similarity (mean over episodes)")
         ax_sim.barh(y + 0.2, 100 * sub["random_similarity_mean"].to_numpy(dtype=float), height=0.4, color="0.6",
                     label="chance: random splits with the same number of segments")
-        ax_sim.set_yticks(y, sub["segmenter"])
+        ax_sim.set_yticks(y, names)
         ax_sim.invert_yaxis()
         ax_sim.set_xlabel("similarity (% of reference segments matched)")
         ax_sim.set_title(f"{ds}: similarity beside chance")
         ax_sim.grid(axis="x", alpha=0.3)
-        ax_sim.legend(loc="lower right", fontsize="small")
+        if oracle.any():
+            from matplotlib.patches import Patch
+            ax_sim.add_artist(ax_sim.legend(loc="lower right", fontsize="small"))
+            ax_sim.legend(handles=[Patch(facecolor="tab:blue", hatch="//", edgecolor="white",
+                                         label="oracle: reads the reference segmentation")],
+                          loc="upper right", fontsize="small")
+        else:
+            ax_sim.legend(loc="lower right", fontsize="small")
     fig.suptitle("Segmenters ranked by similarity at the configured tolerance")
     return save_figure(fig, path, dpi)
 
@@ -176,7 +190,8 @@ def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_
                   "timeouts, which rank last on their episode. Chance level: `uniform_similarity` (equal "
                   "segments) and `random_similarity_mean` (random splits), each with the segmenter's own "
                   "number of segments; `*_lift` = ours - random mean; `p_below_0.05` counts the episodes "
-                  "where fewer than 5% of random splits score at least as well.", "",
+                  "where fewer than 5% of random splits score at least as well. `oracle` marks baselines that "
+                  "read the reference segmentation (a yardstick, not a competitor).", "",
                   _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
         plot_ranks(board, root / "ranks.png")
         lines += ["![mean rank per segmenter, and similarity beside chance](ranks.png)", ""]
@@ -190,11 +205,11 @@ def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_
                     "similarity_p_value", "boundary_f1", "covering", "runtime_s", "cached"]]
         lines += [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
         if len(ok):
-            plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",
+            plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (% of reference segments matched)",
                                                    "n_segments": "segments predicted"},
                                    root / "ablation.png", group="episode", xlabel="setting",
                                    title=f"{exp.name}: similarity and segment count per setting",
-                                   chance={"similarity": "random_similarity_mean"})
+                                   chance={"similarity": "random_similarity_mean"}, percent=("similarity",))
             lines += ["![metrics against setting](ablation.png)", ""]
     atomic_write_text(root / "index.md", "\n".join(lines) + "\n")
     return root

@@ -151,7 +151,7 @@ def _run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: 
     seg = run_segment_stage(episode, seg_cfg, cache, reference=ref.kept,
                             timeout_s=cfg.get("segment_timeout_s"))
     record.update(status=seg.status, error=seg.error, runtime_s=seg.runtime_s, cached=seg.cached,
-                  cache_key=seg.key, **seg.summary)
+                  cache_key=seg.key, oracle=seg.oracle, **seg.summary)
     if seg.traceback:
         record["traceback"] = seg.traceback
     if seg.status != "success":
@@ -276,10 +276,38 @@ def write_records(path: Path, records: list[dict]) -> None:
     atomic_write_text(path, "".join(dump_json(r) + "\n" for r in records))
 
 
+def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list[str]:
+    """One line per evaluated episode (at most ``limit``, then the mean): the headline similarity
+    beside its random control and, for the TUM Kitchen episodes of Fig. 13, the paper's value."""
+    from evaluation.tables import load_paper_fig13
+
+    done = [r for r in records if r.get("similarity") is not None]
+    if not done:
+        return []
+    paper = load_paper_fig13()
+    head = (f"similarity at tau={cfg.matching.tolerance} frames ({cfg.matching.rule} matching, "
+            f"reading {cfg.matching.get('reading', 'both_ends')}); chance = random splits, same count:")
+    lines = [head]
+    for r in done[:limit]:
+        text = f"  {r['dataset']}/{r['episode']} {r['segmenter']}: {100 * r['similarity']:.2f}%"
+        if r.get("random_similarity_mean") is not None:
+            text += (f" vs chance {100 * r['random_similarity_mean']:.2f}% "
+                     f"(lift {100 * r['similarity_lift']:+.2f} points, p={r['similarity_p_value']:.3f})")
+        if r["dataset"] == "tum_kitchen" and str(r["episode"]) in paper.index:
+            text += f"; paper {paper.at[str(r['episode']), 'similarity_percent']:.2f}%"
+        lines.append(text)
+    if len(done) > limit:
+        mean = sum(r["similarity"] for r in done) / len(done)
+        lines.append(f"  ... {len(done) - limit} more; mean over {len(done)} episodes {100 * mean:.2f}%")
+    return lines
+
+
 def _print_summary(result: RunResult, cfg: DictConfig) -> None:
     statuses = status_counts(result.records)
     print(f"\ntumbench {cfg.experiment.name}: {len(result.records)} episode(s) "
           f"({', '.join(f'{v} {k}' for k, v in sorted(statuses.items()))}) in {result.wall_time_s:.1f} s")
+    for line in headline_lines(result.records, cfg):
+        print(f"  {line}")
     if result.report_dir:
         print(f"  run folder: {result.report_dir}")
     if result.report_dir and (result.report_dir / "index.md").exists():

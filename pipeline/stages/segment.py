@@ -56,6 +56,8 @@ class SegmentationRecord:
     segmenter: Any = None
     cached: bool = False
     summary: dict = field(default_factory=dict)
+    #: The segmenter read the reference segmentation (an oracle baseline, not a method).
+    oracle: bool = False
 
 
 #: The tumbench packages, every module of which a segmenter may execute: a module imported inside
@@ -239,12 +241,14 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     """
     params = {k: v for k, v in OmegaConf.to_container(segmenter_cfg, resolve=True).items()}
     segmenter = instantiate(segmenter_cfg, _convert_="all")
-    if not getattr(segmenter, "uses_reference", False):
+    oracle = bool(getattr(segmenter, "uses_reference", False))
+    if not oracle:
         reference = None
     key = segmentation_key(episode, segmenter_cfg, reference)
     hit = cache.get(key)
     if hit is not None:
         hit.cached = True
+        hit.oracle = oracle
         return hit
     name = getattr(segmenter, "name", type(segmenter).__name__)
     t0 = time.perf_counter()
@@ -252,15 +256,16 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
         fitted = fit_with_timeout(segmenter, episode.X, episode.fps, reference, timeout_s)
     except TimeoutError as exc:
         return SegmentationRecord(key, name, params, "timeout", n_frames=episode.n_frames,
-                                  runtime_s=time.perf_counter() - t0, error=str(exc))
+                                  runtime_s=time.perf_counter() - t0, error=str(exc), oracle=oracle)
     except Exception as exc:
         message = str(exc) if isinstance(exc, FitError) else f"{type(exc).__name__}: {exc}"
         tb = exc.traceback if isinstance(exc, FitError) else traceback.format_exc(limit=8)
         log.error("segmenter %s failed on %s/%s: %s", name, episode.dataset, episode.name, message)
         return SegmentationRecord(key, name, params, "failed", n_frames=episode.n_frames,
-                                  runtime_s=time.perf_counter() - t0, error=message, traceback=tb)
+                                  runtime_s=time.perf_counter() - t0, error=message, traceback=tb,
+                                  oracle=oracle)
     rec = SegmentationRecord(key, name, params, "success", boundaries=np.asarray(fitted.boundaries_),
                              n_frames=episode.n_frames, runtime_s=time.perf_counter() - t0,
-                             segmenter=fitted, summary=_summary(fitted))
+                             segmenter=fitted, summary=_summary(fitted), oracle=oracle)
     cache.put(key, rec)  # a failed write is a warning (path named); the fit is kept either way
     return rec
