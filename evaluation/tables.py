@@ -91,6 +91,14 @@ class TableSettings:
     rule: str | None
     reading: str | None = None
     chance_draws: int | None = None
+    #: The dataset the table is about; the paper's Fig. 13 is of TUM Kitchen (None: TUM Kitchen).
+    dataset: str | None = None
+
+    def title(self) -> str:
+        if self.dataset in (None, "tum_kitchen"):
+            return "Fig. 13 reproduction."
+        return (f"A Fig. 13-style table of {self.dataset} (the paper's Fig. 13 is of TUM Kitchen; "
+                "its columns stay blank here).")
 
     def describe(self) -> str:
         tol = "n/a" if self.tolerance is None else f"{self.tolerance} frames"
@@ -256,7 +264,7 @@ def _cell(value: float, decimals: int, signed: bool = False) -> str:
 def format_table_markdown(df: pd.DataFrame, settings: TableSettings) -> str:
     """The table as Markdown, laid out like Fig. 13: a row per quantity, and per episode the
     columns ours / paper / diff (ours - paper). Missing values are blank."""
-    lines = [f"Fig. 13 reproduction. {settings.describe()}.", ""]
+    lines = [f"{settings.title()} {settings.describe()}.", ""]
     header = ["quantity"] + [f"{ep} {w}" for ep in df.episode for w in ("ours", "paper", "diff")]
     lines.append("| " + " | ".join(header) + " |")
     lines.append("|" + "---|" * len(header))

@@ -264,3 +264,13 @@ def test_counts_are_written_as_integers_and_missing_ones_stay_blank(tmp_path):
     assert dict(zip(cols, csv[1].split(",")))["n_segments"] == "47"
     assert dict(zip(cols, csv[2].split(",")))["n_segments"] == ""
     assert dict(zip(cols, csv[1].split(",")))["similarity"] == "0.0575"
+
+
+def test_table_title_names_the_dataset_when_it_is_not_the_papers():
+    from evaluation.tables import format_table_markdown
+
+    row = {"episode": "x", "frames": 10}
+    tum = format_table_markdown(build_fig13_table([row]), TableSettings("union", 3, 4, "optimal", dataset="tum_kitchen"))
+    other = format_table_markdown(build_fig13_table([row]), TableSettings("union", 3, 4, "optimal", dataset="mocap6"))
+    assert tum.startswith("Fig. 13 reproduction. ")
+    assert other.startswith("A Fig. 13-style table of mocap6 ") and "Fig. 13 reproduction" not in other

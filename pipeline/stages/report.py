@@ -99,12 +99,13 @@ def chance_columns(record: dict) -> dict:
     return out
 
 
-def table_settings(cfg) -> TableSettings:
+def table_settings(cfg, records: list[dict] | None = None) -> TableSettings:
     return TableSettings(streams=str(cfg.dataset.get("reference_streams", "union")),
                          min_length=int(cfg.matching.min_reference_length),
                          tolerance=int(cfg.matching.tolerance), rule=str(cfg.matching.rule),
                          reading=str(cfg.matching.get("reading") or READINGS[0]),
-                         chance_draws=int((cfg.matching.get("chance") or {}).get("draws", 0)))
+                         chance_draws=int((cfg.matching.get("chance") or {}).get("draws", 0)),
+                         dataset=next((str(r["dataset"]) for r in records or () if r.get("dataset")), None))
 
 
 #: In an episode's report folder: the files the last run wrote there, one name a line. The next run
@@ -194,7 +195,7 @@ def write_report(result, cfg) -> Path:
     if not curves.empty:
         atomic_write_text(out / "tolerance_curve.csv", curves.to_csv(index=False))
 
-    settings = table_settings(cfg)
+    settings = table_settings(cfg, records)
     table = build_fig13_table(fig13_rows(records))
     write_table_csv(table, out / "table.csv", settings)
     write_table_markdown(table, out / "table.md", settings)
