@@ -281,8 +281,10 @@ def test_real_mlflow_server(project, data_mirror):
         assert "| similarity % |" in note and "1 of 2 episode(s) segmented" in note
 
         child_id = child["info"]["run_id"]
-        for key in ("similarity_at_tolerance", "similarity_at_tolerance.optimal",
-                    "similarity_at_tolerance.greedy_reference"):
+        # One curve per (reading, rule) of the run, and the headline's under the plain name.
+        for key in ("similarity_at_tolerance", *(f"similarity_at_tolerance.{reading}.{rule}"
+                                                  for reading in ("both_ends", "averaged", "start_points")
+                                                  for rule in ("optimal", "greedy_reference"))):
             hist = _rest(url, "metrics/get-history", run_id=child_id, metric_key=key)["metrics"]
             assert sorted(int(m["step"]) for m in hist) == list(range(11)), key
         # The child's duration is the episode's work, logged with its real start and end.

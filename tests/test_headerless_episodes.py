@@ -279,6 +279,10 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
     from pipeline.fetch import sha256_file
 
     assert f"UNVERIFIED INPUT: poses_test.bvh is a local copy with sha256:{sha256_file(mine)}" in index
+    import pandas as pd
+
+    verified = pd.read_csv(rep / "results.csv", dtype={"episode": str}).set_index("episode")["data_verified"]
+    assert not verified["0-2"] and verified["0-0"] and verified["0-12"]   # 0-2 reads the local copy
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")

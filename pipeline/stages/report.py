@@ -51,6 +51,10 @@ def write_table_markdown(df: pd.DataFrame, path, settings: TableSettings) -> Pat
 def results_frame(records: list[dict]) -> pd.DataFrame:
     """One row per record with the scalar fields (missing ones blank; counts as integers)."""
     frame = pd.DataFrame([{c: r.get(c) for c in RESULT_COLUMNS} for r in records], columns=list(RESULT_COLUMNS))
+    # False where a file came from dataset.local_files and did not match the pinned checksum:
+    # the row is not of the published data (the provenance names the file and its sha256).
+    frame.insert(frame.columns.get_loc("data_checksum") + 1, "data_verified",
+                 [not (r.get("provenance") or {}).get("unverified") for r in records])
     return counts_as_integers(frame, [c for c in RESULT_COLUMNS if c.startswith("n_") or c in ("frames", "chance_draws")])
 
 
