@@ -17,7 +17,9 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
 The new folder is assembled beside the old one (``reports/.<experiment>.publish-*``) and swapped
 in with one atomic exchange (``renameat2(RENAME_EXCHANGE)`` on Linux; elsewhere two renames),
 under a lock, so readers and concurrent publishers see the old report or the new one, never a
-mix. Hydra's own files (``.hydra/``, logs) are not copied.
+mix. Hydra's own files (``.hydra/``, logs) are not copied, nor is ``index.html``: it is
+``index.md`` again with every figure inlined (megabytes per report, for MLflow's artifact viewer);
+in ``reports/`` the Markdown and its PNGs are the report, and GitHub renders them.
 """
 
 from __future__ import annotations
@@ -123,8 +125,12 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
     return status
 
 
+#: Files of a run folder that a published report leaves out (besides hidden files and logs).
+NOT_PUBLISHED = frozenset({"index.html"})
+
+
 def _ignore(_dir: str, names: list[str]) -> set[str]:
-    return {n for n in names if n.startswith(".") or n.endswith(".log")}
+    return {n for n in names if n.startswith(".") or n.endswith(".log") or n in NOT_PUBLISHED}
 
 
 def _exchange(a: Path, b: Path) -> bool:

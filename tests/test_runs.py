@@ -265,6 +265,7 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
     published = repo / "reports" / "fig13"
     assert "tolerance: 3 frames" in (published / "table.md").read_text()
     assert not (published / ".hydra").exists() and not list(published.glob("*.log"))
+    assert (published / "index.md").exists() and not list(published.rglob("index.html"))  # inlined copies stay out
     assert (published / "run.json").exists() and (published / "episodes" / "tum_kitchen_0-0" / "timeline.png").exists()
     assert not [p for p in (repo / "reports").iterdir() if p.name.startswith(".fig13")], "staging left behind"
     changed = [line[3:] for line in _porcelain(repo).splitlines()]
