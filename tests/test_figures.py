@@ -204,3 +204,25 @@ def test_ablation_figure_draws_fractions_in_percent(tmp_path, monkeypatch):
     figures.plot_metric_vs_setting(table, "setting", {"similarity": "similarity (%)"}, tmp_path / "a.png",
                                    chance={"similarity": "random_similarity_mean"}, percent=("similarity",))
     assert seen["y"] == [[25.0, 50.0], [10.0, 20.0]]
+
+
+def test_tolerance_figure_shows_where_the_rules_part_in_a_second_panel(tmp_path, monkeypatch):
+    seen = {}
+    real_save = figures.save_figure
+
+    def spy(fig, path, dpi=120):
+        seen["n_axes"] = len(fig.axes)
+        if len(fig.axes) > 1:
+            seen["diff"] = [ln.get_ydata().tolist() for ln in fig.axes[1].lines if len(ln.get_ydata()) == 3]
+            seen["ylabel"] = fig.axes[1].get_ylabel()
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(figures, "save_figure", spy)
+    opt = _curve("0-0", [0.1, 0.2, 0.3]).assign(rule="optimal")
+    loose = _curve("0-0", [0.1, 0.2, 0.35]).assign(rule="many_to_one")
+    figures.plot_similarity_vs_tolerance({"0-0 (optimal)": opt, "0-0 (many_to_one)": loose}, tmp_path / "t.png")
+    assert seen["n_axes"] == 2 and seen["ylabel"].startswith("minus optimal")
+    assert seen["diff"] == [[0.0, 0.0, pytest.approx(5.0)]]
+    seen.clear()
+    figures.plot_similarity_vs_tolerance({"0-0 (optimal)": opt}, tmp_path / "one.png")
+    assert seen["n_axes"] == 1                          # one rule: nothing to tell apart

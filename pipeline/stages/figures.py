@@ -127,14 +127,28 @@ def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None
     (``random_similarity_low|mean|high``), the random control's 95% band is shaded in the line's
     colour and its mean drawn thin. ``paper`` maps a curve's label to ``(similarity_percent,
     (tau_low, tau_high))``: the paper's value, drawn as a bar over the tolerance range the paper
-    gives ("an average of 3-4 frames"), in the line's colour."""
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    gives ("the averaged 3~4 frames") with a star at its middle.
+
+    Matching rules often agree at most tolerances, so their lines lie on top of each other. When
+    the curves carry a ``rule`` column and an episode has more than one rule, a second panel
+    shows each rule's difference from that episode's first rule, where the rules part."""
+    by_rule = [c for c in curves.values() if "rule" in c and "episode" in c]
+    first: dict[str, tuple[str, object]] = {}
+    for label, c in curves.items():
+        if "rule" in c and "episode" in c:
+            first.setdefault(str(c["episode"].iloc[0]), (label, c))
+    several = len(by_rule) == len(curves) and len(first) < len(curves)
+    if several:
+        fig, (ax, ax_diff) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True, height_ratios=(3, 1.3),
+                                          layout="constrained")
+    else:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
     band_labelled = paper_labelled = False
     for i, (label, curve) in enumerate(curves.items()):
-        line, = ax.plot(curve["tolerance"], 100 * curve["similarity"], label=label,
-                        linestyle=_LINE_STYLES[i % len(_LINE_STYLES)],
-                        marker=_MARKERS[(i // len(_LINE_STYLES)) % len(_MARKERS)] if len(curves) > 1 else "o",
-                        markersize=5, markerfacecolor="none" if i % 2 else None)
+        style = dict(linestyle=_LINE_STYLES[i % len(_LINE_STYLES)],
+                     marker=_MARKERS[(i // len(_LINE_STYLES)) % len(_MARKERS)] if len(curves) > 1 else "o",
+                     markersize=5, markerfacecolor="none" if i % 2 else None)
+        line, = ax.plot(curve["tolerance"], 100 * curve["similarity"], label=label, **style)
         if "random_similarity_mean" in curve and curve["random_similarity_mean"].notna().all():
             band = "chance: random splits, same count (mean, 95% band)" if not band_labelled else None
             ax.fill_between(curve["tolerance"], 100 * curve["random_similarity_low"],
@@ -144,19 +158,34 @@ def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None
             band_labelled = True
         if paper and label in paper:
             value, (lo, hi) = paper[label]
-            ax.plot([lo, hi], [value, value], color=line.get_color(), linewidth=4, solid_capstyle="butt",
-                    alpha=0.8, label=None if paper_labelled else "paper, Fig. 13 (tau 3-4 frames)")
+            ax.plot([lo, hi], [value, value], color="0.35", linewidth=4, solid_capstyle="butt",
+                    label=None if paper_labelled else "paper, Fig. 13 (tau 3-4 frames)")
             ax.plot([(lo + hi) / 2], [value], marker="*", markersize=11, color=line.get_color(),
                     markeredgecolor="k", markeredgewidth=0.6, linestyle="none")
             paper_labelled = True
+        if several:
+            base_label, base = first[str(curve["episode"].iloc[0])]
+            if label != base_label:
+                diff = 100 * (curve["similarity"].to_numpy(float) - base["similarity"].to_numpy(float))
+                ax_diff.plot(curve["tolerance"], diff, color=line.get_color(), **style)
     if chosen is not None:
         ax.axvline(chosen, color="0.5", linestyle="--", label=f"configured tolerance ({chosen} frames)")
-    ax.set_xlabel("tolerance tau (frames" + (f"; 1 frame = {1000 / fps:.0f} ms at {fps:g} Hz)" if fps else ")"))
+    xlabel = "tolerance tau (frames" + (f"; 1 frame = {1000 / fps:.0f} ms at {fps:g} Hz)" if fps else ")")
     ax.set_ylabel("similarity (% of reference segments matched)")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
     ax.set_title(title)
     ax.legend(fontsize="small", ncol=2 if len(curves) > 6 else 1)
+    if several:
+        ax_diff.axhline(0, color="k", linewidth=0.8)
+        if chosen is not None:
+            ax_diff.axvline(chosen, color="0.5", linestyle="--")
+        base_rules = sorted({str(c["rule"].iloc[0]) for _, c in first.values()})
+        ax_diff.set_ylabel(f"minus {base_rules[0] if len(base_rules) == 1 else 'first rule'}\n(points)")
+        ax_diff.set_xlabel(xlabel)
+        ax_diff.grid(alpha=0.3)
+    else:
+        ax.set_xlabel(xlabel)
     return save_figure(fig, path, dpi)
 
 

@@ -247,16 +247,18 @@ def _reading(cfg) -> str:
 
 def paper_marks(curves_by_label: dict, records: list[dict]) -> dict:
     """The paper's Fig. 13 similarity for each curve of a TUM Kitchen episode the paper reports:
-    label -> (percent, the paper's tolerance range), for :func:`plot_similarity_vs_tolerance`."""
+    label -> (percent, the paper's tolerance range), for :func:`plot_similarity_vs_tolerance`; one
+    mark per episode (on its first curve), however many rules the episode's curves show."""
     from evaluation.tables import PAPER_TOLERANCE_FRAMES, load_paper_fig13
 
     paper = load_paper_fig13()
     tum = {str(r["episode"]) for r in records if r.get("dataset") == "tum_kitchen"}
-    marks = {}
+    marks, seen = {}, set()
     for label, curve in curves_by_label.items():
         episode = str(curve["episode"].iloc[0])
-        if episode in tum and episode in paper.index:
+        if episode in tum and episode in paper.index and episode not in seen:  # once per episode
             marks[label] = (float(paper.at[episode, "similarity_percent"]), PAPER_TOLERANCE_FRAMES)
+            seen.add(episode)
     return marks
 
 
