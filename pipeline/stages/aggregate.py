@@ -150,14 +150,14 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
         ax_sim.set_xlabel("similarity (% of reference segments matched)")
         ax_sim.set_title(f"{ds}: similarity beside chance")
         ax_sim.grid(axis="x", alpha=0.3)
+        from matplotlib.patches import Patch  # explicit swatches: a hatched first bar must not set the key's
+
+        keys = [Patch(facecolor="tab:blue", label="similarity (mean over episodes)"),
+                Patch(facecolor="0.6", label="chance: random splits with the same number of segments")]
         if oracle.any():
-            from matplotlib.patches import Patch
-            ax_sim.add_artist(ax_sim.legend(loc="lower right", fontsize="small"))
-            ax_sim.legend(handles=[Patch(facecolor="tab:blue", hatch="//", edgecolor="white",
-                                         label="oracle: reads the reference segmentation")],
-                          loc="upper right", fontsize="small")
-        else:
-            ax_sim.legend(loc="lower right", fontsize="small")
+            keys.append(Patch(facecolor="tab:blue", hatch="//", edgecolor="white",
+                              label="oracle: reads the reference segmentation"))
+        ax_sim.legend(handles=keys, loc="lower right", fontsize="small")
     fig.suptitle("Segmenters ranked by similarity at the configured tolerance")
     return save_figure(fig, path, dpi)
 
