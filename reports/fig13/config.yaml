@@ -2,13 +2,14 @@ stage: all
 seed: 0
 progress: false
 segment_timeout_s: null
-cache_dir: /work/main/.cache/tumbench
+cache_dir: /work/pub/.cache/tumbench
+strict: false
 dataset:
   _target_: pipeline.datasets.tum_kitchen.TumKitchen
   manifest: tum_kitchen
   mirror: /work/shared/data
   cache_dir: null
-  progress: false
+  progress: true
   episodes:
   - 0-0
   - 0-2
@@ -17,6 +18,10 @@ dataset:
   reference_streams: union
   max_length_mismatch: 1
   stride: 1
+  representation: positions
+  skeleton: null
+  cross_check: true
+  local_files: null
 segmenter:
   _target_: pipeline.segmenters.pca_bic_gmm.PcaBicGmmSegmenter
   ratio_range:
@@ -29,17 +34,24 @@ segmenter:
   k_search: coarse_to_fine
   coarse_points: 16
   init: time
-  reg_covar: 1.0e-06
+  standardize: covariance
+  reg_covar: ppca_or_resolution
+  time_reg_covar: 0.08333333333333333
+  time_scale: 1.0
   tol: 0.001
   max_iter: 100
   n_init: 1
   random_state: 0
+  selection: most_gaussians
+  sweep_cache: /work/pub/.cache/tumbench/pca_bic_gmm_sweep
   n_jobs: 2
 matching:
   min_reference_length: 3
   tolerance: 4
+  reading: both_ends
   rule: optimal
   curve_rules: null
+  curve_readings: null
   tolerances:
   - 0
   - 1
@@ -53,14 +65,20 @@ matching:
   - 9
   - 10
   boundary_margin: null
+  chance:
+    draws: 1000
+    max_standard_error: 0.005
+    level: 0.95
+    seed: 0
 tracking:
   enabled: true
-  uri: sqlite:////work/main/mlflow.db
+  uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/fig13
 report:
-  dir: /work/main/reports/fig13
+  dir: /work/pub/outputs/fig13/20261216-130308-18678-defaults
   figures: true
   dpi: 120
+  study_results: /work/pub/reports/reproduction_study/study.csv
 experiment:
   name: fig13
   episodes:

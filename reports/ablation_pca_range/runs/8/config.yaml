@@ -1,0 +1,140 @@
+stage: all
+seed: 0
+progress: false
+segment_timeout_s: null
+cache_dir: /work/pub/.cache/tumbench
+strict: false
+dataset:
+  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  manifest: tum_kitchen
+  mirror: /work/shared/data
+  cache_dir: null
+  progress: true
+  episodes:
+  - 0-0
+  - 0-2
+  - 0-11
+  - 0-12
+  reference_streams: union
+  max_length_mismatch: 1
+  stride: 1
+  representation: positions
+  skeleton: null
+  cross_check: true
+  local_files: null
+segmenter:
+  _target_: pipeline.segmenters.pca_bic_gmm.PcaBicGmmSegmenter
+  ratio_range:
+  - 0.9
+  - 1.0
+  n_dims:
+  - 2
+  n_components: null
+  k_min: 1
+  k_max: null
+  k_search: coarse_to_fine
+  coarse_points: 16
+  init: time
+  standardize: covariance
+  reg_covar: ppca_or_resolution
+  time_reg_covar: 0.08333333333333333
+  time_scale: 1.0
+  tol: 0.001
+  max_iter: 100
+  n_init: 1
+  random_state: 0
+  selection: most_gaussians
+  sweep_cache: /work/pub/.cache/tumbench/pca_bic_gmm_sweep
+  n_jobs: 2
+matching:
+  min_reference_length: 3
+  tolerance: 4
+  reading: both_ends
+  rule: optimal
+  curve_rules: null
+  curve_readings: null
+  tolerances:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  - 8
+  - 9
+  - 10
+  boundary_margin: null
+  chance:
+    draws: 1000
+    max_standard_error: 0.005
+    level: 0.95
+    seed: 0
+tracking:
+  enabled: true
+  uri: sqlite:////work/pub/mlflow.db
+  experiment_name: tumbench/ablation_pca_range
+report:
+  dir: /work/pub/multirun/ablation_pca_range/20261216-130341-18762/runs/8
+  figures: true
+  dpi: 120
+  study_results: /work/pub/reports/reproduction_study/study.csv
+experiment:
+  name: ablation_pca_range
+  episodes:
+    tum_kitchen:
+    - 0-0
+    - 0-2
+    - 0-11
+    - 0-12
+  description: Similarity, D' and K of the paper's method against the PCA ratio range
+    and a fixed D'
+  aggregate:
+    kind: ablation
+  variant: fixed_d2
+  variants:
+    lower_0.80:
+      segmenter.ratio_range:
+      - 0.8
+      - 1.0
+    lower_0.85:
+      segmenter.ratio_range:
+      - 0.85
+      - 1.0
+    lower_0.90:
+      segmenter.ratio_range:
+      - 0.9
+      - 1.0
+    lower_0.95:
+      segmenter.ratio_range:
+      - 0.95
+      - 1.0
+    lower_0.99:
+      segmenter.ratio_range:
+      - 0.99
+      - 1.0
+    upper_0.99:
+      segmenter.ratio_range:
+      - 0.9
+      - 0.99
+    upper_0.995:
+      segmenter.ratio_range:
+      - 0.9
+      - 0.995
+    upper_0.999:
+      segmenter.ratio_range:
+      - 0.9
+      - 0.999
+    fixed_d2:
+      segmenter.n_dims:
+      - 2
+    fixed_d4:
+      segmenter.n_dims:
+      - 4
+    fixed_d8:
+      segmenter.n_dims:
+      - 8
+    fixed_d16:
+      segmenter.n_dims:
+      - 16
