@@ -36,6 +36,9 @@ from evaluation.errors import DataFormatError
 from evaluation.metrics.registry import METRICS, report_metrics
 
 PAPER_FIG13_CSV = Path(__file__).with_name("paper_fig13.csv")
+#: The tolerance range (frames) of the paper's similarity: segments are "similar when timing
+#: differences of starting and ending points ... are allowed the averaged 3~4 frames".
+PAPER_TOLERANCE_FRAMES = (3, 4)
 
 #: (column, label in the Markdown table, decimals) of every Fig. 13 quantity, in Fig. 13 order.
 QUANTITIES: tuple[tuple[str, str, int], ...] = (
@@ -101,6 +104,14 @@ class TableSettings:
     rule: str | None
     reading: str | None = None
     chance_draws: int | None = None
+    #: The dataset the table is about; the paper's Fig. 13 is of TUM Kitchen (None: TUM Kitchen).
+    dataset: str | None = None
+
+    def title(self) -> str:
+        if self.dataset in (None, "tum_kitchen"):
+            return "Fig. 13 reproduction."
+        return (f"A Fig. 13-style table of {self.dataset} (the paper's Fig. 13 is of TUM Kitchen; "
+                "its columns stay blank here).")
 
     def describe(self) -> str:
         tol = "n/a" if self.tolerance is None else f"{self.tolerance} frames"
@@ -320,7 +331,7 @@ def markdown_table(header, rows) -> list[str]:
 def format_table_markdown(df: pd.DataFrame, settings: TableSettings) -> str:
     """The table as Markdown, laid out like Fig. 13: a row per quantity, and per episode the
     columns ours / paper / diff (ours - paper). Missing values are blank."""
-    lines = [f"Fig. 13 reproduction. {settings.describe()}.", ""]
+    lines = [f"{settings.title()} {settings.describe()}.", ""]
     header = ["quantity"] + [f"{ep} {w}" for ep in df.episode for w in ("ours", "paper", "diff")]
     rows = []
     for q, label, decimals in QUANTITIES:

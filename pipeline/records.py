@@ -32,6 +32,7 @@ class RunRecord(TypedDict, total=False):
     dataset: str
     episode: str
     segmenter: str               # the config name (conf/segmenter/<name>.yaml), else the class name
+    oracle: bool                 # the segmenter read the reference segmentation (a baseline, not a method)
     segmenter_params: dict       # the segmenter's resolved config
     matching: dict               # the resolved matching config
     overrides: list              # the command line's overrides
@@ -67,10 +68,16 @@ class RunRecord(TypedDict, total=False):
 #: Values of ``status``.
 STATUSES = ("success", "labels_only", "failed", "timeout", "data_error")
 #: The identity columns that start results.csv.
-IDENTITY_COLUMNS = ("dataset", "episode", "segmenter", "status")
+IDENTITY_COLUMNS = ("dataset", "episode", "segmenter", "oracle", "status")
 #: Context columns of results.csv (not metrics) before the metrics, and run columns after them.
 CONTEXT_COLUMNS = ("reading", "chance_level", "chance_seed")
-RUN_COLUMNS = ("cached", "data_checksum", "cache_key", "error")
+RUN_COLUMNS = ("cached", "data_checksum", "data_verified", "cache_key", "error")
+#: Columns of results.csv computed from a record rather than stored in it.
+DERIVED_COLUMNS = {
+    # False where a file came from dataset.local_files and did not match the pinned checksum:
+    # the row is not of the published data (the provenance names the file and its sha256).
+    "data_verified": lambda r: not (r.get("provenance") or {}).get("unverified"),
+}
 
 
 def result_columns() -> tuple[str, ...]:
@@ -125,7 +132,8 @@ def read_records(path: Path) -> list[dict]:
 def results_frame(records: list[dict]) -> pd.DataFrame:
     """One row per record with the scalar fields (missing ones blank; counts as integers)."""
     columns = result_columns()
-    frame = pd.DataFrame([{c: r.get(c) for c in columns} for r in records], columns=list(columns))
+    frame = pd.DataFrame([{c: DERIVED_COLUMNS[c](r) if c in DERIVED_COLUMNS else r.get(c) for c in columns}
+                          for r in records], columns=list(columns))
     return counts_as_integers(frame, [c for c in columns if is_count(c)])
 
 

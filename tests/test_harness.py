@@ -281,8 +281,10 @@ def test_real_mlflow_server(project, data_mirror):
         assert "| similarity % |" in note and "1 of 2 episode(s) segmented" in note
 
         child_id = child["info"]["run_id"]
-        for key in ("similarity_at_tolerance", "similarity_at_tolerance.optimal",
-                    "similarity_at_tolerance.greedy_reference"):
+        # One curve per (reading, rule) of the run, and the headline's under the plain name.
+        for key in ("similarity_at_tolerance", *(f"similarity_at_tolerance.{reading}.{rule}"
+                                                  for reading in ("both_ends", "averaged", "start_points")
+                                                  for rule in ("optimal", "greedy_reference"))):
             hist = _rest(url, "metrics/get-history", run_id=child_id, metric_key=key)["metrics"]
             assert sorted(int(m["step"]) for m in hist) == list(range(11)), key
         # The child's duration is the episode's work, logged with its real start and end.
@@ -334,6 +336,8 @@ def test_leaderboard_on_a_reduced_comparison(project, data_mirror):
     assert (b["episodes"] == 6).all()
     assert b.loc["toy_fail", "failed"] == 6 and b.loc["toy_fail", "mean_rank"] == 3.0
     assert b.loc["uniform", "failed"] == 0 and b.loc["uniform", "n_segments"] == b.loc["uniform", "n_reference"]
+    # uniform reads the reference's count: an oracle, marked so; the others are methods.
+    assert bool(b.loc["uniform", "oracle"]) and not b.loc[["toy", "toy_fail"], "oracle"].astype(bool).any()
     assert sorted(b["mean_rank"])[:2] == sorted(b.loc[["uniform", "toy"], "mean_rank"])
     assert b.loc[["uniform", "toy"], "mean_rank"].sum() == pytest.approx(3.0)  # ranks 1 and 2 per episode
     # The uniform segmenter is its own uniform control: same K, same placement.

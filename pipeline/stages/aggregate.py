@@ -72,6 +72,9 @@ def leaderboard(frame: pd.DataFrame) -> pd.DataFrame:
     f["p_below_0.05"] = (f["similarity_p_value"] < 0.05).astype(int)
     agg = {k: "mean" for k in columns}  # every metric aggregates by its mean (the registry's rule)
     agg.update({"rank": "mean", "episode": "count", "failed": "sum", "p_below_0.05": "sum"})
+    # An oracle baseline read the reference segmentation: it is a yardstick, not a competitor.
+    f["oracle"] = f["oracle"].fillna(False).astype(bool) if "oracle" in f else False
+    agg["oracle"] = "max"
     board = (f.groupby(["dataset", "segmenter"], sort=False).agg(agg)
              .rename(columns={"episode": "episodes", "rank": "mean_rank"}).reset_index())
     return board.sort_values(["dataset", "mean_rank", "segmenter"]).reset_index(drop=True)
@@ -108,7 +111,8 @@ def ablation_columns() -> list[str]:
 def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
     """Per dataset: the mean rank of every segmenter, and beside it its mean similarity against
     the mean similarity of its random control (same number of segments), so a rank won at chance
-    level shows as such."""
+    level shows as such. Oracle baselines (they read the reference segmentation) are hatched and
+    labelled "(oracle)"."""
     from pipeline.plotting import plt
 
     datasets = list(dict.fromkeys(board["dataset"]))
@@ -116,7 +120,10 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
                              layout="constrained")
     for (ax, ax_sim), ds in zip(axes, datasets):
         sub = board[board["dataset"] == ds].sort_values("mean_rank")
-        ax.barh(sub["segmenter"], sub["mean_rank"], color="tab:blue")
+        oracle = sub["oracle"].astype(bool).to_numpy() if "oracle" in sub else np.zeros(len(sub), bool)
+        names = [f"{s} (oracle)" if o else str(s) for s, o in zip(sub["segmenter"], oracle)]
+        hatch = ["//" if o else "" for o in oracle]
+        ax.barh(names, sub["mean_rank"], color="tab:blue", hatch=hatch, edgecolor="white")
         ax.invert_yaxis()
         ax.set_xlabel("mean rank across episodes (1 = best similarity)")
         n = int(sub["episodes"].max())
@@ -124,15 +131,22 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
         ax.grid(axis="x", alpha=0.3)
         y = np.arange(len(sub))
         ax_sim.barh(y - 0.2, 100 * sub["similarity"].to_numpy(dtype=float), height=0.4, color="tab:blue",
-                    label="similarity (mean over episodes)")
+                    hatch=hatch, edgecolor="white", label="similarity (mean over episodes)")
         ax_sim.barh(y + 0.2, 100 * sub["random_similarity_mean"].to_numpy(dtype=float), height=0.4, color="0.6",
                     label="chance: random splits with the same number of segments")
-        ax_sim.set_yticks(y, sub["segmenter"])
+        ax_sim.set_yticks(y, names)
         ax_sim.invert_yaxis()
         ax_sim.set_xlabel("similarity (% of reference segments matched)")
         ax_sim.set_title(f"{ds}: similarity beside chance")
         ax_sim.grid(axis="x", alpha=0.3)
-        ax_sim.legend(loc="lower right", fontsize="small")
+        from matplotlib.patches import Patch  # explicit swatches: a hatched first bar must not set the key's
+
+        keys = [Patch(facecolor="tab:blue", label="similarity (mean over episodes)"),
+                Patch(facecolor="0.6", label="chance: random splits with the same number of segments")]
+        if oracle.any():
+            keys.append(Patch(facecolor="tab:blue", hatch="//", edgecolor="white",
+                              label="oracle: reads the reference segmentation"))
+        ax_sim.legend(handles=keys, loc="lower right", fontsize="small")
     fig.suptitle("Segmenters ranked by similarity at the configured tolerance")
     return save_figure(fig, path, dpi)
 
@@ -178,7 +192,8 @@ def _leaderboard_section(root: Path, frame: pd.DataFrame, config: DictConfig) ->
              "timeouts, which rank last on their episode. Chance level: `uniform_similarity` (equal "
              "segments) and `random_similarity_mean` (random splits), each with the segmenter's own "
              "number of segments; `*_lift` = ours - random mean; `p_below_0.05` counts the episodes "
-             "where fewer than 5% of random splits score at least as well.", "",
+             "where fewer than 5% of random splits score at least as well. `oracle` marks baselines that "
+             "read the reference segmentation (a yardstick, not a competitor).", "",
              _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
     plot_ranks(board, root / "ranks.png")
     lines += ["![mean rank per segmenter, and similarity beside chance](ranks.png)", ""]
@@ -195,11 +210,11 @@ def _ablation_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> li
     table = ok[[c for c in ablation_columns() if c in ok]]
     lines = [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
     if len(ok):
-        plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",
+        plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (% of reference segments matched)",
                                                "n_segments": "segments predicted"},
                                root / "ablation.png", group="episode", xlabel="setting",
                                title=f"{exp.name}: similarity and segment count per setting",
-                               chance={"similarity": "random_similarity_mean"})
+                               chance={"similarity": "random_similarity_mean"}, percent=("similarity",))
         lines += ["![metrics against setting](ablation.png)", ""]
     return lines
 

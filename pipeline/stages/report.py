@@ -38,12 +38,13 @@ def fig13_rows(records: list[dict]) -> list[dict]:
     return [fig13_row_from_record(r) for r in records]
 
 
-def table_settings(cfg) -> TableSettings:
+def table_settings(cfg, records: list[dict] | None = None) -> TableSettings:
     return TableSettings(streams=str(cfg.dataset.get("reference_streams", "union")),
                          min_length=int(cfg.matching.min_reference_length),
                          tolerance=int(cfg.matching.tolerance), rule=str(cfg.matching.rule),
                          reading=str(cfg.matching.get("reading") or READINGS[0]),
-                         chance_draws=int((cfg.matching.get("chance") or {}).get("draws", 0)))
+                         chance_draws=int((cfg.matching.get("chance") or {}).get("draws", 0)),
+                         dataset=next((str(r["dataset"]) for r in records or () if r.get("dataset")), None))
 
 
 #: In an episode's report folder: the files the last run wrote there, one name a line. The next run
@@ -131,7 +132,7 @@ def write_report(result, cfg) -> Path:
     if not curves.empty:
         atomic_write_text(out / "tolerance_curve.csv", curves.to_csv(index=False))
 
-    settings = table_settings(cfg)
+    settings = table_settings(cfg, records)
     table = build_fig13_table(fig13_rows(records))
     write_table_csv(table, out / "table.csv", settings)
     write_table_markdown(table, out / "table.md", settings)
@@ -145,11 +146,12 @@ def write_report(result, cfg) -> Path:
             headline = headline_curves(curves, cfg)
             by_ep = {f"{e} ({r})" if headline["rule"].nunique() > 1 else f"{e}": g
                      for (e, r), g in headline.groupby(["episode", "rule"], sort=False)}
+            paper = paper_marks(by_ep, result.records)
             rules = "every matching rule" if headline["rule"].nunique() > 1 else f"{cfg.matching.rule} matching"
             rules += f", reading {_reading(cfg)}"
             fps = next((o.episode.fps for o in result.outcomes if o.episode is not None), None)
             figures["tolerance"] = [plot_similarity_vs_tolerance(
-                by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps,
+                by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps, paper=paper,
                 title=f"{cfg.experiment.name}: similarity against tolerance ({rules})", dpi=dpi)]
     atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures))
     # The same report as one self-contained page: MLflow's artifact viewer renders HTML, not Markdown.
@@ -174,6 +176,23 @@ def report_heading(cfg, records: list[dict]) -> list[str]:
 
 def _reading(cfg) -> str:
     return str(cfg.matching.get("reading") or READINGS[0])
+
+
+def paper_marks(curves_by_label: dict, records: list[dict]) -> dict:
+    """The paper's Fig. 13 similarity for each curve of a TUM Kitchen episode the paper reports:
+    label -> (percent, the paper's tolerance range), for :func:`plot_similarity_vs_tolerance`; one
+    mark per episode (on its first curve), however many rules the episode's curves show."""
+    from evaluation.tables import PAPER_TOLERANCE_FRAMES, load_paper_fig13
+
+    paper = load_paper_fig13()
+    tum = {str(r["episode"]) for r in records if r.get("dataset") == "tum_kitchen"}
+    marks, seen = {}, set()
+    for label, curve in curves_by_label.items():
+        episode = str(curve["episode"].iloc[0])
+        if episode in tum and episode in paper.index and episode not in seen:  # once per episode
+            marks[label] = (float(paper.at[episode, "similarity_percent"]), PAPER_TOLERANCE_FRAMES)
+            seen.add(episode)
+    return marks
 
 
 def headline_curves(curves: pd.DataFrame, cfg) -> pd.DataFrame:
