@@ -77,7 +77,8 @@ def test_paper_position_says_when_no_setting_comes_near():
     assert lines[1].startswith("No setting measured comes near the paper's similarity on 0-0")
 
 
-def test_explain_differences_with_and_without_a_study(tmp_path):
+def test_explain_differences_with_and_without_a_study(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)     # the project: a report names a path inside it relative to it
     paper = load_paper_fig13()
     recs = [record("default", k=30, cap=2)]
     absent = study.explain_differences(recs, None, tmp_path / "reproduction_study" / "study.csv", paper)
@@ -85,7 +86,8 @@ def test_explain_differences_with_and_without_a_study(tmp_path):
     assert "Ours (pca_bic_gmm): D'=3, K=30, 30 basis skills" in text and "the paper's: D'=8, 72 basis skills, 90.54%" in text
     assert "decided K at 2 of the 5 D'" in text
     assert "| both_ends (headline) | 50.00 | 30.00 | 30.00 | 20.00 | 0.01 |" in text
-    assert "No reproduction study results were found" in text
+    assert "No reproduction study results were found at `reproduction_study/study.csv`" in text
+    assert str(tmp_path) not in text
     toy = {k: v for k, v in recs[0].items() if k not in ("n_dims", "n_components", "n_dims_at_k_cap")}
     text = "\n".join(study.explain_differences([dict(toy, segmenter="toy")], None, tmp_path / "s.csv", paper))
     assert "Ours (toy): 30 basis skills" in text and "cap" not in text

@@ -345,7 +345,7 @@ def explain_differences(records: list[dict], study: pd.DataFrame | None, study_p
                          + f" | {'' if p is None else f'{p:.3g}'} |")
         lines.append("")
     if study is None or study.empty:
-        lines += [f"No reproduction study results were found at `{study_path}`: run "
+        lines += [f"No reproduction study results were found at `{_shown_path(study_path)}`: run "
                   "`tumbench experiment=reproduction_study` to measure how each unstated choice moves these "
                   "numbers; this section then reads them.", ""]
         return lines
@@ -370,6 +370,15 @@ def explain_differences(records: list[dict], study: pd.DataFrame | None, study_p
                      "other code or defaults; rerun it to bring the two together.")
     lines.append("")
     return lines
+
+
+def _shown_path(path: Path) -> str:
+    """A path as a report shows it: relative to the working directory (the project, for the
+    default ``report.study_results``) when inside it, so that a published report names no machine."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def _relative_link(study_path: Path) -> str:
