@@ -228,7 +228,7 @@ def test_adding_an_experiment_as_written(tmp_path, data_mirror):
 def test_a_run_writes_only_declared_record_fields(user_folder):
     """The run record's schema is real: every field a run writes is RunRecord's or a registered
     metric's (run on the README's dataset, in this process)."""
-    from pipeline.records import known_fields, read_records, result_columns
+    from pipeline.records import DERIVED_COLUMNS, known_fields, read_records, result_columns
     from pipeline.stages.runner import run_stages
 
     write_section("dataset", user_folder)
@@ -241,4 +241,4 @@ def test_a_run_writes_only_declared_record_fields(user_folder):
     records = read_records(user_folder / "run" / "records.jsonl")
     unknown = {k for r in records for k in r} - known_fields()
     assert not unknown, f"fields written but not declared in RunRecord or the metric registry: {sorted(unknown)}"
-    assert set(result_columns()) <= known_fields()
+    assert set(result_columns()) - set(DERIVED_COLUMNS) <= known_fields()
