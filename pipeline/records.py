@@ -142,3 +142,13 @@ def curve_frame(records: list[dict]) -> pd.DataFrame:
     rows = [{"dataset": r["dataset"], "episode": r["episode"], "segmenter": r["segmenter"], **row}
             for r in records for row in r.get("curve", [])]
     return pd.DataFrame(rows)
+
+
+def job_records_paths(jobs_dir: Path) -> list[Path]:
+    """The ``<job>/records.jsonl`` files of a sweep's jobs folder, in job order: numbered jobs
+    by their number (2 before 10, as the sweep launched them), then any others by name."""
+    def order(path: Path):
+        name = path.parent.name
+        return (0, int(name), "") if name.isdigit() else (1, 0, name)
+
+    return sorted(Path(jobs_dir).glob("*/records.jsonl"), key=order)

@@ -146,3 +146,12 @@ def test_validation_refuses_an_unknown_kind_before_any_work():
                          "hydra.mode=RUN")
     with pytest.raises(ConfigError, match="experiment.aggregate.kind: got 'nope'; known kinds"):
         validate_config(cfg)
+
+
+def test_job_records_come_in_the_sweeps_job_order(tmp_path):
+    from pipeline.records import job_records_paths
+
+    for name in ("10", "2", "0", "1", "extra"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "records.jsonl").write_text("")
+    assert [p.parent.name for p in job_records_paths(tmp_path)] == ["0", "1", "2", "10", "extra"]

@@ -28,7 +28,7 @@ from evaluation.metrics.registry import METRICS, is_count, leaderboard_columns
 from evaluation.tables import markdown_table
 from pipeline.atomic import atomic_write_text
 from pipeline.stages.figures import plot_metric_vs_setting, save_figure
-from pipeline.records import read_records, results_frame
+from pipeline.records import job_records_paths, read_records, results_frame
 
 def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
     """(aggregate folder, folder of the jobs' reports) of one sweep: the sweep's own folder
@@ -38,14 +38,9 @@ def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
     return sweep_dir, sweep_dir / "runs"
 
 
-def _job_order(path: Path):
-    name = path.parent.name
-    return (0, int(name), "") if name.isdigit() else (1, 0, name)
-
-
 def load_sweep_records(jobs_dir: Path) -> pd.DataFrame:
     rows = []
-    for path in sorted(jobs_dir.glob("*/records.jsonl"), key=_job_order):
+    for path in job_records_paths(jobs_dir):
         rows += [{**rec, "job": path.parent.name} for rec in read_records(path)]
     if not rows:
         return pd.DataFrame()

@@ -253,10 +253,10 @@ def plot_lift(rows: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
 
 
 def load_job_records(jobs_dir: Path) -> list[dict]:
-    """Every job's records, jobs in the order of their folder names."""
-    from pipeline.records import read_records
+    """Every job's records, in the sweep's job order."""
+    from pipeline.records import job_records_paths, read_records
 
-    return [rec for path in sorted(Path(jobs_dir).glob("*/records.jsonl")) for rec in read_records(path)]
+    return [rec for path in job_records_paths(jobs_dir) for rec in read_records(path)]
 
 
 def aggregate_study(root: Path, jobs_dir: Path, config, *, sweep_id: str = "", wall_time_s: float = 0.0) -> Path | None:
