@@ -181,6 +181,9 @@ def test_hydra_config_lists_every_parameter_with_its_default():
         if k == "sweep_cache":  # where fits are stored (results do not depend on it): the harness's cache
             assert str(conf[k]).endswith("pca_bic_gmm_sweep")
             continue
+        if k == "fit_store":  # where single fits are stored (results do not depend on it): the harness's cache
+            assert str(conf[k]).endswith("gmm_fits")
+            continue
         assert (list(v) if isinstance(v, tuple) else v) == conf[k], k
 
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.gmm import noise
+from pipeline.gmm import fit_store, noise
 from pipeline.gmm.bic import loglik_upper_bound
 from pipeline.segmenters import pca_bic_gmm
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, select_dims
@@ -157,8 +157,8 @@ def test_the_selection_rule_is_applied_without_refitting(tmp_path, monkeypatch):
     X = piecewise_linear()
     first = PcaBicGmmSegmenter(n_dims=[1, 2, 3], k_max=8, sweep_cache=tmp_path).fit(X)
     calls = []
-    real = pca_bic_gmm.fit_mixture
-    monkeypatch.setattr(pca_bic_gmm, "fit_mixture", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = fit_store.fit_mixture
+    monkeypatch.setattr(fit_store, "fit_mixture", lambda *a, **k: calls.append(1) or real(*a, **k))
     other = PcaBicGmmSegmenter(n_dims=[1, 2, 3], k_max=8, sweep_cache=tmp_path, selection="lowest_bic").fit(X)
     assert calls == []  # every D' came from the store
     assert other.sweep_.equals(first.sweep_)

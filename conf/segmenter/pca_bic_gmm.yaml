@@ -45,6 +45,12 @@ selection: most_gaussians
 # Per-D' sweep results, keyed by their exact EM input and settings: an identical (data, settings)
 # pair is never fitted twice. null = keep nothing.
 sweep_cache: ${cache_dir}/pca_bic_gmm_sweep
+# Single (D', K) EM fits, keyed by the EM input, K, every EM setting and the EM code: sweeps that
+# differ in their K range or search, or in anything above the fit, share every identical fit,
+# across processes and hosts (a shared folder works). null = keep nothing. Bound in MiB (least
+# recently used fits go first); clear with `python -m pipeline.gmm.fit_store --clear <dir>`.
+fit_store: ${cache_dir}/gmm_fits
+fit_store_max_mb: 2048
 # D' candidates fitted in parallel (joblib; both cores of the reference machine); results do not
 # depend on it. Use 1 inside a parallel sweep (hydra/launcher=joblib) to avoid oversubscription.
 n_jobs: 2

@@ -118,33 +118,48 @@ def log_gaussian_density(data: PackedData, means: np.ndarray, covariances: np.nd
     cancels catastrophically when a component is nearly degenerate. The products ``x_n U_k`` of
     every component come from one matrix product ``X [U_1 ... U_K]`` (N x d times d x Kd): the
     same sums as a batched product per component, laid out so that BLAS sees one large matrix.
+    The shift by ``mu_k U_k`` is done in place and the squares are summed by one ``einsum``
+    over the d entries of each (sample, component) pair: summing a short trailing axis with
+    ``square(y).sum(axis=-1)`` costs several times more at the small D' of the sweep.
     """
     upper, log_det = precision_cholesky(covariances)
     k, d = means.shape
     stacked = np.swapaxes(upper, 0, 1).reshape(d, k * d)  # column k*d + j = column j of U_k
-    y = data.X @ stacked - np.einsum("ki,kij->kj", means, upper).reshape(-1)
-    maha = np.square(y).reshape(data.n_samples, k, d).sum(axis=2)
+    y = data.X @ stacked
+    y -= np.einsum("ki,kij->kj", means, upper).reshape(-1)
+    y = y.reshape(data.n_samples, k, d)
+    maha = np.einsum("nkd,nkd->nk", y, y)
     return -0.5 * (data.n_features * _LOG_2PI + log_det + maha)
 
 
+#: ``exp(x)`` is exactly 0.0 in float64 for every ``x < -745.14`` (below half the smallest
+#: subnormal), so exponentials of arguments below this are not computed: the result is the same
+#: bit for bit. In a time-indexed mixture most (frame, Gaussian) pairs are that far apart.
+_EXP_ZERO_BELOW = -746.0
+
+
 def _e_step(data: PackedData, weights, means, covariances):
-    """Per-sample log-likelihood (N,), log-responsibilities and responsibilities (N, K).
+    """Per-sample log-likelihood (N,), weighted log-densities and responsibilities (N, K).
 
     The row-wise log-sum-exp is stable (the row maximum is factored out), and its exponentials
-    give the responsibilities too, so the N x K exponentials are computed once per iteration.
+    give the responsibilities too, so the N x K exponentials are computed once per iteration,
+    and only where they are not exactly 0 (:data:`_EXP_ZERO_BELOW`).
     """
     weighted = log_gaussian_density(data, means, covariances) + np.log(weights)
     top = weighted.max(axis=1, keepdims=True)
-    p = np.exp(weighted - top)
+    shifted = weighted - top
+    p = np.zeros_like(shifted)
+    np.exp(shifted, out=p, where=shifted >= _EXP_ZERO_BELOW)
     total = p.sum(axis=1, keepdims=True)  # >= 1: the maximum's term is exp(0)
     log_norm = np.log(total) + top
-    return log_norm[:, 0], weighted - log_norm, p / total
+    p /= total
+    return log_norm[:, 0], weighted, p
 
 
 def e_step(data: PackedData, weights, means, covariances):
     """Mean log-likelihood and log-responsibilities (N, K)."""
-    log_norm, log_resp, _ = _e_step(data, weights, means, covariances)
-    return float(log_norm.mean()), log_resp
+    log_norm, weighted, _ = _e_step(data, weights, means, covariances)
+    return float(log_norm.mean()), weighted - log_norm[:, None]
 
 
 def m_step(data: PackedData, resp, reg_covar):

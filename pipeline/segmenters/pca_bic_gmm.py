@@ -12,9 +12,11 @@ import pandas as pd
 
 from pipeline.gmm.bic import (STRATEGIES, bic, loglik_upper_bound, loglik_upper_bound_timed, max_components,
                               n_parameters, search_k)
-from pipeline.gmm.em import INITS, CovarianceError, PackedData, fit_mixture
+from pipeline.gmm.em import INITS, CovarianceError, PackedData
+from pipeline.gmm.fit_store import DEFAULT_MAX_MB, FitStore, data_digest, fit_through
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
+from pipeline.progress import sweep_progress
 from pipeline.segmenters.base import Segmenter
 
 #: Fewest frames a demonstration must have: PCA needs 2, a time variance needs 2, and the
@@ -86,22 +88,26 @@ def select_dims(summary: pd.DataFrame, rule: str) -> int:
 
 
 def _sweep_code_version() -> str:
-    """Hash of the code a per-D' sweep result depends on (EM, BIC, K search, this module)."""
+    """Hash of the code a per-D' sweep result depends on (EM, the fit store, BIC, K search, this module)."""
     from pathlib import Path
 
     from pipeline.cache import source_hash
-    from pipeline.gmm import bic as bic_module, em as em_module
+    from pipeline.gmm import bic as bic_module, em as em_module, fit_store as store_module
 
-    return source_hash([Path(__file__), Path(em_module.__file__), Path(bic_module.__file__)])
+    return source_hash([Path(__file__), Path(em_module.__file__), Path(bic_module.__file__),
+                        Path(store_module.__file__)])
 
 
-def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_version=""):
-    """BIC sweep over K for one D': the rows of the sweep table and the BIC-optimal fit.
+def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_version="", fit_store=None):
+    """BIC sweep over K for one D': ``((rows, best fit, fits tried, K range), fits read from the
+    fit store, read whole from the sweep cache)``.
 
     With ``cache_dir``, the result is stored under a hash of the exact EM input ``[t, Psi']``,
     the K range, the EM settings (with this D''s noise floor) and the code, and re-used by any
     later fit with the same (data, settings) pair, whatever else of the segmenter differs (the
-    selection rule across D', the D' range, the evaluation).
+    selection rule across D', the D' range, the evaluation). Below it, with ``fit_store`` (a
+    :class:`~pipeline.gmm.fit_store.FitStore`), each single (D', K) fit is read from or written
+    to the store, so sweeps whose K range or search differ still share their identical fits.
     """
     psi = np.column_stack([t, scores[:, :n_dims]])
     cache = key = None
@@ -117,8 +123,10 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
                            "code": code_version})
         hit = cache.get(key)
         if hit is not None:
-            return hit
+            return hit, 0, True
     data = PackedData(psi)
+    digest = data_digest(psi) if fit_store is not None else None
+    from_store = [0]
     n, d = psi.shape
     # Only the best fit so far is kept: a fit holds its N x K responsibilities, and a sweep tries
     # hundreds of K (gigabytes with k_search="exhaustive"). The table needs just these numbers.
@@ -128,13 +136,16 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
 
     def bic_of(k):
         try:
-            fit = fit_mixture(
-                data, k, init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
-                max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"],
+            fit, stored = fit_through(
+                fit_store, data, k, digest=digest, init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]),
+                tol=settings["tol"], max_iter=settings["max_iter"], n_init=settings["n_init"],
+                random_state=settings["random_state"],
             )
         except CovarianceError as exc:
             errors[k] = str(exc)
+            from_store[0] += bool(getattr(exc, "from_store", False))
             return math.inf
+        from_store[0] += stored
         value = bic(fit.log_likelihood, k, d, n)
         stats[k] = (fit.log_likelihood, bool(fit.converged), fit.n_iter)
         if math.isfinite(value) and (best["key"] is None or (value, k) < best["key"]):
@@ -164,7 +175,7 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
             cache.put(key, result)
         except OSError:  # a full disk costs the re-use, never the fit
             pass
-    return result
+    return result, from_store[0], False
 
 
 class _single_threaded_blas:
@@ -249,6 +260,14 @@ class PcaBicGmmSegmenter(Segmenter):
         Folder where each D''s sweep is stored, keyed by its exact EM input and settings, so an
         identical (data, settings) pair is never fitted twice (across selection rules, D'
         ranges and runs). ``None``: no store.
+    fit_store : path or None
+        Folder of single (D', K) EM fits (:mod:`pipeline.gmm.fit_store`), keyed by the EM input,
+        K, every EM setting and the EM code: sweeps that differ in their K range or search, or
+        in anything above the fit, share every identical fit, across processes and hosts
+        (a shared folder). ``None``: no store.
+    fit_store_max_mb : float
+        Size bound of ``fit_store`` in MiB; the least recently used fits are deleted after
+        each fit of this segmenter to keep it.
     n_jobs : int
         D' candidates fitted in parallel (joblib); results do not depend on it.
 
@@ -292,7 +311,13 @@ class PcaBicGmmSegmenter(Segmenter):
     n_never_dominant_ : int
         Gaussians that dominate no frame.
     n_fits_ : int
-        EM fits done by the sweep.
+        (D', K) pairs of the sweep (rows of ``sweep_``).
+    n_fits_from_store_ : int
+        Of these, fits read from ``fit_store`` instead of computed.
+    n_fits_from_sweep_cache_ : int
+        Of these, fits of D' whose whole sweep was read from ``sweep_cache``.
+    n_fits_computed_ : int
+        Fits computed by EM in this call (the rest were read).
     """
 
     name = "pca_bic_gmm"
@@ -317,6 +342,8 @@ class PcaBicGmmSegmenter(Segmenter):
         random_state=0,
         selection="most_gaussians",
         sweep_cache=None,
+        fit_store=None,
+        fit_store_max_mb=DEFAULT_MAX_MB,
         n_jobs=1,
     ):
         self.ratio_range = ratio_range
@@ -337,6 +364,8 @@ class PcaBicGmmSegmenter(Segmenter):
         self.random_state = random_state
         self.selection = selection
         self.sweep_cache = sweep_cache
+        self.fit_store = fit_store
+        self.fit_store_max_mb = fit_store_max_mb
         self.n_jobs = n_jobs
 
     # -- fitting ------------------------------------------------------------------------------
@@ -460,18 +489,29 @@ class PcaBicGmmSegmenter(Segmenter):
             jobs.append((d, self._k_range(n_frames, d), {**base, "reg_covar": [time_reg] + [spatial] * d}))
         cache_dir = None if self.sweep_cache in (None, "") else str(self.sweep_cache)
         code = _sweep_code_version() if cache_dir else ""
-        results = Parallel(n_jobs=self.n_jobs)(
-            delayed(_sweep_dims)(scores, frames * scale, d, k_range, settings, cache_dir, code)
+        store = None if self.fit_store in (None, "") else FitStore(self.fit_store, self.fit_store_max_mb)
+        tasks = Parallel(n_jobs=self.n_jobs, return_as="generator")(
+            delayed(_sweep_dims)(scores, frames * scale, d, k_range, settings, cache_dir, code, store)
             for d, k_range, settings in jobs
         )
+        with sweep_progress(len(jobs), "BIC sweep: D'") as bar:
+            results = []
+            for task in tasks:  # in D' order, each as soon as it is done
+                results.append(task)
+                bar.update(1)
+        if store is not None:
+            store.trim()
         self._collect(results, cumulative, [settings["reg_covar"][1] for _, _, settings in jobs])
         self.psi_ = np.column_stack([frames, scores[:, : self.n_dims_]])
         self._set_model(n_frames)
 
     def _collect(self, results, cumulative, floors):
         rows, summary, best_fits = [], [], {}
-        for (rows_d, best_fit, n_tried, (_, k_top)), floor in zip(results, floors):
+        self.n_fits_from_store_ = self.n_fits_from_sweep_cache_ = 0
+        for ((rows_d, best_fit, n_tried, (_, k_top)), n_stored, from_cache), floor in zip(results, floors):
             d = rows_d[0]["n_dims"]
+            self.n_fits_from_store_ += int(n_stored)
+            self.n_fits_from_sweep_cache_ += len(rows_d) if from_cache else 0
             for r in rows_d:
                 r["cumulative_ratio"] = float(cumulative[d - 1])
             rows.extend(rows_d)
@@ -492,6 +532,7 @@ class PcaBicGmmSegmenter(Segmenter):
         sweep["bic_optimal"] = sweep["K"] == sweep["n_dims"].map(best_k)
         self.sweep_ = sweep.reset_index(drop=True)
         self.n_fits_ = int(len(sweep))
+        self.n_fits_computed_ = self.n_fits_ - self.n_fits_from_store_ - self.n_fits_from_sweep_cache_
         if not any(best_fits.values()):
             raise ValueError(
                 "every EM fit failed (covariances not positive definite): increase reg_covar; first error: "

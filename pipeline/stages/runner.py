@@ -211,7 +211,10 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     try:
         from tqdm.auto import tqdm
 
+        from pipeline import progress
+
         names = dataset.episode_names()
+        progress.configure(cfg.get("progress", True), nested=True)  # the fit's own bars go below this one
         bar = tqdm(names, desc=f"{cfg.experiment.name}: episodes", unit="episode",
                    disable=not cfg.get("progress", True))
         for name in bar:
