@@ -48,27 +48,32 @@ TIMED = (
 
 
 class OwnTimer:
-    """Wraps functions so that each call's time, less that of wrapped calls inside it, is charged
-    to the function's category (nested wrappers subtract themselves from their caller)."""
+    """Wraps functions so that each call's CPU time (this thread's: BLAS runs in it, limited to
+    one thread) and wall time, less those of wrapped calls inside it, are charged to the
+    function's category (nested wrappers subtract themselves from their caller). CPU time is
+    what to compare on a loaded machine: wall time there includes waiting for a core."""
 
     def __init__(self):
         self.own = defaultdict(float)
+        self.own_wall = defaultdict(float)
         self.calls = defaultdict(int)
-        self._stack: list[float] = []  # time spent in wrapped children of each open call
+        self._stack: list[list[float]] = []  # [cpu, wall] spent in wrapped children of each open call
 
     def wrap(self, func, category):
         def timed(*args, **kwargs):
-            self._stack.append(0.0)
-            start = time.perf_counter()
+            self._stack.append([0.0, 0.0])
+            cpu0, wall0 = time.thread_time(), time.perf_counter()
             try:
                 return func(*args, **kwargs)
             finally:
-                spent = time.perf_counter() - start
+                cpu, wall = time.thread_time() - cpu0, time.perf_counter() - wall0
                 children = self._stack.pop()
-                self.own[category] += spent - children
+                self.own[category] += cpu - children[0]
+                self.own_wall[category] += wall - children[1]
                 self.calls[category] += 1
                 if self._stack:
-                    self._stack[-1] += spent
+                    self._stack[-1][0] += cpu
+                    self._stack[-1][1] += wall
         return timed
 
     def install(self):
@@ -132,25 +137,27 @@ def main(argv=None):
     timer.install()
     try:
         with threadpool_limits(1):
-            cpu0, start = time.process_time(), time.perf_counter()
+            cpu0, start = time.thread_time(), time.perf_counter()
             if profiler:
                 profiler.enable()
             seg.fit(X)
             if profiler:
                 profiler.disable()
-            wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
+            wall, cpu = time.perf_counter() - start, time.thread_time() - cpu0
     finally:
         timer.uninstall()
-    timer.own["sweep python"] = wall - sum(timer.own.values())
+    timer.own["sweep python"] = cpu - sum(timer.own.values())
+    timer.own_wall["sweep python"] = wall - sum(timer.own_wall.values())
     iterations = int(seg.sweep_["n_iter"].sum())
     print(f"episode 0-0, default settings, D' {seg.dim_candidates_.min()}..{seg.dim_candidates_.max()}, "
           f"n_jobs=1, BLAS 1 thread: fits {seg.n_fits_}, EM iterations {iterations}, wall {wall:.1f} s, "
           f"CPU {cpu:.1f} s, selected (D'={seg.n_dims_}, K={seg.n_components_}); "
           f"load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after, {os.cpu_count()} cores")
-    print(f"{'category':<20} {'own s':>8} {'share':>7} {'calls':>8} {'ms/call':>8}")
+    print(f"{'category':<20} {'CPU s':>8} {'share':>7} {'wall s':>8} {'calls':>8} {'CPU ms/call':>12}")
     for category, seconds in sorted(timer.own.items(), key=lambda kv: -kv[1]):
         calls = timer.calls.get(category, 1)
-        print(f"{category:<20} {seconds:8.2f} {seconds / wall:7.1%} {calls:8d} {1e3 * seconds / calls:8.3f}")
+        print(f"{category:<20} {seconds:8.2f} {seconds / cpu:7.1%} {timer.own_wall[category]:8.2f} {calls:8d} "
+              f"{1e3 * seconds / calls:12.3f}")
     for name, seconds in startup_costs().items():
         print(f"start-up: {name:<22} {seconds:.3f} s")
     if profiler:

@@ -452,8 +452,13 @@ class PcaBicGmmSegmenter(Segmenter):
             top = cap
         return min(int(self.k_min), top), top
 
-    def _fit(self, X, fps, *, reference=None):
-        from joblib import Parallel, delayed
+    def sweep_inputs(self, X, *, reference=None):
+        """What the BIC sweep fits, without fitting it: sets ``pca_``, ``scale_`` and
+        ``dim_candidates_`` and returns ``(t, scores, cumulative, jobs)``: the time column (in time
+        units), the PCA scores, the cumulative explained-variance ratios, and per D'
+        ``(D', (k_min, k_max), EM settings)`` whose ``reg_covar`` is
+        the floor of every variable of ``[t, Psi'[:, :D']]`` (so a benchmark can fit exactly the
+        segmenter's mixtures with another library)."""
         from sklearn.decomposition import PCA
 
         n_frames = X.shape[0]
@@ -487,11 +492,19 @@ class PcaBicGmmSegmenter(Segmenter):
             spatial = noise_floor(self.reg_covar, self.pca_.explained_variance_, X_in, d)
             time_reg = spatial if self.time_reg_covar is None else float(self.time_reg_covar) * scale**2
             jobs.append((d, self._k_range(n_frames, d), {**base, "reg_covar": [time_reg] + [spatial] * d}))
+        return frames * scale, scores, cumulative, jobs
+
+    def _fit(self, X, fps, *, reference=None):
+        from joblib import Parallel, delayed
+
+        n_frames = X.shape[0]
+        t, scores, cumulative, jobs = self.sweep_inputs(X, reference=reference)
+        frames = np.arange(n_frames, dtype=np.float64)
         cache_dir = None if self.sweep_cache in (None, "") else str(self.sweep_cache)
         code = _sweep_code_version() if cache_dir else ""
         store = None if self.fit_store in (None, "") else FitStore(self.fit_store, self.fit_store_max_mb)
         tasks = Parallel(n_jobs=self.n_jobs, return_as="generator")(
-            delayed(_sweep_dims)(scores, frames * scale, d, k_range, settings, cache_dir, code, store)
+            delayed(_sweep_dims)(scores, t, d, k_range, settings, cache_dir, code, store)
             for d, k_range, settings in jobs
         )
         with sweep_progress(len(jobs), "BIC sweep: D'") as bar:

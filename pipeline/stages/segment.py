@@ -130,7 +130,9 @@ def _summary(seg) -> dict:
         sel = summary.loc[summary["n_dims"] == getattr(seg, "n_dims_", None), "at_k_max"]
         out["selected_at_k_cap"] = bool(sel.iloc[0]) if len(sel) else None
     for attr, key in (("n_dims_", "n_dims"), ("cumulative_ratio_", "cumulative_ratio"),
-                      ("n_components_", "n_components"), ("n_never_dominant_", "n_never_dominant")):
+                      ("n_components_", "n_components"), ("n_never_dominant_", "n_never_dominant"),
+                      ("n_fits_", "n_fits"), ("n_fits_from_store_", "n_fits_from_store"),
+                      ("n_fits_from_sweep_cache_", "n_fits_from_sweep_cache"), ("n_fits_computed_", "n_fits_computed")):
         v = getattr(seg, attr, None)
         if v is not None and np.isscalar(v):
             out[key] = v.item() if hasattr(v, "item") else v
