@@ -84,7 +84,9 @@ def sklearn_exhaustive(X, dims):
             precisions = 0.5 * (precisions + np.swapaxes(precisions, 1, 2))
             gm = GaussianMixture(k, covariance_type="full", reg_covar=1.0, tol=seg.tol, max_iter=seg.max_iter,
                                  weights_init=weights, means_init=means + data.offset, precisions_init=precisions,
-                                 random_state=0)
+                                 # Overridden by the *_init above; the default ("kmeans") would run
+                                 # k-means first, only to discard it.
+                                 init_params="random_from_data", random_state=0)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 try:
