@@ -61,3 +61,13 @@ def sweep_progress(total: int, desc: str):
     with logging_redirect_tqdm(), tqdm(total=total, desc=desc, unit="D'", leave=False, file=sys.stderr,
                                        position=_state["position"], dynamic_ncols=True) as bar:
         yield bar
+
+
+def log_above_bars():
+    """While the run shows bars, log records are written above them (``tqdm.write``) instead of
+    through the middle of one; otherwise nothing changes."""
+    if not _state["requested"]:
+        return contextlib.nullcontext()
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    return logging_redirect_tqdm()

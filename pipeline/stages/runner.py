@@ -221,11 +221,12 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
             bar.set_postfix_str(f"{dataset.name}/{name}")
             outcome = run_episode(dataset, name, cfg, cache, until)
             rec = outcome.record
-            log.info("%s/%s: %s%s", dataset.name, name, rec["status"],
-                     "" if rec.get("similarity") is None else
-                     f", {rec['n_similar']}/{rec['n_reference']} similar ({100 * rec['similarity']:.2f}%),"
-                     f" {rec.get('n_segments')} segments, {rec.get('runtime_s', 0):.1f} s"
-                     f"{' (cached)' if rec.get('cached') else ''}")
+            with progress.log_above_bars():  # a log line does not break the episode bar
+                log.info("%s/%s: %s%s", dataset.name, name, rec["status"],
+                         "" if rec.get("similarity") is None else
+                         f", {rec['n_similar']}/{rec['n_reference']} similar ({100 * rec['similarity']:.2f}%),"
+                         f" {rec.get('n_segments')} segments, {rec.get('runtime_s', 0):.1f} s"
+                         f"{' (cached)' if rec.get('cached') else ''}")
             result.outcomes.append(outcome)
         result.wall_time_s = time.perf_counter() - t0
         if until in ("report", "all"):
