@@ -185,9 +185,11 @@ def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_
             lines += ["## Failures and timeouts", "", _markdown(bad[["dataset", "episode", "segmenter", "status", "error"]]), ""]
     else:
         ok = frame[frame["status"] == "success"]
-        table = ok[["setting", "episode", "n_dims", "cumulative_ratio", "n_components", "n_segments", "n_reference",
-                    "n_similar", "similarity", "uniform_similarity", "random_similarity_mean", "similarity_lift",
-                    "similarity_p_value", "boundary_f1", "covering", "runtime_s", "cached"]]
+        columns = ["setting", "episode", "n_dims", "cumulative_ratio", "n_components", "n_segments", "n_reference",
+                   "n_similar", "similarity", "uniform_similarity", "random_similarity_mean", "similarity_lift",
+                   "similarity_p_value", "boundary_f1", "covering", "runtime_s", "cached", "n_fits",
+                   "n_fits_from_store", "n_fits_from_sweep_cache", "n_fits_computed"]
+        table = ok[[c for c in columns if c in ok]]  # the fit counts exist for the paper's method only
         lines += [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
         if len(ok):
             plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (fraction matched)",
