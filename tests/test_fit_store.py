@@ -42,6 +42,21 @@ def test_a_miss_fits_and_stores_a_hit_returns_the_same_fit_bit_for_bit(tmp_path)
     assert store.counts().entries == 1
 
 
+def test_scores_only_entries_are_small_and_a_fit_needing_parameters_is_completed(tmp_path):
+    X = timed_data()
+    data, store, digest = PackedData(X), FitStore(tmp_path), data_digest(X)
+    scores, _ = store.fit(data, 8, digest=digest, parameters=False, **SETTINGS)
+    key = store.key(data, 8, digest=digest, **SETTINGS)
+    assert store.path(key).stat().st_size < 2000
+    hit, from_store = store.fit(data, 8, digest=digest, parameters=False, **SETTINGS)
+    assert from_store and hit.means is None and (hit.log_likelihood, hit.n_iter) == (scores.log_likelihood, scores.n_iter)
+    whole, from_store = store.fit(data, 8, digest=digest, parameters=True, **SETTINGS)
+    assert not from_store  # the parameters were not kept: fitted again, the same numbers
+    assert_same_fit(whole, scores)
+    assert_same_fit(store.get(key), scores)  # and now kept
+    assert store.fit(data, 8, digest=digest, parameters=True, **SETTINGS)[1]
+
+
 def test_the_key_covers_the_data_k_every_em_setting_and_the_code(monkeypatch):
     X = timed_data()
     base = fit_key(data_digest(X), 4, em_settings(3, **SETTINGS))
@@ -225,6 +240,16 @@ def test_the_sweep_selects_the_same_with_and_without_the_store_and_says_what_it_
     # The exhaustive search refits only the K the coarse-to-fine one did not try.
     full = PcaBicGmmSegmenter(**params, k_search="exhaustive", fit_store=tmp_path).fit(X)
     assert full.n_fits_from_store_ == off.n_fits_ and len(calls) == full.n_fits_ - off.n_fits_
+    # Only the BIC-optimal fit of each D' keeps its parameters; the others hold their scores.
+    kept = [p for p in tmp_path.rglob("*.npz") if "means" in np.load(p).files]
+    assert len(kept) == 3
+    # A narrower K range whose optimum the store holds as scores only refits just that fit.
+    narrow_off = PcaBicGmmSegmenter(n_dims=[1, 2, 3], k_max=5).fit(X)
+    calls.clear()
+    narrow = PcaBicGmmSegmenter(n_dims=[1, 2, 3], k_max=5, fit_store=tmp_path).fit(X)
+    assert narrow.sweep_.equals(narrow_off.sweep_) and narrow.n_dims_ == narrow_off.n_dims_
+    np.testing.assert_array_equal(narrow.covariances_, narrow_off.covariances_)
+    assert len(calls) == narrow.n_fits_computed_ <= 3
     # The per-D' sweep cache above it is counted apart.
     PcaBicGmmSegmenter(**params, sweep_cache=tmp_path / "sweeps").fit(X)
     cached = PcaBicGmmSegmenter(**params, sweep_cache=tmp_path / "sweeps", fit_store=tmp_path).fit(X)

@@ -18,10 +18,13 @@ Key. A hash of
   reads an entry) and the versions of Python, numpy, scipy and scikit-learn (k-means). Editing
   the BIC, the K search, the segmenter, the reports or the plots leaves the store valid.
 
-Entries. One ``.npz`` file per key (``<root>/<key[:2]>/<key>.npz``): weights, means, the packed
-upper triangles of the covariances, the log-likelihood, the iteration count and the
-convergence flag, or the message of a :class:`~pipeline.gmm.em.CovarianceError` (a K that
-cannot be fitted stays unfittable). No pickle: loading a file another user wrote to a shared
+Entries. One ``.npz`` file per key (``<root>/<key[:2]>/<key>.npz``): the log-likelihood, the
+iteration count and the convergence flag, which is all a BIC needs, and, for the fits whose
+parameters are kept (the sweep keeps those of the BIC-optimal K of each D'), the weights, means
+and packed upper triangles of the covariances; or the message of a
+:class:`~pipeline.gmm.em.CovarianceError` (a K that cannot be fitted stays unfittable). An entry
+without parameters is about 1 kB, so a store holds the scores of hundreds of sweeps; a sweep
+served from it refits at most the one fit per D' whose parameters it needs and finds missing. No pickle: loading a file another user wrote to a shared
 folder runs no code. The key is stored inside and checked, and an entry that cannot be read
 or does not hold a whole fit (a disk fault, a foreign file) is a miss: the fit is recomputed and
 the entry rewritten.
@@ -155,7 +158,8 @@ class FitStore:
 
     # -- entries ------------------------------------------------------------------------------
     def get(self, key: str):
-        """The stored fit (a :class:`MixtureFit` without responsibilities), the stored
+        """The stored fit (a :class:`MixtureFit` without responsibilities; ``weights``, ``means``
+        and ``covariances`` are ``None`` in an entry stored without parameters), the stored
         :class:`CovarianceError` message (a ``str``), or ``None`` (absent or unreadable)."""
         path = self.path(key)
         try:
@@ -164,17 +168,19 @@ class FitStore:
                     return None
                 if "error" in z.files:
                     return str(z["error"])
-                weights, means, packed = z["weights"], z["means"], z["covariances_packed"]
-                k, d = means.shape
-                rows, cols = np.triu_indices(d)
-                if weights.shape != (k,) or packed.shape != (k, len(rows)):
-                    return None
-                cov = np.empty((k, d, d))
-                cov[:, rows, cols] = packed
-                cov[:, cols, rows] = packed
-                fit = MixtureFit(weights=weights, means=means, covariances=cov,
+                fit = MixtureFit(weights=None, means=None, covariances=None,
                                  log_likelihood=float(z["log_likelihood"]), n_iter=int(z["n_iter"]),
                                  converged=bool(z["converged"]), responsibilities=None)
+                if "means" in z.files:
+                    weights, means, packed = z["weights"], z["means"], z["covariances_packed"]
+                    k, d = means.shape
+                    rows, cols = np.triu_indices(d)
+                    if weights.shape != (k,) or packed.shape != (k, len(rows)):
+                        return None
+                    cov = np.empty((k, d, d))
+                    cov[:, rows, cols] = packed
+                    cov[:, cols, rows] = packed
+                    fit.weights, fit.means, fit.covariances = weights, means, cov
         except FileNotFoundError:
             return None
         except Exception:  # a damaged or foreign file is a miss; the refit rewrites it
@@ -185,19 +191,22 @@ class FitStore:
             pass  # a read-only shared store still serves
         return fit
 
-    def put(self, key: str, value) -> bool:
-        """Store a :class:`MixtureFit` or a :class:`CovarianceError` message; True if written.
-        A failed write (full disk, read-only folder) returns False: the caller keeps its fit."""
+    def put(self, key: str, value, *, parameters: bool = True) -> bool:
+        """Store a :class:`MixtureFit` (with its parameters, or only its log-likelihood,
+        iteration count and convergence flag) or a :class:`CovarianceError` message; True if
+        written. A failed write (full disk, read-only folder) returns False: the caller keeps
+        its fit."""
         arrays = {"key": np.array(key)}
         if isinstance(value, str):
             arrays["error"] = np.array(value)
         else:
-            d = value.means.shape[1]
-            rows, cols = np.triu_indices(d)
-            arrays.update(weights=np.asarray(value.weights), means=np.asarray(value.means),
-                          covariances_packed=np.asarray(value.covariances)[:, rows, cols],
-                          log_likelihood=np.array(float(value.log_likelihood)),
+            arrays.update(log_likelihood=np.array(float(value.log_likelihood)),
                           n_iter=np.array(int(value.n_iter)), converged=np.array(bool(value.converged)))
+            if parameters:
+                d = value.means.shape[1]
+                rows, cols = np.triu_indices(d)
+                arrays.update(weights=np.asarray(value.weights), means=np.asarray(value.means),
+                              covariances_packed=np.asarray(value.covariances)[:, rows, cols])
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         try:
@@ -206,30 +215,40 @@ class FitStore:
             return False
         return True
 
-    def fit(self, data: PackedData, n_components: int, *, digest: str, **settings) -> tuple[MixtureFit, bool]:
+    def key(self, data: PackedData, n_components: int, *, digest: str, **settings) -> str | None:
+        """The key of a fit of ``data`` (``None`` when a setting has no value to key on)."""
+        try:
+            return fit_key(digest, n_components, em_settings(data.n_features, **settings))
+        except TypeError:  # a random_state object: fit without the store
+            return None
+
+    def fit(self, data: PackedData, n_components: int, *, digest: str, parameters: bool = True,
+            **settings) -> tuple[MixtureFit, bool]:
         """:func:`~pipeline.gmm.em.fit_mixture` through the store: ``(fit, from_store)``.
 
         ``digest`` is :func:`data_digest` of the array ``data`` was built from. A stored
-        :class:`CovarianceError` is raised again, with ``from_store = True``. A fit from the store
-        has no responsibilities.
+        :class:`CovarianceError` is raised again, with ``from_store = True``. A fit from the
+        store has no responsibilities. With ``parameters=False`` only the numbers a BIC needs
+        are asked for and, for a new fit, stored (an entry of about 1 kB instead of K (D'+2)^2/2
+        floats); a fit whose parameters are asked for but not stored is computed again and
+        stored whole (EM is deterministic: the same numbers).
         """
-        try:
-            key = fit_key(digest, n_components, em_settings(data.n_features, **settings))
-        except TypeError:  # a random_state that has no value to key on: fit without the store
+        key = self.key(data, n_components, digest=digest, **settings)
+        if key is None:
             return fit_mixture(data, n_components, **settings), False
         hit = self.get(key)
         if isinstance(hit, str):
             error = CovarianceError(hit)
             error.from_store = True
             raise error
-        if hit is not None:
+        if hit is not None and (hit.means is not None or not parameters):
             return hit, True
         try:
             fit = fit_mixture(data, n_components, **settings)
         except CovarianceError as exc:
             self.put(key, str(exc))
             raise
-        self.put(key, fit)
+        self.put(key, fit, parameters=parameters)
         return fit, False
 
     # -- size ---------------------------------------------------------------------------------
@@ -304,11 +323,11 @@ def _unlink(path) -> bool:
 
 
 def fit_through(store: FitStore | None, data: PackedData, n_components: int, *, digest: str | None,
-                **settings) -> tuple[MixtureFit, bool]:
-    """One fit, through ``store`` when there is one: ``(fit, from_store)``."""
+                parameters: bool = True, **settings) -> tuple[MixtureFit, bool]:
+    """One fit, through ``store`` when there is one: ``(fit, from_store)`` (see :meth:`FitStore.fit`)."""
     if store is None:
         return fit_mixture(data, n_components, **settings), False
-    return store.fit(data, n_components, digest=digest, **settings)
+    return store.fit(data, n_components, digest=digest, parameters=parameters, **settings)
 
 
 def main(argv=None) -> int:

@@ -134,13 +134,14 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
     errors: dict[int, str] = {}
     best: dict = {"key": None, "fit": None}
 
+    em_settings = dict(init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
+                       max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"])
+
     def bic_of(k):
         try:
-            fit, stored = fit_through(
-                fit_store, data, k, digest=digest, init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]),
-                tol=settings["tol"], max_iter=settings["max_iter"], n_init=settings["n_init"],
-                random_state=settings["random_state"],
-            )
+            # The BIC needs the log-likelihood only; the parameters of the one fit kept per D'
+            # are asked for after the search.
+            fit, stored = fit_through(fit_store, data, k, digest=digest, parameters=False, **em_settings)
         except CovarianceError as exc:
             errors[k] = str(exc)
             from_store[0] += bool(getattr(exc, "from_store", False))
@@ -162,6 +163,14 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
     with _single_threaded_blas(settings["n_jobs"]):
         tried = search_k(bic_of, k_range[0], k_range[1], strategy=settings["k_search"],
                          coarse_points=settings["coarse_points"], penalty_floor=floor)
+        if fit_store is not None and best["fit"] is not None:
+            k_best = best["key"][1]
+            if best["fit"].means is None:  # scores only in the store: fit it again (same numbers), keep it whole
+                full, stored = fit_store.fit(data, k_best, digest=digest, parameters=True, **em_settings)
+                best["fit"] = replace(full, responsibilities=None)
+                from_store[0] -= not stored  # computed after all
+            elif (best_key := fit_store.key(data, k_best, digest=digest, **em_settings)) is not None:
+                fit_store.put(best_key, best["fit"])  # fitted here: keep its parameters for the next sweep
     rows = []
     for k in sorted(tried):
         loglik, converged, n_iter = stats.get(k, (math.nan, False, 0))
