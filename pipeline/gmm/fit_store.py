@@ -65,8 +65,8 @@ from pipeline.cache import atomic_write_bytes, source_hash, stable_hash
 from pipeline.gmm import em
 from pipeline.gmm.em import CovarianceError, MixtureFit, PackedData, fit_mixture
 
-#: Default bound on the store's size (MiB). A default sweep of one TUM episode (83 D') holds
-#: about 1400 fits.
+#: Default bound on the store's size (MiB). A default sweep of one TUM episode (83 D') writes
+#: about 1400 entries of 1.2 kB (scores) and 83 with parameters (up to ~0.2 MB each at high D').
 DEFAULT_MAX_MB = 2048
 #: Libraries whose version can change what a fit computes.
 FIT_LIBRARIES = ("numpy", "scipy", "scikit-learn")
