@@ -31,7 +31,8 @@ RESULT_COLUMNS = ("dataset", "episode", "segmenter", "status", "frames", "n_dims
                   "boundary_recall", "covering", "hausdorff",
                   *(f"n_similar_{r}" for r in READINGS), *(similarity_metric(r) for r in READINGS),
                   "chance_draws", "chance_level", "chance_seed", *CONTROL_COLUMNS,
-                  "runtime_s", "cached", "data_checksum", "cache_key", "error")
+                  "runtime_s", "cached", "n_fits", "n_fits_from_store", "n_fits_from_sweep_cache", "n_fits_computed",
+                  "data_checksum", "cache_key", "error")
 
 
 def write_table_csv(df: pd.DataFrame, path, settings: TableSettings) -> Path:
