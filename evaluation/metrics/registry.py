@@ -131,6 +131,11 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
     Metric("n_never_dominant", "components never dominant", "count", 0, results=False, source="segmenter"),
     Metric("n_dims_at_k_cap", "D' where the K cap, not BIC, set K", "count", 0, results=False, source="segmenter"),
     Metric("n_dims_tried", "D' tried", "count", 0, results=False, source="segmenter"),
+    # Where the paper's method's (D', K) fits came from: the fit store, the per-D' sweep cache, or EM.
+    Metric("n_fits", "EM fits the sweep needed", "count", 0, source="segmenter"),
+    Metric("n_fits_from_store", "fits read from the fit store", "count", 0, source="segmenter"),
+    Metric("n_fits_from_sweep_cache", "fits read from the per-D' sweep cache", "count", 0, source="segmenter"),
+    Metric("n_fits_computed", "fits computed", "count", 0, source="segmenter"),
     Metric("n_segments", "segments predicted", "count", 0, leaderboard=("ours",), source="segmenter"),
     Metric("n_reference_all", "reference segments", "count", 0),
     Metric("n_reference_short", "short reference segments", "count", 0),

@@ -14,9 +14,11 @@ import pandas as pd
 
 from pipeline.gmm.bic import (STRATEGIES, bic, loglik_upper_bound, loglik_upper_bound_timed, max_components,
                               n_parameters, search_k)
-from pipeline.gmm.em import INITS, CovarianceError, PackedData, fit_mixture
+from pipeline.gmm.em import INITS, CovarianceError, PackedData
+from pipeline.gmm.fit_store import DEFAULT_MAX_MB, FitStore, data_digest, fit_through
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
+from pipeline.progress import sweep_progress
 from pipeline.segmenters.base import Segmenter
 
 #: Fewest frames a demonstration must have: PCA needs 2, a time variance needs 2, and the
@@ -88,22 +90,26 @@ def select_dims(summary: pd.DataFrame, rule: str) -> int:
 
 
 def _sweep_code_version() -> str:
-    """Hash of the code a per-D' sweep result depends on (EM, BIC, K search, this module)."""
+    """Hash of the code a per-D' sweep result depends on (EM, the fit store, BIC, K search, this module)."""
     from pathlib import Path
 
     from pipeline.cache import source_hash
-    from pipeline.gmm import bic as bic_module, em as em_module
+    from pipeline.gmm import bic as bic_module, em as em_module, fit_store as store_module
 
-    return source_hash([Path(__file__), Path(em_module.__file__), Path(bic_module.__file__)])
+    return source_hash([Path(__file__), Path(em_module.__file__), Path(bic_module.__file__),
+                        Path(store_module.__file__)])
 
 
-def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_version=""):
-    """BIC sweep over K for one D': the rows of the sweep table and the BIC-optimal fit.
+def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_version="", fit_store=None):
+    """BIC sweep over K for one D': ``((rows, best fit, fits tried, K range), fits read from the
+    fit store, read whole from the sweep cache)``.
 
     With ``cache_dir``, the result is stored under a hash of the exact EM input ``[t, Psi']``,
     the K range, the EM settings (with this D''s noise floor) and the code, and re-used by any
     later fit with the same (data, settings) pair, whatever else of the segmenter differs (the
-    selection rule across D', the D' range, the evaluation).
+    selection rule across D', the D' range, the evaluation). Below it, with ``fit_store`` (a
+    :class:`~pipeline.gmm.fit_store.FitStore`), each single (D', K) fit is read from or written
+    to the store, so sweeps whose K range or search differ still share their identical fits.
     """
     psi = np.column_stack([t, scores[:, :n_dims]])
     cache = key = None
@@ -119,8 +125,10 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
                            "code": code_version})
         hit = cache.get(key)
         if hit is not None:
-            return hit
+            return hit, 0, True
     data = PackedData(psi)
+    digest = data_digest(psi) if fit_store is not None else None
+    from_store = [0]
     n, d = psi.shape
     # Only the best fit so far is kept: a fit holds its N x K responsibilities, and a sweep tries
     # hundreds of K (gigabytes with k_search="exhaustive"). The table needs just these numbers.
@@ -128,15 +136,19 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
     errors: dict[int, str] = {}
     best: dict = {"key": None, "fit": None}
 
+    em_settings = dict(init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
+                       max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"])
+
     def bic_of(k):
         try:
-            fit = fit_mixture(
-                data, k, init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
-                max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"],
-            )
+            # The BIC needs the log-likelihood only; the parameters of the one fit kept per D'
+            # are asked for after the search.
+            fit, stored = fit_through(fit_store, data, k, digest=digest, parameters=False, **em_settings)
         except CovarianceError as exc:
             errors[k] = str(exc)
+            from_store[0] += bool(getattr(exc, "from_store", False))
             return math.inf
+        from_store[0] += stored
         value = bic(fit.log_likelihood, k, d, n)
         stats[k] = (fit.log_likelihood, bool(fit.converged), fit.n_iter)
         if math.isfinite(value) and (best["key"] is None or (value, k) < best["key"]):
@@ -153,6 +165,14 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
     with _single_threaded_blas(settings["n_jobs"]):
         tried = search_k(bic_of, k_range[0], k_range[1], strategy=settings["k_search"],
                          coarse_points=settings["coarse_points"], penalty_floor=floor)
+        if fit_store is not None and best["fit"] is not None:
+            k_best = best["key"][1]
+            if best["fit"].means is None:  # scores only in the store: fit it again (same numbers), keep it whole
+                full, stored = fit_store.fit(data, k_best, digest=digest, parameters=True, **em_settings)
+                best["fit"] = replace(full, responsibilities=None)
+                from_store[0] -= not stored  # computed after all
+            elif (best_key := fit_store.key(data, k_best, digest=digest, **em_settings)) is not None:
+                fit_store.put(best_key, best["fit"])  # fitted here: keep its parameters for the next sweep
     rows = []
     for k in sorted(tried):
         loglik, converged, n_iter = stats.get(k, (math.nan, False, 0))
@@ -166,7 +186,7 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
             cache.put(key, result)
         except OSError:  # a full disk costs the re-use, never the fit
             pass
-    return result
+    return result, from_store[0], False
 
 
 class _single_threaded_blas:
@@ -251,6 +271,14 @@ class PcaBicGmmSegmenter(Segmenter):
         Folder where each D''s sweep is stored, keyed by its exact EM input and settings, so an
         identical (data, settings) pair is never fitted twice (across selection rules, D'
         ranges and runs). ``None``: no store.
+    fit_store : path or None
+        Folder of single (D', K) EM fits (:mod:`pipeline.gmm.fit_store`), keyed by the EM input,
+        K, every EM setting and the EM code: sweeps that differ in their K range or search, or
+        in anything above the fit, share every identical fit, across processes and hosts
+        (a shared folder). ``None``: no store.
+    fit_store_max_mb : float
+        Size bound of ``fit_store`` in MiB; the least recently used fits are deleted after
+        each fit of this segmenter to keep it.
     n_jobs : int
         D' candidates fitted in parallel (joblib); results do not depend on it (declared in
         ``result_invariant_params``, so the stage cache shares fits across values). Default 1,
@@ -297,12 +325,19 @@ class PcaBicGmmSegmenter(Segmenter):
     n_never_dominant_ : int
         Gaussians that dominate no frame.
     n_fits_ : int
-        EM fits done by the sweep.
+        (D', K) pairs of the sweep (rows of ``sweep_``).
+    n_fits_from_store_ : int
+        Of these, fits read from ``fit_store`` instead of computed.
+    n_fits_from_sweep_cache_ : int
+        Of these, fits of D' whose whole sweep was read from ``sweep_cache``.
+    n_fits_computed_ : int
+        Fits computed by EM in this call (the rest were read).
     """
 
     name = "pca_bic_gmm"
-    #: The D' are fitted in parallel; each fit is the same whichever worker runs it.
-    result_invariant_params = ("n_jobs",)
+    #: The D' are fitted in parallel; each fit is the same whichever worker runs it. The fit
+    #: store and its bound say where fits are kept, not what they are (a stored fit is the fit).
+    result_invariant_params = ("n_jobs", "fit_store", "fit_store_max_mb")
 
     def __init__(
         self,
@@ -324,6 +359,8 @@ class PcaBicGmmSegmenter(Segmenter):
         random_state=0,
         selection="most_gaussians",
         sweep_cache=None,
+        fit_store=None,
+        fit_store_max_mb=DEFAULT_MAX_MB,
         n_jobs=1,
     ):
         self.ratio_range = ratio_range
@@ -344,6 +381,8 @@ class PcaBicGmmSegmenter(Segmenter):
         self.random_state = random_state
         self.selection = selection
         self.sweep_cache = sweep_cache
+        self.fit_store = fit_store
+        self.fit_store_max_mb = fit_store_max_mb
         self.n_jobs = n_jobs
 
     # -- fitting ------------------------------------------------------------------------------
@@ -430,8 +469,13 @@ class PcaBicGmmSegmenter(Segmenter):
             top = cap
         return min(int(self.k_min), top), top
 
-    def _fit(self, X, fps, *, reference=None):
-        from joblib import Parallel, delayed
+    def sweep_inputs(self, X, *, reference=None):
+        """What the BIC sweep fits, without fitting it: sets ``pca_``, ``scale_`` and
+        ``dim_candidates_`` and returns ``(t, scores, cumulative, jobs)``: the time column (in time
+        units), the PCA scores, the cumulative explained-variance ratios, and per D'
+        ``(D', (k_min, k_max), EM settings)`` whose ``reg_covar`` is
+        the floor of every variable of ``[t, Psi'[:, :D']]`` (so a benchmark can fit exactly the
+        segmenter's mixtures with another library)."""
         from sklearn.decomposition import PCA
 
         n_frames = X.shape[0]
@@ -465,20 +509,39 @@ class PcaBicGmmSegmenter(Segmenter):
             spatial = noise_floor(self.reg_covar, self.pca_.explained_variance_, X_in, d)
             time_reg = spatial if self.time_reg_covar is None else float(self.time_reg_covar) * scale**2
             jobs.append((d, self._k_range(n_frames, d), {**base, "reg_covar": [time_reg] + [spatial] * d}))
+        return frames * scale, scores, cumulative, jobs
+
+    def _fit(self, X, fps, *, reference=None):
+        from joblib import Parallel, delayed
+
+        n_frames = X.shape[0]
+        t, scores, cumulative, jobs = self.sweep_inputs(X, reference=reference)
+        frames = np.arange(n_frames, dtype=np.float64)
         cache_dir = None if self.sweep_cache in (None, "") else str(self.sweep_cache)
         code = _sweep_code_version() if cache_dir else ""
-        results = Parallel(n_jobs=self.n_jobs)(
-            delayed(_sweep_dims)(scores, frames * scale, d, k_range, settings, cache_dir, code)
+        store = None if self.fit_store in (None, "") else FitStore(self.fit_store, self.fit_store_max_mb)
+        tasks = Parallel(n_jobs=self.n_jobs, return_as="generator")(
+            delayed(_sweep_dims)(scores, t, d, k_range, settings, cache_dir, code, store)
             for d, k_range, settings in jobs
         )
+        with sweep_progress(len(jobs), "BIC sweep: D'") as bar:
+            results = []
+            for task in tasks:  # in D' order, each as soon as it is done
+                results.append(task)
+                bar.update(1)
+        if store is not None:
+            store.trim()
         self._collect(results, cumulative, [settings["reg_covar"][1] for _, _, settings in jobs])
         self.psi_ = np.column_stack([frames, scores[:, : self.n_dims_]])
         self._set_model(n_frames)
 
     def _collect(self, results, cumulative, floors):
         rows, summary, best_fits = [], [], {}
-        for (rows_d, best_fit, n_tried, (_, k_top)), floor in zip(results, floors):
+        self.n_fits_from_store_ = self.n_fits_from_sweep_cache_ = 0
+        for ((rows_d, best_fit, n_tried, (_, k_top)), n_stored, from_cache), floor in zip(results, floors):
             d = rows_d[0]["n_dims"]
+            self.n_fits_from_store_ += int(n_stored)
+            self.n_fits_from_sweep_cache_ += len(rows_d) if from_cache else 0
             for r in rows_d:
                 r["cumulative_ratio"] = float(cumulative[d - 1])
             rows.extend(rows_d)
@@ -499,6 +562,7 @@ class PcaBicGmmSegmenter(Segmenter):
         sweep["bic_optimal"] = sweep["K"] == sweep["n_dims"].map(best_k)
         self.sweep_ = sweep.reset_index(drop=True)
         self.n_fits_ = int(len(sweep))
+        self.n_fits_computed_ = self.n_fits_ - self.n_fits_from_store_ - self.n_fits_from_sweep_cache_
         if not any(best_fits.values()):
             raise ValueError(
                 "every EM fit failed (covariances not positive definite): increase reg_covar; first error: "
@@ -549,7 +613,8 @@ class PcaBicGmmSegmenter(Segmenter):
     def run_summary(self) -> dict:
         """The base summary (segments, D', cumulative ratio, K, Gaussians never dominant) and the
         K cap: where BIC still fell at the largest K the frames allow, the K search cap, not BIC,
-        chose K. ``n_dims_at_k_cap`` of ``n_dims_tried`` D', and ``selected_at_k_cap``."""
+        chose K. ``n_dims_at_k_cap`` of ``n_dims_tried`` D', and ``selected_at_k_cap``. And the
+        fit counts: ``n_fits``, ``n_fits_from_store``, ``n_fits_from_sweep_cache``, ``n_fits_computed``."""
         out = super().run_summary()
         summary = getattr(self, "sweep_summary_", None)
         if summary is not None and "at_k_max" in summary:
@@ -557,6 +622,11 @@ class PcaBicGmmSegmenter(Segmenter):
             out["n_dims_tried"] = int(len(summary))
             sel = summary.loc[summary["n_dims"] == getattr(self, "n_dims_", None), "at_k_max"]
             out["selected_at_k_cap"] = bool(sel.iloc[0]) if len(sel) else None
+        # Where the sweep's fits came from (the fit store, the per-D' sweep cache, or EM).
+        for name in ("n_fits", "n_fits_from_store", "n_fits_from_sweep_cache", "n_fits_computed"):
+            value = getattr(self, name + "_", None)
+            if value is not None:
+                out[name] = int(value)
         return out
 
     def report_notes(self) -> list[str]:
