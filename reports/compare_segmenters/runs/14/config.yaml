@@ -1,0 +1,69 @@
+stage: all
+seed: 0
+progress: false
+segment_timeout_s: 900
+cache_dir: /work/pub/.cache/tumbench
+strict: false
+dataset:
+  _target_: pipeline.datasets.mocap6.Mocap6
+  manifest: mocap6
+  mirror: /work/shared/data
+  cache_dir: null
+  progress: true
+  episodes: null
+  reference_streams: action
+  stride: 1
+segmenter:
+  _target_: pipeline.segmenters.changepoint.KernelCPDSegmenter
+  kernel: rbf
+  gamma: null
+  min_size: 3
+  pen: null
+  pen_scale: 1.0
+  standardize: true
+  n_components: null
+matching:
+  min_reference_length: 3
+  tolerance: 4
+  reading: both_ends
+  rule: optimal
+  curve_rules: null
+  curve_readings: null
+  tolerances:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  - 8
+  - 9
+  - 10
+  boundary_margin: null
+  chance:
+    draws: 1000
+    max_standard_error: 0.005
+    level: 0.95
+    seed: 0
+tracking:
+  enabled: true
+  uri: sqlite:////work/pub/mlflow.db
+  experiment_name: tumbench/compare_segmenters
+report:
+  dir: /work/pub/multirun/compare_segmenters/20261216-134540-25279/runs/14
+  figures: false
+  dpi: 120
+  study_results: /work/pub/reports/reproduction_study/study.csv
+experiment:
+  name: compare_segmenters
+  description: Every segmenter on TUM Kitchen 0-0, the 6 CMU mocap6 sequences and
+    the 18 KUKA robot demonstrations
+  aggregate:
+    kind: leaderboard
+  episodes:
+    tum_kitchen:
+    - 0-0
+    mocap6: null
+    robot_demos: null

@@ -1,0 +1,89 @@
+stage: all
+seed: 0
+progress: false
+segment_timeout_s: 900
+cache_dir: /work/pub/.cache/tumbench
+strict: false
+dataset:
+  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  manifest: tum_kitchen
+  mirror: /work/shared/data
+  cache_dir: null
+  progress: true
+  episodes:
+  - 0-0
+  reference_streams: union
+  max_length_mismatch: 1
+  stride: 1
+  representation: positions
+  skeleton: null
+  cross_check: true
+  local_files: null
+segmenter:
+  _target_: pipeline.segmenters.hmm.GaussianHmmSegmenter
+  n_states:
+  - 2
+  - 4
+  - 6
+  - 8
+  - 10
+  - 12
+  - 15
+  - 18
+  - 21
+  - 24
+  - 27
+  - 30
+  n_states_range: false
+  covariance_type: full
+  n_components: 0.9
+  standardize: true
+  n_iter: 100
+  tol: 0.01
+  min_duration: 3
+  random_state: 0
+matching:
+  min_reference_length: 3
+  tolerance: 4
+  reading: both_ends
+  rule: optimal
+  curve_rules: null
+  curve_readings: null
+  tolerances:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  - 8
+  - 9
+  - 10
+  boundary_margin: null
+  chance:
+    draws: 1000
+    max_standard_error: 0.005
+    level: 0.95
+    seed: 0
+tracking:
+  enabled: true
+  uri: sqlite:////work/pub/mlflow.db
+  experiment_name: tumbench/compare_segmenters
+report:
+  dir: /work/pub/multirun/compare_segmenters/20261216-134540-25279/runs/7
+  figures: false
+  dpi: 120
+  study_results: /work/pub/reports/reproduction_study/study.csv
+experiment:
+  name: compare_segmenters
+  description: Every segmenter on TUM Kitchen 0-0, the 6 CMU mocap6 sequences and
+    the 18 KUKA robot demonstrations
+  aggregate:
+    kind: leaderboard
+  episodes:
+    tum_kitchen:
+    - 0-0
+    mocap6: null
+    robot_demos: null
