@@ -25,6 +25,8 @@ from pathlib import Path
 PROJECT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(PROJECT))
 
+from _episode_args import add_episode_arguments, dims_and_motion  # noqa: E402
+
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter  # noqa: E402
 
 PREVIOUS = dict(reg_covar=1e-6, time_reg_covar=None)
@@ -44,18 +46,12 @@ def describe(label, seg, wall):
 
 
 def main(argv=None):
-    from pipeline.datasets import load_episode
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--dims", default=None, help="D' range lo:hi inclusive (default: the ratio range [0.9, 1.0])")
+    add_episode_arguments(ap)
     ap.add_argument("--n-jobs", type=int, default=2)
-    ap.add_argument("--mirror", default=os.environ.get("TUMBENCH_DATA_MIRROR", str(PROJECT.parent / "shared" / "data")))
     args = ap.parse_args(argv)
-    dims = None
-    if args.dims:
-        lo, hi = (int(v) for v in args.dims.split(":"))
-        dims = list(range(lo, hi + 1))
-    X = load_episode("tum_kitchen", "0-0", mirror=str(args.mirror)).X
+    dims, X = dims_and_motion(args)
     print(f"episode 0-0: {X.shape[0]} frames x {X.shape[1]} variables; {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.1f} (shared machine: timings are noisy)")
     seg_a, wall_a = run(X, dims, args.n_jobs, **PREVIOUS)

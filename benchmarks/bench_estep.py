@@ -27,6 +27,8 @@ import numpy as np
 PROJECT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(PROJECT))
 
+from _episode_args import add_episode_arguments, dims_and_motion  # noqa: E402
+
 from pipeline.gmm import em  # noqa: E402
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter  # noqa: E402
 
@@ -66,17 +68,11 @@ def describe(label, seg, cpu, wall):
 
 
 def main(argv=None):
-    from pipeline.datasets import load_episode
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--dims", default=None, help="D' range lo:hi inclusive (default: the ratio range [0.9, 1.0])")
-    ap.add_argument("--mirror", default=os.environ.get("TUMBENCH_DATA_MIRROR", str(PROJECT.parent / "shared" / "data")))
+    add_episode_arguments(ap)
     args = ap.parse_args(argv)
-    dims = None
-    if args.dims:
-        lo, hi = (int(v) for v in args.dims.split(":"))
-        dims = list(range(lo, hi + 1))
-    X = load_episode("tum_kitchen", "0-0", mirror=str(args.mirror)).X
+    dims, X = dims_and_motion(args)
     print(f"episode 0-0, default settings, n_jobs=1, BLAS 1 thread; {os.cpu_count()} cores, load average "
           f"{os.getloadavg()[0]:.1f}")
     PcaBicGmmSegmenter(n_dims=[2], k_max=4, n_jobs=1).fit(X)  # first-call costs (imports, caches) out of (a)

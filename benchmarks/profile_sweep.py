@@ -34,6 +34,8 @@ from pathlib import Path
 PROJECT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(PROJECT))
 
+from _episode_args import add_episode_arguments, dims_and_motion  # noqa: E402
+
 from pipeline.gmm import em, fit_store  # noqa: E402
 from pipeline.segmenters import pca_bic_gmm  # noqa: E402
 
@@ -114,18 +116,12 @@ def startup_costs() -> dict:
 def main(argv=None):
     from threadpoolctl import threadpool_limits
 
-    from pipeline.datasets import load_episode
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--dims", default=None, help="D' range lo:hi inclusive (default: the ratio range [0.9, 1.0])")
+    add_episode_arguments(ap)
     ap.add_argument("--cprofile", action="store_true", help="also print cProfile's top 15 functions by own time")
-    ap.add_argument("--mirror", default=os.environ.get("TUMBENCH_DATA_MIRROR", str(PROJECT.parent / "shared" / "data")))
     args = ap.parse_args(argv)
-    dims = None
-    if args.dims:
-        lo, hi = (int(v) for v in args.dims.split(":"))
-        dims = list(range(lo, hi + 1))
-    X = load_episode("tum_kitchen", "0-0", mirror=str(args.mirror)).X
+    dims, X = dims_and_motion(args)
     load_before = os.getloadavg()[0]
     seg = pca_bic_gmm.PcaBicGmmSegmenter(n_dims=dims, n_jobs=1, sweep_cache=None, fit_store=None)
     timer = OwnTimer()
