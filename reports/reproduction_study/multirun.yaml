@@ -176,6 +176,7 @@ stage: all
 seed: 0
 progress: false
 segment_timeout_s: null
+imports: []
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
 strict: false
 dataset:
@@ -214,6 +215,8 @@ segmenter:
   random_state: ${seed}
   selection: most_gaussians
   sweep_cache: ${cache_dir}/pca_bic_gmm_sweep
+  fit_store: ${cache_dir}/gmm_fits
+  fit_store_max_mb: 2048
   n_jobs: 2
 matching:
   min_reference_length: 3

@@ -2,6 +2,7 @@ stage: all
 seed: 0
 progress: false
 segment_timeout_s: null
+imports: []
 cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
@@ -44,6 +45,8 @@ segmenter:
   random_state: 0
   selection: most_gaussians
   sweep_cache: /work/pub/.cache/tumbench/pca_bic_gmm_sweep
+  fit_store: /work/pub/.cache/tumbench/gmm_fits
+  fit_store_max_mb: 2048
   n_jobs: 2
 matching:
   min_reference_length: 3
@@ -75,7 +78,7 @@ tracking:
   uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/reproduction_study
 report:
-  dir: /work/pub/multirun/reproduction_study/20261216-125916-17447/runs/5
+  dir: /work/pub/multirun/reproduction_study/20261216-141421-29621/runs/5
   figures: true
   dpi: 120
   study_results: /work/pub/reports/reproduction_study/study.csv
