@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 import pickle
 from pathlib import Path
 from typing import Any, Iterable
@@ -28,6 +27,21 @@ def stable_hash(obj: Any) -> str:
     """SHA-256 (hex, first 20 chars) of a JSON-able object, independent of dict order."""
     blob = json.dumps(obj, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def library_versions(distributions: Iterable[str]) -> dict:
+    """The Python version and each installed distribution's version (None if not installed): the
+    libraries part of a code key, beside :func:`source_hash`."""
+    import importlib.metadata
+    import platform
+
+    versions = {"python": platform.python_version()}
+    for dist in distributions:
+        try:
+            versions[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            versions[dist] = None
+    return versions
 
 
 def source_hash(paths: Iterable[Path], root: Path | None = None) -> str:

@@ -53,7 +53,6 @@ import io
 import json
 import math
 import os
-import platform
 import sys
 import time
 from dataclasses import dataclass
@@ -61,7 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.cache import atomic_write_bytes, source_hash, stable_hash
+from pipeline.cache import atomic_write_bytes, library_versions, source_hash, stable_hash
 from pipeline.gmm import em
 from pipeline.gmm.em import CovarianceError, MixtureFit, PackedData, fit_mixture
 
@@ -75,18 +74,6 @@ STALE_TEMP_S = 3600.0
 _SUFFIX = ".npz"
 
 
-def _library_versions() -> dict:
-    import importlib.metadata
-
-    versions = {"python": platform.python_version()}
-    for dist in FIT_LIBRARIES:
-        try:
-            versions[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            versions[dist] = None
-    return versions
-
-
 _CODE_VERSION: str | None = None
 
 
@@ -96,7 +83,7 @@ def fit_code_version() -> str:
     global _CODE_VERSION
     if _CODE_VERSION is None:
         _CODE_VERSION = stable_hash({"sources": source_hash([Path(em.__file__), Path(__file__)]),
-                                     "libraries": _library_versions()})
+                                     "libraries": library_versions(FIT_LIBRARIES)})
     return _CODE_VERSION
 
 

@@ -12,11 +12,9 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import importlib
-import importlib.metadata
 import logging
 import multiprocessing as mp
 import os
-import platform
 import signal
 import threading
 import time
@@ -30,7 +28,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from pipeline import PROJECT_ROOT
-from pipeline.cache import StageCache, source_hash, stable_hash
+from pipeline.cache import StageCache, library_versions, source_hash, stable_hash
 from pipeline.episode import Episode
 
 log = logging.getLogger(__name__)
@@ -75,16 +73,6 @@ def _package_sources(packages) -> list[Path]:
     return sorted(p for root in packages for p in Path(root).rglob("*.py") if "__pycache__" not in p.parts)
 
 
-def _dependency_versions() -> dict:
-    versions = {"python": platform.python_version()}
-    for dist in FIT_DEPENDENCIES:
-        try:
-            versions[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            versions[dist] = None
-    return versions
-
-
 def segmenter_code_version(target: str) -> str:
     """Hash of the code that can decide a segmenter's output.
 
@@ -98,7 +86,7 @@ def segmenter_code_version(target: str) -> str:
     files = _package_sources(CODE_PACKAGES)
     if getattr(module, "__file__", None):
         files.append(Path(module.__file__))
-    return stable_hash({"sources": source_hash(files, root=PROJECT_ROOT), "libraries": _dependency_versions()})
+    return stable_hash({"sources": source_hash(files, root=PROJECT_ROOT), "libraries": library_versions(FIT_DEPENDENCIES)})
 
 
 def _result_invariant_params(target: str) -> tuple[str, ...]:
