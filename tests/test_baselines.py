@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from evaluation.segments import Segments
-from pipeline.segmenters.base import Segmenter
 from pipeline.segmenters.changepoint import KernelCPDSegmenter, PeltSegmenter, bic_like_penalty
 from pipeline.segmenters.hmm import GaussianHmmSegmenter
 from pipeline.segmenters.uniform import UniformSegmenter

@@ -5,7 +5,6 @@ parameters that never change a result)."""
 from __future__ import annotations
 
 import inspect
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -11,7 +11,6 @@ import pytest
 
 from pipeline.gmm import fit_store, noise
 from pipeline.gmm.bic import loglik_upper_bound
-from pipeline.segmenters import pca_bic_gmm
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, select_dims
 
 from test_pca_bic_gmm import BREAKPOINTS, N, piecewise_linear

@@ -13,7 +13,6 @@ the numbers in the table.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 

@@ -6,7 +6,6 @@ import getpass
 import logging
 import os
 import sys
-import time
 
 from omegaconf import DictConfig, OmegaConf
 
