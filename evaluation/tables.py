@@ -39,6 +39,17 @@ PAPER_FIG13_CSV = Path(__file__).with_name("paper_fig13.csv")
 #: The tolerance range (frames) of the paper's similarity: segments are "similar when timing
 #: differences of starting and ending points ... are allowed the averaged 3~4 frames".
 PAPER_TOLERANCE_FRAMES = (3, 4)
+#: The dataset of the paper's Fig. 13: only its episodes are compared with the paper's values.
+PAPER_DATASET = "tum_kitchen"
+
+
+def paper_similarity_percent(paper: pd.DataFrame, dataset: str | None, episode) -> float | None:
+    """The paper's Fig. 13 similarity (%) of ``episode`` of ``dataset``; None where the paper
+    reports none (another dataset, or an episode outside Fig. 13). ``paper``: :func:`load_paper_fig13`."""
+    episode = str(episode)
+    if dataset != PAPER_DATASET or episode not in paper.index:
+        return None
+    return float(paper.at[episode, "similarity_percent"])
 
 #: (column, label in the Markdown table, decimals) of every Fig. 13 quantity, in Fig. 13 order.
 QUANTITIES: tuple[tuple[str, str, int], ...] = (
@@ -108,7 +119,7 @@ class TableSettings:
     dataset: str | None = None
 
     def title(self) -> str:
-        if self.dataset in (None, "tum_kitchen"):
+        if self.dataset in (None, PAPER_DATASET):
             return "Fig. 13 reproduction."
         return (f"A Fig. 13-style table of {self.dataset} (the paper's Fig. 13 is of TUM Kitchen; "
                 "its columns stay blank here).")

@@ -182,15 +182,16 @@ def paper_marks(curves_by_label: dict, records: list[dict]) -> dict:
     """The paper's Fig. 13 similarity for each curve of a TUM Kitchen episode the paper reports:
     label -> (percent, the paper's tolerance range), for :func:`plot_similarity_vs_tolerance`; one
     mark per episode (on its first curve), however many rules the episode's curves show."""
-    from evaluation.tables import PAPER_TOLERANCE_FRAMES, load_paper_fig13
+    from evaluation.tables import PAPER_DATASET, PAPER_TOLERANCE_FRAMES, load_paper_fig13, paper_similarity_percent
 
     paper = load_paper_fig13()
-    tum = {str(r["episode"]) for r in records if r.get("dataset") == "tum_kitchen"}
+    of_paper_dataset = {str(r["episode"]) for r in records if r.get("dataset") == PAPER_DATASET}
     marks, seen = {}, set()
     for label, curve in curves_by_label.items():
         episode = str(curve["episode"].iloc[0])
-        if episode in tum and episode in paper.index and episode not in seen:  # once per episode
-            marks[label] = (float(paper.at[episode, "similarity_percent"]), PAPER_TOLERANCE_FRAMES)
+        value = paper_similarity_percent(paper, PAPER_DATASET if episode in of_paper_dataset else None, episode)
+        if value is not None and episode not in seen:  # once per episode
+            marks[label] = (value, PAPER_TOLERANCE_FRAMES)
             seen.add(episode)
     return marks
 

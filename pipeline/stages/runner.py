@@ -226,7 +226,7 @@ def _version() -> str:
 def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list[str]:
     """One line per evaluated episode (at most ``limit``, then the mean): the headline similarity
     beside its random control and, for the TUM Kitchen episodes of Fig. 13, the paper's value."""
-    from evaluation.tables import load_paper_fig13
+    from evaluation.tables import load_paper_fig13, paper_similarity_percent
 
     done = [r for r in records if r.get("similarity") is not None]
     if not done:
@@ -240,8 +240,9 @@ def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list
         if r.get("random_similarity_mean") is not None:
             text += (f" vs chance {100 * r['random_similarity_mean']:.2f}% "
                      f"(lift {100 * r['similarity_lift']:+.2f} points, p={r['similarity_p_value']:.3f})")
-        if r["dataset"] == "tum_kitchen" and str(r["episode"]) in paper.index:
-            text += f"; paper {paper.at[str(r['episode']), 'similarity_percent']:.2f}%"
+        theirs = paper_similarity_percent(paper, r["dataset"], r["episode"])
+        if theirs is not None:
+            text += f"; paper {theirs:.2f}%"
         lines.append(text)
     if len(done) > limit:
         mean = sum(r["similarity"] for r in done) / len(done)
