@@ -132,12 +132,13 @@ def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None
     Matching rules often agree at most tolerances, so their lines lie on top of each other. When
     the curves carry a ``rule`` column and an episode has more than one rule, a second panel
     shows each rule's difference from that episode's first rule, where the rules part."""
-    by_rule = [c for c in curves.values() if "rule" in c and "episode" in c]
+    # The first curve of each episode, the base of its rules' differences.
     first: dict[str, tuple[str, object]] = {}
-    for label, c in curves.items():
-        if "rule" in c and "episode" in c:
+    with_rules = all("rule" in c and "episode" in c for c in curves.values())
+    if with_rules:
+        for label, c in curves.items():
             first.setdefault(str(c["episode"].iloc[0]), (label, c))
-    several = len(by_rule) == len(curves) and len(first) < len(curves)
+    several = with_rules and len(first) < len(curves)
     if several:
         fig, (ax, ax_diff) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True, height_ratios=(3, 1.3),
                                           layout="constrained")
