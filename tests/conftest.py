@@ -63,14 +63,14 @@ def robot_demos_dir(data_mirror) -> Path:
     return _require(data_mirror / "robot-demos", "robot-demos folder")
 
 
-def compose_config(*overrides: str):
+def compose_config(*overrides: str, return_hydra_config: bool = False):
     """The project's full Hydra config, composed as `tumbench` would with these overrides."""
     from hydra import compose, initialize_config_dir
 
     from pipeline import PROJECT_ROOT
 
     with initialize_config_dir(config_dir=str(PROJECT_ROOT / "conf"), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
+        return compose(config_name="config", overrides=list(overrides), return_hydra_config=return_hydra_config)
 
 
 def segmenter_config(name: str) -> dict:

@@ -65,13 +65,37 @@ def command(base: list[str], args: list[str]) -> list[str]:
     return tumbench_cmd() + flags + base + [a for a in args if not a.startswith("-")]
 
 
+def switches(args: list[str], *, mlflow: bool = False, figures: bool = False) -> list[str]:
+    """``tracking=none`` and ``report.figures=false``, unless the test asks for MLflow or figures.
+
+    MLflow (about 2-3 s per process to import and open its store) and matplotlib (1-2 s per run)
+    are checked by the tests that pass ``mlflow=True`` / ``figures=True``; everywhere else they
+    only cost time. An explicit ``tracking...`` or ``report.figures...`` argument always wins.
+    """
+    given = [a.lstrip("+~") for a in args]
+    out = []
+    if not mlflow and not any(a.startswith("tracking") for a in given):
+        out.append("tracking=none")
+    if not figures and not any(a.startswith("report.figures") for a in given):
+        out.append("report.figures=false")
+    return out
+
+
+def quiet_base(cwd: Path, args: list[str], *, mlflow: bool = False, figures: bool = False) -> list[str]:
+    """The overrides every CLI test starts from: the toy project's configs, no progress bars, a
+    cache inside ``cwd``, and :func:`switches`."""
+    return [f"hydra.searchpath=[file://{cwd / 'conf'}]", "dataset.progress=false", "progress=false",
+            f"cache_dir={cwd / '.cache'}", *switches(args, mlflow=mlflow, figures=figures)]
+
+
 def run_tumbench(cwd: Path, args: list[str], *, mirror: Path, extra_env: dict | None = None,
-                 timeout: float = 600, check: bool = True) -> subprocess.CompletedProcess:
-    """Run the CLI in ``cwd`` with the toy segmenter importable and the data mirror set."""
+                 timeout: float = 600, check: bool = True, mlflow: bool = False,
+                 figures: bool = False) -> subprocess.CompletedProcess:
+    """Run the CLI in ``cwd`` with the toy segmenter importable and the data mirror set
+    (``mlflow``, ``figures``: see :func:`quiet_base`)."""
     env = dict(os.environ, PYTHONPATH=str(cwd), TUMBENCH_DATA_MIRROR=str(mirror), MPLBACKEND="Agg")
     env.update(extra_env or {})
-    base = [f"hydra.searchpath=[file://{cwd / 'conf'}]", "dataset.progress=false", "progress=false",
-            f"cache_dir={cwd / '.cache'}"]
+    base = quiet_base(cwd, args, mlflow=mlflow, figures=figures)
     out = subprocess.run(command(base, args), cwd=cwd, env=env, capture_output=True, text=True,
                          timeout=timeout)
     if check and out.returncode != 0:

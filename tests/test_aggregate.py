@@ -155,3 +155,26 @@ def test_job_records_come_in_the_sweeps_job_order(tmp_path):
         (tmp_path / name).mkdir()
         (tmp_path / name / "records.jsonl").write_text("")
     assert [p.parent.name for p in job_records_paths(tmp_path)] == ["0", "1", "2", "10", "extra"]
+
+
+@pytest.mark.parametrize("figures", [True, False])
+def test_episode_files_keep_the_segmentation_with_or_without_figures(tmp_path, figures):
+    """report.figures=false leaves out the drawings, never the segments and reference CSVs."""
+    from types import SimpleNamespace
+
+    from evaluation.segments import ReferenceSegments, Segments
+    from pipeline.stages.report import _episode_files
+    from pipeline.stages.runner import EpisodeOutcome
+
+    ref = Segments.from_boundaries([30, 60], 100)
+    outcome = EpisodeOutcome({"dataset": "d", "episode": "e", "segmenter": "s", "matched_pairs": [[0, 0]]},
+                             episode=SimpleNamespace(fps=25.0, has_motion=False),
+                             reference=ReferenceSegments(ref, ref, "union", 3),
+                             predicted=Segments.from_boundaries([28, 70], 100))
+    written = _episode_files(outcome, tmp_path, dpi=40, figures=figures)
+    names = sorted(p.name for p in written)
+    assert {"segments.csv", "reference.csv"} <= set(names)
+    assert ("timeline.png" in names) is figures
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == names
+    segments = pd.read_csv(tmp_path / "segments.csv")
+    assert len(segments) == 3 and segments.loc[0, "matched_reference"] == 0

@@ -48,7 +48,7 @@ def project(tmp_path):
 
 
 def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
-    out = run_tumbench(project, ["segmenter=toy"], mirror=data_mirror)
+    out = run_tumbench(project, ["segmenter=toy"], mirror=data_mirror, mlflow=True, figures=True)
     rep = run_folder(out)
     assert rep.parent == project / "outputs" / "fig13" and not (project / "reports").exists()
     for name in ("index.md", "table.csv", "table.md", "records.jsonl", "results.csv", "config.yaml",
@@ -99,10 +99,10 @@ def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
 def test_tolerance_ablation_reuses_fits_and_rerun_is_identical(project, data_mirror, tmp_path_factory):
     log = project / "fits.log"
     env = {"TOY_FIT_LOG": str(log)}
-    out = run_tumbench(project, ["segmenter=toy", "tracking=none"], mirror=data_mirror, extra_env=env)
+    out = run_tumbench(project, ["segmenter=toy"], mirror=data_mirror, extra_env=env)
     first = (run_folder(out) / "table.csv").read_bytes()
     assert log.read_text().split() == ["20"]
-    out = run_tumbench(project, ["segmenter=toy", "tracking=none", "experiment=ablation_tolerance"],
+    out = run_tumbench(project, ["segmenter=toy", "experiment=ablation_tolerance"],
                        mirror=data_mirror, extra_env=env)
     assert log.read_text().split() == ["20"], "the tolerance ablation refit a segmentation"
     rep = run_folder(out)
@@ -114,12 +114,12 @@ def test_tolerance_ablation_reuses_fits_and_rerun_is_identical(project, data_mir
     # Determinism: a fresh folder (no cache) gives the identical table.
     other = tmp_path_factory.mktemp("again")
     make_toy_project(other)
-    again = run_tumbench(other, ["segmenter=toy", "tracking=none"], mirror=data_mirror)
+    again = run_tumbench(other, ["segmenter=toy"], mirror=data_mirror)
     assert (run_folder(again) / "table.csv").read_bytes() == first
 
 
 def test_failing_segmenter_is_recorded_and_run_goes_on(project, data_mirror):
-    out = run_tumbench(project, ["segmenter=toy", "segmenter.fail=true", "tracking=none"], mirror=data_mirror)
+    out = run_tumbench(project, ["segmenter=toy", "segmenter.fail=true"], mirror=data_mirror)
     recs = {r["episode"]: r for r in _records(run_folder(out) / "records.jsonl")}
     assert recs["0-0"]["status"] == "failed" and "told to fail" in recs["0-0"]["error"]
     assert recs["0-2"]["status"] == "labels_only"
@@ -127,7 +127,7 @@ def test_failing_segmenter_is_recorded_and_run_goes_on(project, data_mirror):
 
 
 def test_timeout_is_recorded(project, data_mirror):
-    out = run_tumbench(project, ["segmenter=toy", "segmenter.sleep_s=30", "segment_timeout_s=1", "tracking=none",
+    out = run_tumbench(project, ["segmenter=toy", "segmenter.sleep_s=30", "segment_timeout_s=1",
                                  "dataset.episodes=[0-0]"], mirror=data_mirror, check=False)
     assert out.returncode == 1, "a run whose every episode timed out must exit non-zero"
     rec = _records(run_folder(out) / "records.jsonl")[0]
@@ -143,7 +143,7 @@ def _sweep_children(uri, experiment):
 
 def test_joblib_multirun_logs_every_child(project, data_mirror):
     out = run_tumbench(project, ["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "segmenter=toy",
-                                 "segmenter.step=20,30", "dataset.episodes=[0-0,0-2]"], mirror=data_mirror)
+                                 "segmenter.step=20,30", "dataset.episodes=[0-0,0-2]"], mirror=data_mirror, mlflow=True)
     runs, sweeps, children = _sweep_children(f"sqlite:///{project / 'mlflow.db'}", "tumbench/fig13")
     assert len(sweeps) == 1 and len(children) == 4  # 2 jobs x 2 episodes
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {sweeps[0].info.run_id}
@@ -161,7 +161,7 @@ def test_joblib_multirun_logs_every_child(project, data_mirror):
     assert len(agg) == 4 and agg["job"].nunique() == 2
     assert sorted(set(agg["setting"])) == ["segmenter.step=20", "segmenter.step=30"]
     # The launcher decides where a job runs, not what it computes: a plain run gives the same numbers.
-    plain = run_tumbench(project, ["segmenter=toy", "segmenter.step=20", "dataset.episodes=[0-0,0-2]", "tracking=none"],
+    plain = run_tumbench(project, ["segmenter=toy", "segmenter.step=20", "dataset.episodes=[0-0,0-2]"],
                          mirror=data_mirror)
     single = pd.read_csv(run_folder(plain) / "results.csv").set_index("episode")
     swept = agg[agg["setting"] == "segmenter.step=20"].set_index("episode")
@@ -171,7 +171,7 @@ def test_joblib_multirun_logs_every_child(project, data_mirror):
 
 def test_submitit_local_multirun(project, data_mirror):
     run_tumbench(project, ["-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
-                           "segmenter=toy", "segmenter.step=25", "dataset.episodes=[0-0]"], mirror=data_mirror)
+                           "segmenter=toy", "segmenter.step=25", "dataset.episodes=[0-0]"], mirror=data_mirror, mlflow=True)
     runs, sweeps, children = _sweep_children(f"sqlite:///{project / 'mlflow.db'}", "tumbench/fig13")
     assert len(sweeps) == 1 and len(children) == 1
     assert children[0].data.params["segmenter.step"] == "25"
@@ -185,7 +185,7 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=1.5", "dataset.episodes=[0-0]"]
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), TOY_FIT_LOG=str(log))
     base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
-            f"cache_dir={project / '.cache'}"]
+            f"cache_dir={project / '.cache'}", "report.figures=false"]
     proc = subprocess.Popen(command(base, args), cwd=project, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     cache = project / ".cache" / "segment"
@@ -197,7 +197,7 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     done_before = len(list(cache.glob("*.pkl")))
     assert 2 <= done_before < 4, "the sweep was not killed mid-way"
     fitted_before = log.read_text().split()
-    run_tumbench(project, args, mirror=data_mirror, extra_env={"TOY_FIT_LOG": str(log)})
+    run_tumbench(project, args, mirror=data_mirror, extra_env={"TOY_FIT_LOG": str(log)}, mlflow=True)
     fitted_after = log.read_text().split()[len(fitted_before):]
     assert len(fitted_after) == 4 - done_before, (fitted_before, fitted_after)
     assert not set(fitted_after) & set(fitted_before[:done_before])
@@ -249,7 +249,7 @@ def test_real_mlflow_server(project, data_mirror):
                 time.sleep(0.5)
         out = run_tumbench(project, ["segmenter=toy", f"tracking.uri={url}", "dataset.episodes=[0-0,0-2]",
                                      "segmenter.step=25", "matching.curve_rules=[optimal,greedy_reference]"],
-                           mirror=data_mirror)
+                           mirror=data_mirror, figures=True)
         assert not (project / "mlflow.db").exists(), "the local store was used instead of the server"
 
         exp = _rest(url, "experiments/get-by-name", experiment_name="tumbench/fig13")["experiment"]
@@ -307,8 +307,8 @@ def test_real_mlflow_server(project, data_mirror):
 def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mirror, tmp_path_factory):
     """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 40): the report has
     its figures, and a second run from scratch gives a byte-identical table."""
-    args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=40", "tracking=none", "dataset.episodes=[0-0]"]
-    out = run_tumbench(project, args, mirror=data_mirror)
+    args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=40", "dataset.episodes=[0-0]"]
+    out = run_tumbench(project, args, mirror=data_mirror, figures=True)
     ep_dir = run_folder(out) / "episodes" / "tum_kitchen_0-0"
     for fig in ("bic_sweep.png", "bic_curve.png", "gmm_time.png", "timeline.png"):
         assert (ep_dir / fig).stat().st_size > 10_000, fig
@@ -327,7 +327,7 @@ def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mi
 def test_leaderboard_on_a_reduced_comparison(project, data_mirror):
     """compare_segmenters on mocap6 with three segmenters, one of which always fails."""
     out = run_tumbench(project, ["experiment=compare_segmenters", "hydra.sweeper.params.dataset=mocap6",
-                                 "hydra.sweeper.params.segmenter='uniform,toy,toy_fail'", "tracking=none"],
+                                 "hydra.sweeper.params.segmenter='uniform,toy,toy_fail'"],
                        mirror=data_mirror)
     rep = sweep_folder(out)
     board = pd.read_csv(rep / "leaderboard.csv")

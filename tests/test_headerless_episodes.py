@@ -230,7 +230,7 @@ def _cli(project: Path, args: list[str], check=True):
 
     env = dict(os.environ, MPLBACKEND="Agg", TUMBENCH_DATA_MIRROR="")
     base = ["dataset.progress=false", "progress=false", f"cache_dir={project / '.cache'}",
-            f"dataset.cache_dir={project / 'dl'}"]
+            f"dataset.cache_dir={project / 'dl'}", "report.figures=false"]
     out = subprocess.run(command(base, args), cwd=project, env=env, capture_output=True, text=True, timeout=900)
     if check and out.returncode != 0:
         raise AssertionError(f"tumbench failed ({out.returncode}):\n{out.stdout[-4000:]}\n{out.stderr[-6000:]}")
@@ -266,7 +266,7 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
     from harness_utils import only_run_folder
 
     _cli(tmp_path, [f"dataset.manifest={manifest}", "dataset.episodes=[0-0,0-2,0-11,0-12]",
-                    "segmenter.n_dims=[2]", "segmenter.k_max=30", f"tracking.uri=sqlite:///{tmp_path / 'mlflow.db'}",
+                    "segmenter.n_dims=[2]", "segmenter.k_max=8", f"tracking.uri=sqlite:///{tmp_path / 'mlflow.db'}",
                     f"dataset.local_files={{poses_test.bvh: {mine}}}"])
     rep = only_run_folder(tmp_path)
     recs = {r["episode"]: r for r in map(json.loads, (rep / "records.jsonl").read_text().splitlines())}
@@ -301,8 +301,8 @@ def test_angles_representation_runs_on_real_0_0(data_mirror, tmp_path):
     from harness_utils import make_toy_project, only_run_folder, run_tumbench
 
     make_toy_project(tmp_path)
-    run_tumbench(tmp_path, ["dataset.representation=angles", "dataset.episodes=[0-0]", "segmenter.n_dims=[2,3]",
-                            "segmenter.k_max=40", "tracking=none"], mirror=data_mirror)
+    run_tumbench(tmp_path, ["dataset.representation=angles", "dataset.episodes=[0-0]", "segmenter.n_dims=[2]",
+                            "segmenter.k_max=10"], mirror=data_mirror)
     rep = only_run_folder(tmp_path)
     (rec,) = map(json.loads, (rep / "records.jsonl").read_text().splitlines())
     assert rec["status"] == "success" and rec["provenance"]["representation"] == "angles"

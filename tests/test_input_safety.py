@@ -41,7 +41,7 @@ def test_episode_name_escaping_the_report_folder_is_refused_before_any_work(proj
     escape = f"/tmp/tumbench-escaped-{uuid.uuid4().hex[:8]}"
     crafted = project / "crafted.yaml"
     crafted.write_text(MANIFEST.read_text().replace("- name: '0-2'", f"- name: '{'../' * 12}{escape[1:]}'"))
-    out = run_tumbench(project, ["segmenter=toy", "tracking=none", f"dataset.manifest={crafted}",
+    out = run_tumbench(project, ["segmenter=toy", f"dataset.manifest={crafted}",
                                  "dataset.episodes=[0-0]"], mirror=data_mirror, check=False)
     assert out.returncode != 0
     said = out.stdout + out.stderr
@@ -71,7 +71,7 @@ def test_unsafe_names_in_a_manifest_are_errors_naming_file_and_entry(tmp_path, e
 
 
 def test_episode_clean_up_removes_only_what_tumbench_wrote(tmp_path):
-    from pipeline.stages.report import WRITTEN_LIST, _episode_figures
+    from pipeline.stages.report import WRITTEN_LIST, _episode_files
     from pipeline.stages.runner import EpisodeOutcome
 
     folder = tmp_path / "episodes" / "tum_kitchen_0-0"
@@ -80,7 +80,7 @@ def test_episode_clean_up_removes_only_what_tumbench_wrote(tmp_path):
     (folder / "segments.csv").write_text("from an earlier run")
     (folder / WRITTEN_LIST).write_text("segments.csv\n../../escape.txt\n")
     (tmp_path / "escape.txt").write_text("outside the folder")
-    _episode_figures(EpisodeOutcome({"dataset": "tum_kitchen", "episode": "0-0"}), folder, dpi=50)
+    _episode_files(EpisodeOutcome({"dataset": "tum_kitchen", "episode": "0-0"}), folder, dpi=50)
     assert (folder / "mine.txt").read_text() == "a user's notes"
     assert not (folder / "segments.csv").exists()  # listed as written by tumbench: removed
     assert (tmp_path / "escape.txt").exists()  # a listed name that is not a plain file name: kept
@@ -105,7 +105,7 @@ def _mirror_with(tmp_path: Path, tum_dir: Path, damaged: dict[str, bytes]) -> Pa
 def test_motion_file_cut_in_half_is_a_data_error_not_labels_only(project, tum_dir, tmp_path):
     bvh = (tum_dir / "poses_0-0.bvh").read_bytes()
     mirror = _mirror_with(tmp_path, tum_dir, {"poses_0-0.bvh": bvh[: len(bvh) // 2]})
-    out = run_tumbench(project, ["segmenter=toy", "tracking=none", "dataset.episodes=[0-0]"], mirror=mirror,
+    out = run_tumbench(project, ["segmenter=toy", "dataset.episodes=[0-0]"], mirror=mirror,
                        check=False)
     rec = _records(project)[0]
     assert rec["status"] == "data_error", rec
@@ -150,7 +150,7 @@ def test_stage_cache_write_failure_keeps_the_fit_and_names_the_path(project, dat
                 pass
     else:
         tiny_tmpfs(cache, "ro")
-    out = run_tumbench(project, ["segmenter=toy", "tracking=none", "dataset.episodes=[0-0]"], mirror=data_mirror)
+    out = run_tumbench(project, ["segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror)
     rec = _records(project)[0]
     assert rec["status"] == "success" and rec["n_segments"] > 1, rec
     console = out.stdout + out.stderr

@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness_utils import make_toy_project, run_folder, run_tumbench
+from harness_utils import make_toy_project, run_folder, run_tumbench, switches
 from conftest import compose_config
 
 pytestmark = pytest.mark.slow
@@ -32,20 +32,12 @@ def project(tmp_path):
 
 
 # -- bad settings: found before any work, named, non-zero, nothing written ----------------------
+# The whole table is validated in process (test_validation.py); here one row per config group
+# checks what the CLI adds: exit code 2, the key on stderr, no traceback, no fit, nothing written.
 @pytest.mark.parametrize("override, key", [
-    ("matching.tolerance=abc", "matching.tolerance"),
     ("matching.tolerance=1.5", "matching.tolerance"),
-    ("matching.tolerance=-1", "matching.tolerance"),
-    ("matching.rule=bogus", "matching.rule"),
-    ("matching.min_reference_length=true", "matching.min_reference_length"),
-    ("dataset.mirror=/nonexistent/mirror", "dataset.mirror"),
-    ("segmenter._target_=no_such_module.Segmenter", "segmenter._target_"),
     ("+segmenter.no_such_parameter=3", "segmenter"),
-    ("dataset.episodes=[0-0,0-0]", "dataset.episodes"),
     ("dataset.episodes=[9-9]", "dataset.episodes"),
-    ("dataset.reference_streams=feet", "dataset.reference_streams"),
-    ("segment_timeout_s=abc", "segment_timeout_s"),
-    ("experiment.name=../escape", "experiment.name"),
 ])
 def test_bad_setting_fails_before_any_work_naming_the_key(project, data_mirror, override, key):
     fits = project / "fits.log"
@@ -69,14 +61,14 @@ def test_report_dir_inside_committed_reports_is_refused(project, data_mirror):
 
 
 def test_unknown_appended_key_is_warned_about(project, data_mirror):
-    out = run_tumbench(project, [*FAST, "tracking=none", "+matchin.tolerance=3"], mirror=data_mirror)
+    out = run_tumbench(project, [*FAST, "+matchin.tolerance=3"], mirror=data_mirror)
     text = out.stdout + out.stderr
     assert "+matchin.tolerance=3" in text and "did you mean matching.tolerance" in text
 
 
 # -- exit codes ----------------------------------------------------------------------------------
 def test_every_episode_failed_exits_nonzero_and_strict_makes_any_failure_fatal(project, data_mirror):
-    failing = ["segmenter=toy", "segmenter.fail=true", "tracking=none"]
+    failing = ["segmenter=toy", "segmenter.fail=true"]
     out = run_tumbench(project, [*failing, "dataset.episodes=[0-0]"], mirror=data_mirror, check=False)
     assert out.returncode == 1 and "every episode failed" in out.stdout
     status = json.loads((run_folder(out) / "run.json").read_text())
@@ -118,7 +110,7 @@ def test_four_plain_runs_at_once_in_a_fresh_directory(project, data_mirror):
 
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), MPLBACKEND="Agg")
     base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
-            f"cache_dir={project / '.cache'}", "segmenter=toy", "dataset.episodes=[0-0,0-2]"]
+            f"cache_dir={project / '.cache'}", "segmenter=toy", "dataset.episodes=[0-0,0-2]", "report.figures=false"]
     procs = {tol: subprocess.Popen(command(base, [f"matching.tolerance={tol}"]), cwd=project, env=env,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for tol in (2, 3, 4, 5)}
@@ -147,7 +139,7 @@ def test_four_plain_runs_at_once_in_a_fresh_directory(project, data_mirror):
         [("0-0", "FINISHED"), ("0-2", "KILLED")] * 4)
     assert sorted(c.data.params["matching.tolerance"] for c in children) == sorted(["2", "3", "4", "5"] * 2)
     # The store still works: another run logs into it.
-    run_tumbench(project, ["segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror)
+    run_tumbench(project, ["segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror, mlflow=True)
     assert len(client.search_runs([exp.experiment_id], max_results=1000)) == len(runs) + 2
 
 
@@ -178,7 +170,7 @@ def clone(tmp_path_factory):
     return repo, toy
 
 
-def _in_clone(clone, args, mirror, check=True, module="pipeline.app"):
+def _in_clone(clone, args, mirror, check=True, module="pipeline.app", mlflow=False, figures=False):
     repo, toy = clone
     env = dict(os.environ, PYTHONPATH=f"{repo}{os.pathsep}{toy}", MPLBACKEND="Agg")
     if mirror is not None:
@@ -187,7 +179,8 @@ def _in_clone(clone, args, mirror, check=True, module="pipeline.app"):
     args = [a for a in args if not a.startswith("-")]
     cmd = [sys.executable, "-m", module, *flags]
     if module == "pipeline.app":
-        cmd += [f"hydra.searchpath=[file://{toy / 'conf'}]", "progress=false", "dataset.progress=false"]
+        cmd += [f"hydra.searchpath=[file://{toy / 'conf'}]", "progress=false", "dataset.progress=false",
+                *switches(args, mlflow=mlflow, figures=figures)]
     out = subprocess.run(cmd + args, cwd=repo, env=env, capture_output=True, text=True, timeout=600,
                          preexec_fn=lambda: os.umask(0o022))
     if check and out.returncode != 0:
@@ -203,8 +196,8 @@ def test_readme_runs_leave_a_clean_clone_clean_and_record_its_commit(clone, data
     repo, _ = clone
     head = _git(repo, "rev-parse", "HEAD").strip()
     committed = (repo / "reports" / "fig13" / "index.md").read_bytes()
-    out = _in_clone(clone, ["matching.tolerance=3", *FAST], data_mirror)
-    other = _in_clone(clone, ["dataset=mocap6", "segmenter=toy", "tracking=none"], data_mirror)
+    out = _in_clone(clone, ["matching.tolerance=3", *FAST], data_mirror, mlflow=True, figures=True)
+    other = _in_clone(clone, ["dataset=mocap6", "segmenter=toy"], data_mirror)
     assert _porcelain(repo) == "", "a run changed the checkout"
     assert (repo / "reports" / "fig13" / "index.md").read_bytes() == committed
     folder = run_folder(out)
@@ -231,12 +224,12 @@ def _publish(clone, folder, *extra):
 
 def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_what_is(clone, data_mirror):
     repo, _ = clone
-    good = run_folder(_in_clone(clone, ["matching.tolerance=3", *FAST, "tracking=none"], data_mirror))
-    mocap = run_folder(_in_clone(clone, ["dataset=mocap6", "segmenter=toy", "tracking=none"], data_mirror))
-    failed_run = _in_clone(clone, [*FAST, "segmenter.fail=true", "tracking=none"], data_mirror, check=False)
+    good = run_folder(_in_clone(clone, ["matching.tolerance=3", *FAST], data_mirror, figures=True))
+    mocap = run_folder(_in_clone(clone, ["dataset=mocap6", "segmenter=toy"], data_mirror))
+    failed_run = _in_clone(clone, [*FAST, "segmenter.fail=true"], data_mirror, check=False)
     assert failed_run.returncode == 1
     failed = run_folder(failed_run)
-    unreported = run_folder(_in_clone(clone, [*FAST, "stage=segment", "tracking=none"], data_mirror))
+    unreported = run_folder(_in_clone(clone, [*FAST, "stage=segment"], data_mirror))
     partial = good.with_name(good.name + "-killed")
     shutil.copytree(good, partial)
     status = json.loads((partial / "run.json").read_text())
@@ -283,10 +276,11 @@ def test_publish_a_sweep_and_refuse_an_ad_hoc_one(clone, data_mirror):
     _git(repo, "checkout", "--", "reports")
     _git(repo, "clean", "-fdq", "reports")
     sweep = sweep_folder(_in_clone(clone, ["experiment=compare_segmenters", "hydra.sweeper.params.dataset=mocap6",
-                                           "hydra.sweeper.params.segmenter='uniform,toy'", "tracking=none"], data_mirror))
+                                           "hydra.sweeper.params.segmenter='uniform,toy'"], data_mirror,
+                                figures=True))  # the jobs' figures exist, so leaving them out can be seen
     assert sweep.parent == repo / "multirun" / "compare_segmenters"
     assert json.loads((sweep / "run.json").read_text())["status"] == "complete"
-    ad_hoc = sweep_folder(_in_clone(clone, ["-m", *FAST, "segmenter.step=20,30", "tracking=none"], data_mirror))
+    ad_hoc = sweep_folder(_in_clone(clone, ["-m", *FAST, "segmenter.step=20,30"], data_mirror))
     out = _publish(clone, ad_hoc)
     assert out.returncode == 2 and "ad-hoc sweep" in out.stderr
     out = _publish(clone, sweep / "runs" / "0")
@@ -310,7 +304,7 @@ def test_sweep_job_with_a_bad_setting_fails_before_fitting_and_the_sweep_exits_n
     from harness_utils import sweep_folder
 
     fits = project / "fits.log"
-    out = run_tumbench(project, ["-m", *FAST, "tracking=none", "matching.tolerance=3,abc"], mirror=data_mirror,
+    out = run_tumbench(project, ["-m", *FAST, "matching.tolerance=3,abc"], mirror=data_mirror,
                        check=False, extra_env={"TOY_FIT_LOG": str(fits)})
     assert out.returncode == 2, out.stderr[-3000:]
     assert "bad setting: matching.tolerance" in out.stderr

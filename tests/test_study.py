@@ -98,7 +98,7 @@ def test_explain_differences_with_and_without_a_study(tmp_path, monkeypatch):
 
 
 # -- one reduced study through the CLI ----------------------------------------------------------------
-@pytest.mark.realdata
+@pytest.mark.slow
 def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mirror):
     from harness_utils import make_toy_project, run_folder, run_tumbench, sweep_folder
 
@@ -106,7 +106,7 @@ def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mir
     reduced = ["segmenter.n_dims=[2,3]", "segmenter.k_max=30", "dataset.episodes=[0-0]", "matching.chance.draws=200"]
     settings = "default,selection:lowest_bic,reg_covar:1e-6,min_reference_length:2"
     out = run_tumbench(tmp_path, ["experiment=reproduction_study", f"experiment.variant={settings}",
-                                  *reduced], mirror=data_mirror, timeout=900)
+                                  *reduced], mirror=data_mirror, timeout=900, mlflow=True)
     rep = sweep_folder(out)
     rows = pd.read_csv(rep / "study.csv").set_index("setting")
     assert set(rows.index) == set(settings.split(","))
@@ -131,7 +131,7 @@ def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mir
     assert len(parents) == 1 and len(children) == 4
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {parents[0].info.run_id}
     # fig13 with the same settings re-uses the study's default fit, and explains itself from it.
-    out = run_tumbench(tmp_path, [*reduced, "tracking=none", f"report.study_results={rep / 'study.csv'}"],
+    out = run_tumbench(tmp_path, [*reduced, f"report.study_results={rep / 'study.csv'}"],
                        mirror=data_mirror)
     fig13 = run_folder(out)
     rec = json.loads((fig13 / "records.jsonl").read_text().splitlines()[0])

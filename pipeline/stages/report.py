@@ -71,15 +71,16 @@ def _record_written_files(out_dir: Path, paths: list[Path]) -> None:
         atomic_write_text(out_dir / WRITTEN_LIST, "".join(f"{n}\n" for n in names))
 
 
-def _episode_figures(outcome, out_dir: Path, dpi: int) -> list[Path]:
-    """Per-episode files: segments CSV, timeline, and the segmenter's own figures if it has any."""
+def _episode_files(outcome, out_dir: Path, dpi: int, figures: bool = True) -> list[Path]:
+    """Per-episode files: the segments and reference CSVs always; with ``figures``, the timeline,
+    the display and the segmenter's own figures."""
     _remove_earlier_files(out_dir)
-    paths = _write_episode_files(outcome, out_dir, dpi)
+    paths = _write_episode_files(outcome, out_dir, dpi, figures)
     _record_written_files(out_dir, paths)
     return paths
 
 
-def _write_episode_files(outcome, out_dir: Path, dpi: int) -> list[Path]:
+def _write_episode_files(outcome, out_dir: Path, dpi: int, figures: bool) -> list[Path]:
     rec, seg = outcome.record, outcome.segmentation
     paths: list[Path] = []
     if outcome.predicted is None:
@@ -91,6 +92,8 @@ def _write_episode_files(outcome, out_dir: Path, dpi: int) -> list[Path]:
     atomic_write_text(out_dir / "segments.csv", pred.to_csv(index_label="segment"))
     atomic_write_text(out_dir / "reference.csv", outcome.reference.all.to_frame().to_csv(index_label="segment"))
     paths += [out_dir / "segments.csv", out_dir / "reference.csv"]
+    if not figures:  # report.figures=false: the segmentation as data, no drawing
+        return paths
     title = (f"{rec['dataset']} {rec['episode']}, {rec['segmenter']}: {rec.get('n_similar')} of "
              f"{rec.get('n_reference')} reference segments matched within {rec.get('tolerance')} frames "
              f"({rec.get('reading', 'both_ends')})")
@@ -137,11 +140,12 @@ def write_report(result, cfg) -> Path:
     write_table_csv(table, out / "table.csv", settings)
     write_table_markdown(table, out / "table.md", settings)
 
+    draw = bool(cfg.report.get("figures", True))
     figures: dict[str, list[Path]] = {}
-    if cfg.report.get("figures", True):
-        for o in result.outcomes:
-            ep_dir = out / "episodes" / f"{o.record['dataset']}_{o.record['episode']}"
-            figures[o.record["episode"]] = _episode_figures(o, ep_dir, dpi)
+    for o in result.outcomes:
+        ep_dir = out / "episodes" / f"{o.record['dataset']}_{o.record['episode']}"
+        figures[o.record["episode"]] = _episode_files(o, ep_dir, dpi, figures=draw)
+    if draw:
         if not curves.empty:
             headline = headline_curves(curves, cfg)
             by_ep = {f"{e} ({r})" if headline["rule"].nunique() > 1 else f"{e}": g

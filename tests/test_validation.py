@@ -1,0 +1,68 @@
+"""Every bad setting is found by one validation pass before any work, and named by its key.
+
+The table runs in this process on the composed config (what `tumbench` validates); the CLI tests
+in test_runs.py check the wiring around it for a few rows: exit code 2, the message on stderr, no
+fit and nothing written.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import compose_config
+from pipeline.errors import ConfigError
+from pipeline.validation import validate_config
+
+#: (override, the key its error must name). test_runs.py runs some of them through the CLI.
+BAD_SETTINGS = [
+    ("matching.tolerance=abc", "matching.tolerance"),
+    ("matching.tolerance=1.5", "matching.tolerance"),
+    ("matching.tolerance=-1", "matching.tolerance"),
+    ("matching.rule=bogus", "matching.rule"),
+    ("matching.min_reference_length=true", "matching.min_reference_length"),
+    ("dataset.mirror=/nonexistent/mirror", "dataset.mirror"),
+    ("segmenter._target_=no_such_module.Segmenter", "segmenter._target_"),
+    ("+segmenter.no_such_parameter=3", "segmenter"),
+    ("dataset.episodes=[0-0,0-0]", "dataset.episodes"),
+    ("dataset.episodes=[9-9]", "dataset.episodes"),
+    ("dataset.reference_streams=feet", "dataset.reference_streams"),
+    ("segment_timeout_s=abc", "segment_timeout_s"),
+    ("experiment.name=../escape", "experiment.name"),
+]
+
+
+def _config(tmp_path, *overrides):
+    """The config as a job of ``tumbench`` sees it, started in ``tmp_path``: composed, with Hydra's
+    runtime values (cwd, run folder) set, and no data mirror unless an override names one."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict
+
+    cfg = compose_config("dataset.mirror=null", *overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.runtime.cwd = str(tmp_path)
+        cfg.hydra.runtime.output_dir = str(tmp_path / "run")
+    HydraConfig.instance().set_config(cfg)  # unset again by the autouse fixture below
+    with open_dict(cfg):
+        del cfg["hydra"]
+    return cfg
+
+
+@pytest.fixture(autouse=True)
+def _no_hydra_config_after():
+    from hydra.core.hydra_config import HydraConfig
+
+    yield
+    HydraConfig.instance().cfg = None
+
+
+@pytest.mark.parametrize("override, key", BAD_SETTINGS)
+def test_bad_setting_is_refused_naming_its_key(override, key, tmp_path):
+    cfg = _config(tmp_path, override)
+    with pytest.raises(ConfigError) as err:
+        validate_config(cfg)
+    assert err.value.key == key, str(err.value)
+    assert not list(tmp_path.iterdir()), "validation wrote something"
+
+
+def test_the_defaults_pass(tmp_path):
+    validate_config(_config(tmp_path))
