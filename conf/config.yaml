@@ -20,7 +20,8 @@ segment_timeout_s: null
 # Python modules imported before anything runs (and before the settings are checked), e.g. a
 # module that registers a metric of your own (README, "Adding a metric"): [mymetrics.longest_segment].
 imports: []
-# Where the stage cache (fitted segmentations, keyed by a hash of their inputs) lives.
+# The root of tumbench's caches: the stage cache (fitted segmentations, keyed by a hash of their
+# inputs) and the paper segmenter's sweep cache and fit store. Downloads go to dataset.download_dir.
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
 # Exit non-zero when any episode failed, timed out or had a data error (otherwise only when every
 # episode did). Bad settings always exit non-zero, before any work.
@@ -71,4 +72,5 @@ hydra:
       override_dirname:
         # The experiment (already in the path), and paths and switches that do not change the
         # numbers stay out of the folder name.
-        exclude_keys: [experiment, hydra.searchpath, cache_dir, progress, dataset.progress, dataset.mirror, tracking.uri]
+        exclude_keys: [experiment, hydra.searchpath, cache_dir, progress, dataset.progress, dataset.mirror,
+                       dataset.download_dir, dataset.cache_dir, tracking.uri]

@@ -22,7 +22,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from pipeline import PROJECT_ROOT
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, DataFormatError
 
 log = logging.getLogger("tumbench")
 
@@ -159,8 +159,9 @@ def _check_dataset(cfg):
         if not path.is_dir():
             raise ConfigError("dataset.mirror", f"{path} is not a directory. Point it (or TUMBENCH_DATA_MIRROR) at "
                               "the folder holding the data, or set dataset.mirror=null to download")
-    if _value(cfg, "dataset.cache_dir") is not None and not isinstance(_value(cfg, "dataset.cache_dir"), str):
-        raise ConfigError("dataset.cache_dir", "it must be a path, or null")
+    for key in ("dataset.download_dir", "dataset.cache_dir"):  # the second: its old name (pipeline.renamed)
+        if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
+            raise ConfigError(key, "it must be a path, or null")
     check_bool(cfg, "dataset.progress")
     if OmegaConf.select(cfg, "dataset.stride") is not None:
         check_int(cfg, "dataset.stride", minimum=1)
@@ -173,11 +174,17 @@ def _check_dataset(cfg):
         dataset = build_dataset(cfg.dataset)
     except ConfigError:
         raise
-    except Exception as exc:
+    except Exception as error:
+        exc = error  # Hydra wraps the class's own error: name that one
+        while getattr(exc, "__cause__", None) is not None:
+            exc = exc.__cause__
+        if isinstance(exc, ConfigError):
+            raise exc from None
         text = f"{type(exc).__name__}: {exc}"
-        key = ("dataset.episodes" if "episode" in str(exc) and "is not in" in str(exc)
+        key = ("dataset.cache_dir" if "dataset.cache_dir is the old name" in str(exc)
+               else "dataset.episodes" if "episode" in str(exc) and "is not in" in str(exc)
                else "dataset.stride" if "stride" in str(exc) else "dataset.manifest"
-               if isinstance(exc, (OSError, KeyError)) or "manifest" in str(exc).lower() else "dataset")
+               if isinstance(exc, (OSError, KeyError, DataFormatError)) or "manifest" in str(exc).lower() else "dataset")
         raise ConfigError(key, f"the dataset cannot be built: {text}") from None
     known = dataset.manifest.meta.get("label_streams")
     cols = STREAM_CHOICES.get(streams) or tuple(s.strip() for s in streams.split(",") if s.strip())
@@ -202,7 +209,7 @@ def _check_segmenter(cfg):
     except Exception as exc:
         raise ConfigError("segmenter", f"cannot be resolved: {exc}") from None
     try:
-        return instantiate(seg_cfg, _convert_="all")
+        segmenter = instantiate(seg_cfg, _convert_="all")
     except Exception as exc:
         cause = exc
         while getattr(cause, "__cause__", None) is not None:
@@ -212,6 +219,14 @@ def _check_segmenter(cfg):
                               "PYTHONPATH (or installed)?") from None
         raise ConfigError("segmenter", f"{target} cannot be built from its parameters: "
                           f"{type(cause).__name__}: {cause}") from None
+    # A parameter given under its old name works, and says so before any work.
+    try:
+        messages = segmenter.renamed_param_messages() if hasattr(segmenter, "renamed_param_messages") else []
+    except ValueError as exc:
+        raise ConfigError("segmenter", str(exc)) from None
+    for message in messages:
+        log.warning("%s", message)
+    return segmenter
 
 
 def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:

@@ -125,7 +125,7 @@ def test_pen_overrides_the_bic_rule_and_a_larger_penalty_finds_fewer_changes():
 
 def test_pca_option_reports_the_kept_dimensions():
     X, cps = piecewise_constant(d=6)
-    seg = KernelCPDSegmenter(kernel="linear", n_components=3).fit(X, FPS)
+    seg = KernelCPDSegmenter(kernel="linear", pca_components=3).fit(X, FPS)
     assert seg.n_dims_ == 3 and 0 < seg.cumulative_ratio_ <= 1
     assert seg.penalty_ == pytest.approx(3 * np.log(len(X)))
 
@@ -134,7 +134,7 @@ def test_pca_option_reports_the_kept_dimensions():
 def test_hmm_recovers_changes_and_recurring_states():
     # Five segments over three states: A B C A B.
     X, cps = piecewise_constant(seed=1, n=300, d=3, pattern=[0, 1, 2, 0, 1])
-    seg = GaussianHmmSegmenter(n_states=[2, 5], n_states_range=True, n_components=None,
+    seg = GaussianHmmSegmenter(n_states=[2, 5], n_states_range=True, pca_components=None,
                                covariance_type="diag").fit(X, FPS)
     assert seg.n_components_ == 3
     assert_recovered(seg.boundaries_, cps, tol=2)
@@ -146,16 +146,16 @@ def test_hmm_recovers_changes_and_recurring_states():
 
 def test_hmm_min_duration_removes_short_state_runs():
     X, cps = piecewise_constant(seed=2, n=200, d=3, change_points=(100, 104), pattern=[0, 1, 0])
-    raw = GaussianHmmSegmenter(n_states=[2], n_components=None, min_duration=1).fit(X, FPS)
+    raw = GaussianHmmSegmenter(n_states=[2], pca_components=None, min_duration=1).fit(X, FPS)
     assert_recovered(raw.boundaries_, cps, tol=1)
-    merged = GaussianHmmSegmenter(n_states=[2], n_components=None, min_duration=10).fit(X, FPS)
+    merged = GaussianHmmSegmenter(n_states=[2], pca_components=None, min_duration=10).fit(X, FPS)
     assert len(merged.boundaries_) == 0
     assert np.all(np.diff(np.r_[0, merged.boundaries_, 200]) >= 10)
 
 
 def test_hmm_is_deterministic_given_its_seed():
     X, _ = piecewise_constant(seed=4, n=250, d=3, noise=1.0)
-    kw = dict(n_states=[2, 4], n_states_range=True, n_components=2, random_state=7)
+    kw = dict(n_states=[2, 4], n_states_range=True, pca_components=2, random_state=7)
     a = GaussianHmmSegmenter(**kw).fit(X, FPS)
     b = GaussianHmmSegmenter(**kw).fit(X, FPS)
     np.testing.assert_array_equal(a.boundaries_, b.boundaries_)
@@ -238,7 +238,7 @@ def test_same_input_same_boundaries(make):
         (VelocitySegmenter(zvc_min_dims=1.5), "fraction of the dimensions"),
         (VelocitySegmenter(min_length=0), "min_length must be an integer >= 1"),
         (KernelCPDSegmenter(kernel="cosine"), "kernel must be one of"),
-        (KernelCPDSegmenter(n_components=1.5), "variance ratio"),
+        (KernelCPDSegmenter(pca_components=1.5), "variance ratio"),
         (KernelCPDSegmenter(pen=0.0), "pen must be"),
         (PeltSegmenter(model="normal", min_size=3), "min_size .* must exceed the number of dimensions"),
         (PeltSegmenter(min_size=200), "cannot hold two segments"),
@@ -283,3 +283,37 @@ def test_velocity_cutoff_above_nyquist_can_skip_the_filter():
     assert skip.filtered_ is False
     np.testing.assert_array_equal(skip.boundaries_, unfiltered.boundaries_)
     assert VelocitySegmenter(cutoff_hz=6.0, above_nyquist="skip").fit(X, 25.0).filtered_ is True
+
+
+# -- renamed parameters ------------------------------------------------------------------------------------
+@pytest.mark.parametrize("cls, extra", [(KernelCPDSegmenter, {"kernel": "linear"}), (PeltSegmenter, {}),
+                                        (GaussianHmmSegmenter, {"n_states": [2, 3]})])
+def test_the_old_name_of_pca_components_still_works_and_says_so(cls, extra):
+    """n_components (K in the paper's segmenter, states in hmmlearn) was the PCA size of the
+    baselines; a script written with it gets the same fit and a FutureWarning naming the new key."""
+    X, _ = piecewise_constant(n=300, d=5)
+    new = cls(pca_components=2, **extra).fit(X, FPS)
+    with pytest.warns(FutureWarning, match="segmenter.n_components is renamed segmenter.pca_components; using pca_components=2"):
+        old = cls(n_components=2, **extra).fit(X, FPS)
+    np.testing.assert_array_equal(old.boundaries_, new.boundaries_)
+    assert old.n_dims_ == new.n_dims_ == 2
+    with pytest.raises(ValueError, match="give only segmenter.pca_components"):
+        cls(n_components=2, pca_components=3, **extra).fit(X, FPS)
+    assert cls(**extra).renamed_param_messages() == []
+
+
+def test_a_config_with_the_old_name_is_warned_about_before_any_work(tmp_path, caplog):
+    from conftest import compose_config
+    from pipeline.errors import ConfigError
+    from pipeline.validation import _check_segmenter
+
+    cfg = compose_config("segmenter=hmm", "segmenter.n_components=3", f"cache_dir={tmp_path}")
+    with caplog.at_level("WARNING", logger="tumbench"):
+        seg = _check_segmenter(cfg)
+    assert seg.n_components == 3
+    assert "GaussianHmmSegmenter: segmenter.n_components is renamed segmenter.pca_components" in caplog.text
+    assert "Write segmenter.pca_components instead" in caplog.text
+    both = compose_config("segmenter=pelt", "segmenter.n_components=3", "segmenter.pca_components=2",
+                          f"cache_dir={tmp_path}")
+    with pytest.raises(ConfigError, match="segmenter: PeltSegmenter: segmenter.n_components is the old name of segmenter.pca_components"):
+        _check_segmenter(both)

@@ -48,12 +48,12 @@ WRENCH = ["f_x", "f_y", "f_z", "tau_x", "tau_y", "tau_z"]
 
 @pytest.fixture(scope="module")
 def mocap6(data_mirror, tmp_path_factory):
-    return Mocap6(mirror=data_mirror, cache_dir=tmp_path_factory.mktemp("cache"), progress=False)
+    return Mocap6(mirror=data_mirror, download_dir=tmp_path_factory.mktemp("cache"), progress=False)
 
 
 @pytest.fixture(scope="module")
 def robot(data_mirror, tmp_path_factory):
-    return RobotDemos(mirror=data_mirror, cache_dir=tmp_path_factory.mktemp("cache"), progress=False)
+    return RobotDemos(mirror=data_mirror, download_dir=tmp_path_factory.mktemp("cache"), progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -206,7 +206,7 @@ def test_mocap6_non_finite_sensor_value_is_named_by_file_line_and_column(mocap6_
     lines[10] = ",".join(fields)
     sensor.write_text("".join(lines))
     ds = Mocap6(_manifest_with(tmp_path, "mocap6", {"sensor_data_per_tstep.csv": sensor}),
-                mirror=folder.parent, cache_dir=tmp_path / "cache", progress=False)
+                mirror=folder.parent, download_dir=tmp_path / "cache", progress=False)
     with pytest.raises(DataFormatError) as err:
         ds.load("13_29")
     assert err.value.path == sensor and err.value.line == 11 and err.value.column == "upperneck.ry"
@@ -221,7 +221,7 @@ def test_mocap6_missing_label_row_is_refused(mocap6_dir, tmp_path):
     del lines[300]
     actions.write_text("".join(lines))
     ds = Mocap6(_manifest_with(tmp_path, "mocap6", {"actions_per_tstep.csv": actions}),
-                mirror=folder.parent, cache_dir=tmp_path / "cache", progress=False)
+                mirror=folder.parent, download_dir=tmp_path / "cache", progress=False)
     with pytest.raises(DataFormatError, match=r"rows \[0, 382\) are not sequence 0") as err:
         ds.load("13_29")
     assert err.value.path == actions
@@ -232,7 +232,7 @@ def test_mocap6_unknown_action_is_named(mocap6_dir, tmp_path):
     actions = folder / "actions_per_tstep.csv"
     actions.write_text(actions.read_text().replace("0,5,JumpJack", "0,5,Jumping", 1))
     ds = Mocap6(_manifest_with(tmp_path, "mocap6", {"actions_per_tstep.csv": actions}),
-                mirror=folder.parent, cache_dir=tmp_path / "cache", progress=False)
+                mirror=folder.parent, download_dir=tmp_path / "cache", progress=False)
     with pytest.raises(DataFormatError, match="unknown action 'Jumping'") as err:
         ds.load("13_30")
     assert err.value.line == 7 and err.value.column == "action_name"
@@ -242,7 +242,7 @@ def test_mocap6_corrupt_mirror_file_fails_verification(mocap6_dir, tmp_path):
     folder = _mocap6_mirror(mocap6_dir, tmp_path)
     sensor = folder / "sensor_data_per_tstep.csv"
     sensor.write_text(sensor.read_text().replace("0,0,-0.697724747387", "0,0,-0.697724747388", 1))
-    ds = Mocap6(mirror=folder.parent, cache_dir=tmp_path / "cache", progress=False)
+    ds = Mocap6(mirror=folder.parent, download_dir=tmp_path / "cache", progress=False)
     with pytest.raises(Exception, match="failed verification.*sensor_data_per_tstep.csv"):
         ds.load("13_29")
 
@@ -325,7 +325,7 @@ def _grating_like(path: Path, data: list, states: list) -> Path:
 def _robot_with_grating(tmp_path: Path, data: list, states: list) -> tuple[RobotDemos, Path]:
     mat = _grating_like(tmp_path / "mirror" / "robot-demos" / "Grating" / "CarrotGrating_robot.mat", data, states)
     manifest = _manifest_with(tmp_path, "robot_demos", {"Grating/CarrotGrating_robot.mat": mat})
-    return RobotDemos(manifest, mirror=tmp_path / "mirror", cache_dir=tmp_path / "cache", progress=False), mat
+    return RobotDemos(manifest, mirror=tmp_path / "mirror", download_dir=tmp_path / "cache", progress=False), mat
 
 
 @pytest.fixture(scope="module")
@@ -386,7 +386,7 @@ def test_robot_file_that_is_not_a_mat_file(content, robot_demos_dir, tmp_path):
     mat.write_bytes({"html page": b"<html>rate limited</html>\n", "truncated download": real[:50_000],
                      "empty": b""}[content])
     ds = RobotDemos(_manifest_with(tmp_path, "robot_demos", {"Grating/CarrotGrating_robot.mat": mat}),
-                    mirror=tmp_path / "mirror", cache_dir=tmp_path / "cache", progress=False)
+                    mirror=tmp_path / "mirror", download_dir=tmp_path / "cache", progress=False)
     with pytest.raises(DataFormatError, match="not a readable MATLAB v5 file") as err:
         ds.load("grating-01")
     assert err.value.path == mat

@@ -81,7 +81,7 @@ def no_mirror(monkeypatch):
 def _dataset(manifest, cache, **kw):
     from pipeline.datasets.tum_kitchen import TumKitchen
 
-    return TumKitchen(manifest=str(manifest), cache_dir=cache, progress=False, mirror=None, **kw)
+    return TumKitchen(manifest=str(manifest), download_dir=cache, progress=False, mirror=None, **kw)
 
 
 def test_every_episode_has_motion_from_the_downloaded_headerless_files(synthetic, server, tmp_path, no_mirror):
@@ -230,7 +230,7 @@ def _cli(project: Path, args: list[str], check=True):
 
     env = dict(os.environ, MPLBACKEND="Agg", TUMBENCH_DATA_MIRROR="")
     base = ["dataset.progress=false", "progress=false", f"cache_dir={project / '.cache'}",
-            f"dataset.cache_dir={project / 'dl'}", "report.figures=false"]
+            f"dataset.download_dir={project / 'dl'}", "report.figures=false"]
     out = subprocess.run(command(base, args), cwd=project, env=env, capture_output=True, text=True, timeout=900)
     if check and out.returncode != 0:
         raise AssertionError(f"tumbench failed ({out.returncode}):\n{out.stdout[-4000:]}\n{out.stderr[-6000:]}")

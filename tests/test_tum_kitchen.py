@@ -24,7 +24,7 @@ SOURCES_TABLE = re.compile(r"^\| (labels_(?:train|test)\.csv) \| (\d+-\d+) \| (\
 
 @pytest.fixture(scope="module")
 def tum(data_mirror, tmp_path_factory):
-    return load_dataset("tum_kitchen", mirror=data_mirror, cache_dir=tmp_path_factory.mktemp("cache"),
+    return load_dataset("tum_kitchen", mirror=data_mirror, download_dir=tmp_path_factory.mktemp("cache"),
                         progress=False)
 
 
@@ -114,7 +114,7 @@ def test_manifest_row_range_must_be_one_episode_block(tum_dir, tmp_path):
             e["frames"] = 1240
     path = tmp_path / "tum_kitchen.yaml"
     path.write_text(yaml.safe_dump(m))
-    ds = load_dataset(str(path), mirror=tum_dir, cache_dir=tmp_path / "c", progress=False)
+    ds = load_dataset(str(path), mirror=tum_dir, download_dir=tmp_path / "c", progress=False)
     with pytest.raises(DataFormatError, match="not one episode"):
         ds.load("0-0")
 
@@ -137,7 +137,7 @@ def test_corrupt_mirror_file_is_refused(tum_dir, tmp_path):
     data = bytearray(target.read_bytes())
     data[100] ^= 1
     target.write_bytes(bytes(data))
-    ds = load_dataset("tum_kitchen", mirror=mirror.parent, cache_dir=tmp_path / "c", progress=False)
+    ds = load_dataset("tum_kitchen", mirror=mirror.parent, download_dir=tmp_path / "c", progress=False)
     with pytest.raises(Exception, match="labels_test.csv"):
         ds.load("0-2")
 
@@ -152,7 +152,7 @@ def test_data_stage_cli_lists_all_19_episodes(data_mirror, tmp_path):
     exe = Path(sys.executable).parent / "tumbench"
     out = subprocess.run(
         [str(exe), "stage=data", "dataset.episodes=null", f"dataset.mirror={data_mirror}",
-         f"dataset.cache_dir={tmp_path / 'cache'}", "dataset.progress=false", f"hydra.run.dir={tmp_path / 'run'}"],
+         f"dataset.download_dir={tmp_path / 'cache'}", "dataset.progress=false", f"hydra.run.dir={tmp_path / 'run'}"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )
     assert out.returncode == 0, out.stderr
@@ -165,8 +165,8 @@ def test_data_stage_cli_lists_all_19_episodes(data_mirror, tmp_path):
 
 
 def test_stride_keeps_every_nth_frame_and_says_so(data_mirror, tmp_path):
-    full = load_dataset("tum_kitchen", mirror=data_mirror, cache_dir=tmp_path, progress=False).get("0-0")
-    ds = load_dataset("tum_kitchen", mirror=data_mirror, cache_dir=tmp_path, progress=False, stride=2)
+    full = load_dataset("tum_kitchen", mirror=data_mirror, download_dir=tmp_path, progress=False).get("0-0")
+    ds = load_dataset("tum_kitchen", mirror=data_mirror, download_dir=tmp_path, progress=False, stride=2)
     ep = ds.get("0-0")
     assert ep.n_frames == 621 and ep.motion.shape == (621, 84) and ep.fps == 12.5
     np.testing.assert_array_equal(ep.X, full.X[::2])

@@ -1,13 +1,17 @@
 # KUKA kinesthetic demonstrations (datasets/robot_demos.yaml lists sources, checksums, the file
 # layout and frame rate of each task, and the 18 demonstrations).
-_target_: pipeline.datasets.robot_demos.RobotDemos
+# Built by the class the manifest's `parser:` names (RobotDemos): the one place it is named.
+_target_: pipeline.datasets.load_dataset
 manifest: robot_demos
 # A local directory holding the source files, used instead of the network (same verification).
 # Either the dataset folder itself or a folder holding robot-demos/. Default: TUMBENCH_DATA_MIRROR,
 # else none (download). dataset.mirror=null switches the mirror off, even when the variable is set.
 mirror: ${oc.env:TUMBENCH_DATA_MIRROR,null}
 # Where downloads go; null = datasets/cache/robot_demos/ in the project.
-cache_dir: null
+download_dir: null
+# The old name of download_dir (renamed: the top-level cache_dir is the stage cache): a path
+# given here is used as download_dir, with a warning.
+cache_dir: renamed
 progress: true
 # Episodes to run (null = all 18: grating-01..12, wiping-1..4, peeling-1..2).
 # An experiment may name them per dataset (experiment.episodes.<manifest name>, also when

@@ -1,12 +1,16 @@
 # TUM Kitchen Data Set (datasets/tum_kitchen.yaml lists its sources, checksums and episodes).
-_target_: pipeline.datasets.tum_kitchen.TumKitchen
+# Built by the class the manifest's `parser:` names (TumKitchen): the one place it is named.
+_target_: pipeline.datasets.load_dataset
 manifest: tum_kitchen
 # A local directory holding the source files, used instead of the network (same verification).
 # Either the dataset folder itself or a folder holding tum-kitchen/. Default: TUMBENCH_DATA_MIRROR,
 # else none (download). dataset.mirror=null switches the mirror off, even when the variable is set.
 mirror: ${oc.env:TUMBENCH_DATA_MIRROR,null}
 # Where downloads go; null = datasets/cache/tum_kitchen/ in the project.
-cache_dir: null
+download_dir: null
+# The old name of download_dir (renamed: the top-level cache_dir is the stage cache): a path
+# given here is used as download_dir, with a warning.
+cache_dir: renamed
 progress: true
 # Episodes to run (null = all 19 labelled episodes of the manifest).
 # An experiment may name them per dataset (experiment.episodes.<manifest name>, also when

@@ -9,7 +9,10 @@ n_states_range: false
 covariance_type: full
 # PCA after standardising: an int (components) or a float in (0,1) (variance ratio; 0.9 keeps 5 on
 # TUM 0-0), or null (none: 84-dim full covariances are ill-posed for ~1200 frames).
-n_components: 0.9
+pca_components: 0.9
+# The old name of pca_components, renamed because n_components is the number of states in hmmlearn and K in the paper's segmenter:
+# a value given here is used as pca_components, with a warning before any work.
+n_components: renamed
 # Standardise every column before the PCA.
 standardize: true
 # Maximum Baum-Welch iterations per fit.

@@ -12,4 +12,7 @@ pen_scale: 1.0
 # Standardise every column (zero mean, unit variance) before the search.
 standardize: true
 # PCA after standardising: null none, an int that many components, a float in (0,1) a variance ratio.
-n_components: null
+pca_components: null
+# The old name of pca_components, renamed because n_components is K in the paper's segmenter:
+# a value given here is used as pca_components, with a warning before any work.
+n_components: renamed

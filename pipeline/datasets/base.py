@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
-from pipeline import PROJECT_ROOT
+from pipeline import PROJECT_ROOT, renamed
 from pipeline.episode import Episode
 from pipeline.manifest import Manifest, load_manifest
 
@@ -25,8 +26,11 @@ class Dataset:
         verification). None: the ``TUMBENCH_DATA_MIRROR`` environment variable, if set. False: no
         mirror, whatever the environment. The file
         ``name`` is looked up as ``<mirror>/<mirror_subdir>/<name>``, then ``<mirror>/<name>``.
-    cache_dir : path, optional
+    download_dir : path, optional
         Where downloads go; defaults to ``datasets/cache/<dataset>/`` in the project.
+    cache_dir : path, optional
+        The old name of ``download_dir`` (renamed: the top-level ``cache_dir`` is the stage
+        cache); a value given here is used as ``download_dir``, with a FutureWarning.
     progress : bool
         Show download progress bars.
     reference_streams : str
@@ -42,15 +46,21 @@ class Dataset:
     every dataset shares.
     """
 
-    def __init__(self, manifest, *, mirror=None, cache_dir=None, progress: bool = True,
-                 reference_streams: str = "union", episodes=None, stride: int = 1, **options):
+    def __init__(self, manifest, *, mirror=None, download_dir=None, progress: bool = True,
+                 reference_streams: str = "union", episodes=None, stride: int = 1, cache_dir=renamed.RENAMED,
+                 **options):
         self.manifest: Manifest = manifest if isinstance(manifest, Manifest) else load_manifest(manifest)
         if mirror is False:
             mirror = None
         elif mirror in (None, ""):
             mirror = os.environ.get(MIRROR_ENV) or None
         self.mirror = Path(mirror).expanduser().resolve() if mirror else None
-        self.cache_dir = Path(cache_dir) if cache_dir else PROJECT_ROOT / "datasets" / "cache" / self.manifest.name
+        download_dir, message = renamed.resolve(type(self).__name__, "cache_dir", cache_dir, "download_dir",
+                                                download_dir, None, key_prefix="dataset.")
+        if message:  # shown before any work: validation builds the dataset first
+            warnings.warn(message, FutureWarning, stacklevel=2)
+        self.download_dir = (Path(download_dir) if download_dir
+                             else PROJECT_ROOT / "datasets" / "cache" / self.manifest.name)
         self.progress = progress
         self.reference_streams = reference_streams
         self.selected = [str(e) for e in episodes] if episodes else list(self.manifest.episodes)
@@ -81,7 +91,7 @@ class Dataset:
         """The verified local path of one source file (mirror, cache, or a fresh download)."""
         from pipeline.fetch import fetch_verified
 
-        path, sums = fetch_verified(self.manifest.file(file_name), cache_dir=self.cache_dir, mirror=self.mirror,
+        path, sums = fetch_verified(self.manifest.file(file_name), cache_dir=self.download_dir, mirror=self.mirror,
                                     mirror_subdir=self.manifest.mirror_subdir, progress=self.progress)
         self._verified[file_name] = sums
         return path

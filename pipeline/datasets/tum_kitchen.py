@@ -201,7 +201,7 @@ class TumKitchen(Dataset):
             raise DataFormatError(
                 self.fetch(ref["file"]),
                 f"episode {name} needs data rows [{start}, {stop}) but the file has {len(df)} rows "
-                f"(truncated download? delete it from {self.cache_dir} and fetch again)",
+                f"(truncated download? delete it from {self.download_dir} and fetch again)",
             )
         block = df.iloc[start:stop].reset_index(drop=True)
         inst = block["instance"].to_numpy()

@@ -27,7 +27,7 @@ def check_positive(owner, name: str, value) -> None:
         raise ValueError(f"{type(owner).__name__}: {name} must be a finite number > 0, got {value!r}")
 
 
-def check_n_components(owner, name: str, value) -> None:
+def check_pca_components(owner, name: str, value) -> None:
     """``None`` (keep every dimension), an int >= 1 (that many), or a float in (0, 1) (variance ratio)."""
     if value is None:
         return
@@ -43,7 +43,7 @@ def check_n_components(owner, name: str, value) -> None:
 
 
 # -- features -------------------------------------------------------------------------------------
-def preprocess(X: np.ndarray, *, standardize: bool, n_components) -> tuple[np.ndarray, dict]:
+def preprocess(X: np.ndarray, *, standardize: bool, pca_components) -> tuple[np.ndarray, dict]:
     """Optionally standardise each column, then optionally project on principal components.
 
     Parameters
@@ -52,7 +52,7 @@ def preprocess(X: np.ndarray, *, standardize: bool, n_components) -> tuple[np.nd
     standardize : bool
         Centre every column and divide it by its standard deviation (constant columns are only
         centred: dividing by a zero spread would make them NaN).
-    n_components : None, int or float
+    pca_components : None, int or float
         ``None`` keeps the (standardised) columns; an int keeps that many principal components
         (capped at ``min(n_frames, n_features)``); a float in (0, 1) keeps the fewest components
         whose cumulative explained-variance ratio reaches it. The PCA uses the full SVD, so it is
@@ -69,13 +69,13 @@ def preprocess(X: np.ndarray, *, standardize: bool, n_components) -> tuple[np.nd
     if standardize:
         scale = X.std(axis=0)
         Z = (X - X.mean(axis=0)) / np.where(scale > 0, scale, 1.0)
-    if n_components is None:
+    if pca_components is None:
         return Z, {"n_dims": Z.shape[1], "explained_variance_ratio": None}
     from sklearn.decomposition import PCA
 
-    if isinstance(n_components, Integral):
-        n_components = min(int(n_components), *Z.shape)
-    pca = PCA(n_components=n_components, svd_solver="full").fit(Z)
+    if isinstance(pca_components, Integral):
+        pca_components = min(int(pca_components), *Z.shape)
+    pca = PCA(n_components=pca_components, svd_solver="full").fit(Z)
     return pca.transform(Z), {
         "n_dims": int(pca.n_components_),
         "explained_variance_ratio": float(pca.explained_variance_ratio_.sum()),

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import inspect
+import warnings
 
 import numpy as np
 
 from evaluation.segments import Segments
+from pipeline import renamed
+from pipeline.renamed import RENAMED
+
+__all__ = ["Segmenter", "RENAMED"]
 
 
 class Segmenter:
@@ -36,6 +41,9 @@ class Segmenter:
     - :meth:`report_notes`: its own sentences in the episode's section of the report;
     - :attr:`result_invariant_params`: parameters that never change the result (left out of the
       stage cache's key).
+
+    A parameter that is renamed keeps its old name for a while (:attr:`renamed_params`), so
+    configs and scripts written with it keep working and say what to write instead.
     """
 
     #: Short name used in tables and MLflow; subclasses override.
@@ -47,6 +55,11 @@ class Segmenter:
     #: the stage cache leaves them out of its key, so a fit made with 2 workers serves a run that
     #: asks for 1.
     result_invariant_params: tuple[str, ...] = ()
+    #: Renamed parameters, old name -> new name. The old name stays a constructor parameter with
+    #: the default :data:`RENAMED` (and a key of the class's YAML), so configs and scripts written
+    #: with it keep working: a value given under it is used as the new one, with a FutureWarning
+    #: from :meth:`fit` and a warning before any work in a run (:meth:`renamed_param_messages`).
+    renamed_params: dict[str, str] = {}
     #: Fitted attributes that :meth:`run_summary` reports when a subclass sets them to a scalar:
     #: attribute -> record field (a metric of :data:`evaluation.metrics.registry.METRICS`).
     summary_attributes = {"n_dims_": "n_dims", "cumulative_ratio_": "cumulative_ratio",
@@ -85,6 +98,8 @@ class Segmenter:
         if names is not None:
             self.feature_names_in_ = np.asarray([str(c) for c in names], dtype=object)
         self.fps_ = float(fps)
+        for message in self.renamed_param_messages():
+            warnings.warn(message, FutureWarning, stacklevel=2)
         self._fit(X, self.fps_, reference=reference)
         b = np.unique(np.asarray(self.boundaries_, dtype=np.int64))
         self.boundaries_ = b[(b > 0) & (b < self.n_frames_)]
@@ -122,6 +137,27 @@ class Segmenter:
     def report_notes(self) -> list[str]:
         """Sentences (Markdown) about this fit for its episode's section of the report (none by default)."""
         return []
+
+    # -- renamed parameters ------------------------------------------------------------------------
+    def renamed_param_messages(self) -> list[str]:
+        """One sentence per renamed parameter given under its old name (none when every value is
+        given under its current name). Raises ValueError when both names are given."""
+        defaults = {p.name: p.default for p in inspect.signature(type(self).__init__).parameters.values()}
+        out = []
+        for old, new in self.renamed_params.items():
+            _, message = renamed.resolve(type(self).__name__, old, getattr(self, old, RENAMED), new,
+                                         getattr(self, new), defaults.get(new), key_prefix="segmenter.")
+            if message:
+                out.append(message)
+        return out
+
+    def _param(self, name: str):
+        """The value of parameter ``name``, or of its old name when that was given (see
+        :attr:`renamed_params`; :meth:`fit` has warned about it)."""
+        for old, new in self.renamed_params.items():
+            if new == name and renamed.was_given(getattr(self, old, RENAMED)):
+                return getattr(self, old)
+        return getattr(self, name)
 
     # -- scikit-learn style parameter access ----------------------------------------------------
     @classmethod

@@ -12,7 +12,7 @@ Sources
 What is implemented, exactly
 ----------------------------
 1. Features: every column is standardised (``standardize=True``: zero mean, unit variance over
-   the episode), then optionally projected on principal components (``n_components``: an int,
+   the episode), then optionally projected on principal components (``pca_components``: an int,
    a variance ratio in (0, 1), or ``None`` for none). d below is the number of columns after this.
 2. Search: the segmentation minimising  sum over segments of cost(segment) + pen * (number of
    change points), exactly (PELT), over all change points with ``jump=1`` (every frame is a
@@ -58,11 +58,11 @@ from ruptures.exceptions import BadSegmentationParameters
 from pipeline.segmenters._common import (
     check_choice,
     check_int,
-    check_n_components,
+    check_pca_components,
     check_positive,
     preprocess,
 )
-from pipeline.segmenters.base import Segmenter
+from pipeline.segmenters.base import RENAMED, Segmenter
 
 
 def bic_like_penalty(cost: str, n_frames: int, n_dims: int, scale: float = 1.0) -> float:
@@ -80,12 +80,15 @@ class _PenalisedCPD(Segmenter):
     """Shared steps: checks, preprocessing, penalty, ruptures call and breakpoint clean-up."""
 
     _costs: frozenset = frozenset()
+    renamed_params = {"n_components": "pca_components"}
 
-    def __init__(self, min_size=3, pen=None, pen_scale=1.0, standardize=True, n_components=None):
+    def __init__(self, min_size=3, pen=None, pen_scale=1.0, standardize=True, pca_components=None,
+                 n_components=RENAMED):
         self.min_size = min_size
         self.pen = pen
         self.pen_scale = pen_scale
         self.standardize = standardize
+        self.pca_components = pca_components
         self.n_components = n_components
 
     def _cost_name(self) -> str:  # pragma: no cover - overridden
@@ -97,7 +100,7 @@ class _PenalisedCPD(Segmenter):
     def _check_params(self) -> None:
         check_choice(self, self._cost_param, self._cost_name(), self._costs)
         check_int(self, "min_size", self.min_size, 1)
-        check_n_components(self, "n_components", self.n_components)
+        check_pca_components(self, "pca_components", self._param("pca_components"))
         check_positive(self, "pen_scale", self.pen_scale)
         if self.pen is not None:
             check_positive(self, "pen", self.pen)
@@ -106,7 +109,7 @@ class _PenalisedCPD(Segmenter):
 
     def _fit(self, X, fps, *, reference=None):
         self._check_params()
-        Z, info = preprocess(X, standardize=self.standardize, n_components=self.n_components)
+        Z, info = preprocess(X, standardize=self.standardize, pca_components=self._param("pca_components"))
         n, d = Z.shape
         self.n_dims_ = info["n_dims"]
         self.cumulative_ratio_ = info["explained_variance_ratio"]
@@ -115,7 +118,7 @@ class _PenalisedCPD(Segmenter):
             raise ValueError(
                 f"{type(self).__name__}: with the normal cost min_size ({self.min_size}) must exceed the "
                 f"number of dimensions ({d}), or a segment's covariance is singular; raise min_size or "
-                f"reduce n_components"
+                f"reduce pca_components"
             )
         if n < 2 * self.min_size:
             raise ValueError(
@@ -157,9 +160,12 @@ class KernelCPDSegmenter(_PenalisedCPD):
         c in ``pen = c * p * log(n)``; 1 is BIC for the linear kernel.
     standardize : bool
         Standardise every column before the search.
-    n_components : None, int or float
+    pca_components : None, int or float
         PCA after standardising: ``None`` none, an int that many components, a float in (0, 1) the
         fewest reaching that explained-variance ratio.
+    n_components : RENAMED
+        The old name of ``pca_components`` (``n_components`` is K in the paper's segmenter): a
+        value given here is used as ``pca_components``, with a FutureWarning.
 
     Attributes
     ----------
@@ -186,11 +192,12 @@ class KernelCPDSegmenter(_PenalisedCPD):
         pen: float | None = None,
         pen_scale: float = 1.0,
         standardize: bool = True,
-        n_components=None,
+        pca_components=None,
+        n_components=RENAMED,
     ):
         self.kernel = kernel
         self.gamma = gamma
-        super().__init__(min_size, pen, pen_scale, standardize, n_components)
+        super().__init__(min_size, pen, pen_scale, standardize, pca_components, n_components)
 
     def _cost_name(self) -> str:
         return self.kernel
@@ -213,7 +220,7 @@ class PeltSegmenter(_PenalisedCPD):
     model : {"l2", "rbf", "normal"}
         The segment cost: ``l2`` (change in mean), ``rbf`` (change in distribution, median-heuristic
         bandwidth), ``normal`` (change in mean and covariance; needs ``min_size`` > dimensions).
-    min_size, pen, pen_scale, standardize, n_components
+    min_size, pen, pen_scale, standardize, pca_components, n_components
         As for :class:`KernelCPDSegmenter`.
 
     Attributes
@@ -232,10 +239,11 @@ class PeltSegmenter(_PenalisedCPD):
         pen: float | None = None,
         pen_scale: float = 1.0,
         standardize: bool = True,
-        n_components=None,
+        pca_components=None,
+        n_components=RENAMED,
     ):
         self.model = model
-        super().__init__(min_size, pen, pen_scale, standardize, n_components)
+        super().__init__(min_size, pen, pen_scale, standardize, pca_components, n_components)
 
     def _cost_name(self) -> str:
         return self.model

@@ -10,7 +10,7 @@ Sources
 What is implemented, exactly
 ----------------------------
 1. Features: every column standardised (``standardize=True``), then projected on principal
-   components: ``n_components`` an int (that many) or a float in (0, 1) (the fewest components
+   components: ``pca_components`` an int (that many) or a float in (0, 1) (the fewest components
    reaching that explained-variance ratio), or ``None`` (no PCA). Default 0.9: a full-covariance
    HMM on TUM Kitchen's 84 coordinates has 84 + 84*85/2 = 3654 parameters per state for 1241
    frames, an ill-posed fit; 0.9 keeps a handful of components (5 on TUM 0-0), the same
@@ -48,12 +48,12 @@ from pipeline.segmenters._common import (
     change_points,
     check_choice,
     check_int,
-    check_n_components,
+    check_pca_components,
     merge_short_runs,
     preprocess,
     runs,
 )
-from pipeline.segmenters.base import Segmenter
+from pipeline.segmenters.base import RENAMED, Segmenter
 
 
 class GaussianHmmSegmenter(Segmenter):
@@ -68,8 +68,12 @@ class GaussianHmmSegmenter(Segmenter):
         Read ``n_states`` as ``[min, max]``.
     covariance_type : {"full", "diag"}
         Per-state covariance of the Gaussian emissions.
-    n_components : None, int or float
+    pca_components : None, int or float
         PCA after standardising (see the module docstring for the default).
+    n_components : RENAMED
+        The old name of ``pca_components`` (in hmmlearn, ``n_components`` is the number of
+        states; in the paper's segmenter it is K): a value given here is used as
+        ``pca_components``, with a FutureWarning.
     standardize : bool
         Standardise every column before the PCA.
     n_iter : int
@@ -102,28 +106,31 @@ class GaussianHmmSegmenter(Segmenter):
     """
 
     name = "hmm"
+    renamed_params = {"n_components": "pca_components"}
 
     def __init__(
         self,
         n_states=(2, 4, 6, 8, 10, 12, 15, 18, 21, 24, 27, 30),
         n_states_range: bool = False,
         covariance_type: str = "full",
-        n_components=0.9,
+        pca_components=0.9,
         standardize: bool = True,
         n_iter: int = 100,
         tol: float = 1e-2,
         min_duration: int = 3,
         random_state: int = 0,
+        n_components=RENAMED,
     ):
         self.n_states = n_states
         self.n_states_range = n_states_range
         self.covariance_type = covariance_type
-        self.n_components = n_components
+        self.pca_components = pca_components
         self.standardize = standardize
         self.n_iter = n_iter
         self.tol = tol
         self.min_duration = min_duration
         self.random_state = random_state
+        self.n_components = n_components
 
     def _candidates(self) -> list[int]:
         values = list(self.n_states)
@@ -140,7 +147,7 @@ class GaussianHmmSegmenter(Segmenter):
 
     def _check_params(self) -> list[int]:
         check_choice(self, "covariance_type", self.covariance_type, {"full", "diag"})
-        check_n_components(self, "n_components", self.n_components)
+        check_pca_components(self, "pca_components", self._param("pca_components"))
         check_int(self, "n_iter", self.n_iter, 1)
         check_int(self, "min_duration", self.min_duration, 1)
         check_int(self, "random_state", self.random_state, 0)
@@ -152,7 +159,7 @@ class GaussianHmmSegmenter(Segmenter):
         from hmmlearn.hmm import GaussianHMM
 
         candidates = self._check_params()
-        Z, info = preprocess(X, standardize=self.standardize, n_components=self.n_components)
+        Z, info = preprocess(X, standardize=self.standardize, pca_components=self._param("pca_components"))
         self.n_dims_ = info["n_dims"]
         self.cumulative_ratio_ = info["explained_variance_ratio"]
         rows, best = [], None

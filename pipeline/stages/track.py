@@ -75,7 +75,7 @@ def invocation_name(experiment: str, overrides) -> str:
 
 
 #: Override keys that change where or how a run works, not what it computes.
-_UNSHOWN_OVERRIDES = ("hydra.", "progress", "dataset.progress", "cache_dir", "dataset.cache_dir", "dataset.mirror",
+_UNSHOWN_OVERRIDES = ("hydra.", "progress", "dataset.progress", "cache_dir", "dataset.download_dir", "dataset.cache_dir", "dataset.mirror",
                       "tracking.", "report.", "experiment=")
 
 

@@ -1,0 +1,63 @@
+"""How a dataset is named and built: the manifest's `parser` is the one place naming its class,
+and the download folder's renamed key still works under its old name."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pipeline import PROJECT_ROOT
+from pipeline.datasets import load_dataset
+from pipeline.datasets.tum_kitchen import TumKitchen
+from pipeline.errors import DataFormatError
+
+CONF = PROJECT_ROOT / "conf" / "dataset"
+
+
+@pytest.mark.parametrize("conf", sorted(CONF.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_dataset_config_builds_through_its_manifest(conf, tmp_path):
+    """No conf/dataset file names a class: the manifest's parser decides, also for a manifest
+    given by path."""
+    raw = yaml.safe_load(conf.read_text())
+    assert raw["_target_"] == "pipeline.datasets.load_dataset"
+    ds = load_dataset(raw["manifest"], mirror=False, download_dir=tmp_path, progress=False)
+    assert f"{type(ds).__module__}.{type(ds).__name__}" == ds.manifest.parser
+    copy = tmp_path / "copy.yaml"
+    copy.write_text((PROJECT_ROOT / "datasets" / f"{raw['manifest']}.yaml").read_text())
+    assert type(load_dataset(str(copy), mirror=False, download_dir=tmp_path, progress=False)) is type(ds)
+
+
+def test_a_manifest_naming_no_dataset_class_is_an_error_naming_file_and_key(tmp_path):
+    for parser, why in (("no_such_module.Reader", "ModuleNotFoundError"), ("pathlib.Path", "not a subclass"),
+                        ("Reader", "not module.Class")):
+        bad = tmp_path / "bad.yaml"
+        bad.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
+            "parser: pipeline.datasets.mocap6.Mocap6", f"parser: {parser}"))
+        with pytest.raises(DataFormatError) as err:
+            load_dataset(str(bad), mirror=False)
+        assert str(bad) in str(err.value) and f"parser: {parser!r}" in str(err.value) and why in str(err.value)
+
+
+def test_the_old_name_of_download_dir_still_works_and_says_so(tmp_path):
+    with pytest.warns(FutureWarning, match="dataset.cache_dir is renamed dataset.download_dir"):
+        old = TumKitchen(cache_dir=str(tmp_path / "dl"), mirror=False, progress=False)
+    assert old.download_dir == Path(tmp_path / "dl")
+    assert TumKitchen(download_dir=tmp_path / "dl", mirror=False).download_dir == old.download_dir
+    with pytest.raises(ValueError, match="give only dataset.download_dir"):
+        TumKitchen(cache_dir=str(tmp_path / "a"), download_dir=tmp_path / "b", mirror=False)
+
+
+def test_a_config_with_the_old_download_key_runs_and_both_keys_are_refused(tmp_path):
+    from conftest import compose_config
+    from pipeline.errors import ConfigError
+    from pipeline.validation import _check_dataset
+
+    cfg = compose_config(f"dataset.cache_dir={tmp_path / 'dl'}", "dataset.mirror=null", f"cache_dir={tmp_path}")
+    with pytest.warns(FutureWarning, match="Write dataset.download_dir instead"):
+        assert _check_dataset(cfg).download_dir == tmp_path / "dl"
+    both = compose_config(f"dataset.cache_dir={tmp_path / 'a'}", f"dataset.download_dir={tmp_path / 'b'}",
+                          "dataset.mirror=null", f"cache_dir={tmp_path}")
+    with pytest.raises(ConfigError, match="dataset.cache_dir: .*give only dataset.download_dir"):
+        _check_dataset(both)
