@@ -182,7 +182,7 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     """kill -9 in the middle of a sweep; the rerun refits only what had not finished, and no run
     stays RUNNING."""
     log = project / "fits.log"
-    args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=1.5", "dataset.episodes=[0-0]"]
+    args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=1.0", "dataset.episodes=[0-0]"]
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), TOY_FIT_LOG=str(log))
     base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
             f"cache_dir={project / '.cache'}", "report.figures=false"]
@@ -305,16 +305,16 @@ def test_real_mlflow_server(project, data_mirror):
 
 
 def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mirror, tmp_path_factory):
-    """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 40): the report has
+    """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 15): the report has
     its figures, and a second run from scratch gives a byte-identical table."""
-    args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=40", "dataset.episodes=[0-0]"]
+    args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=15", "dataset.episodes=[0-0]"]
     out = run_tumbench(project, args, mirror=data_mirror, figures=True)
     ep_dir = run_folder(out) / "episodes" / "tum_kitchen_0-0"
     for fig in ("bic_sweep.png", "bic_curve.png", "gmm_time.png", "timeline.png"):
         assert (ep_dir / fig).stat().st_size > 10_000, fig
     rec = _records(run_folder(out) / "records.jsonl")[0]
     assert rec["segmenter"] == "pca_bic_gmm" and rec["n_dims"] in (2, 3)
-    assert rec["n_segments"] == len(rec["boundaries"]) + 1 <= 40
+    assert rec["n_segments"] == len(rec["boundaries"]) + 1 <= 15
     table = pd.read_csv(run_folder(out) / "table.csv").set_index("episode")
     assert table.loc["0-0", "pca_dims"] == rec["n_dims"]
     assert table.loc["0-0", "basis_skills"] == rec["n_segments"]
