@@ -15,6 +15,10 @@ from typing import Any
 
 import yaml
 
+#: libyaml's safe loader when PyYAML was built with it (ten times faster on the TUM manifest),
+#: else the pure-Python one; both accept exactly safe YAML.
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 from pipeline import PROJECT_ROOT
 from pipeline.errors import DataFormatError
 
@@ -148,7 +152,7 @@ def load_manifest(name_or_path: str | Path) -> Manifest:
         known = sorted(p.stem for p in MANIFEST_DIR.glob("*.yaml"))
         raise FileNotFoundError(f"no dataset manifest {path}; known datasets: {', '.join(known)}")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.load(path.read_text(), Loader=_YAML_LOADER)
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         raise DataFormatError(path, f"not valid YAML: {exc}", line=None if line is None else line + 1) from exc

@@ -14,7 +14,6 @@ from evaluation.tables import (TableSettings, build_fig13_table, fig13_row_from_
                                format_table_markdown, markdown_table)
 from pipeline.atomic import atomic_write_text
 from pipeline.records import curve_frame, results_frame, write_records
-from pipeline.stages.figures import plot_display, plot_similarity_vs_tolerance, plot_timeline
 from pipeline.stages.report_html import write_report_html
 
 log = logging.getLogger("tumbench")
@@ -94,6 +93,10 @@ def _write_episode_files(outcome, out_dir: Path, dpi: int, figures: bool) -> lis
     paths += [out_dir / "segments.csv", out_dir / "reference.csv"]
     if not figures:  # report.figures=false: the segmentation as data, no drawing
         return paths
+    # Imported here: matplotlib takes a good part of a second to import, which a run that
+    # draws nothing (report.figures=false, stage=data) should not pay.
+    from pipeline.stages.figures import plot_display, plot_timeline
+
     title = (f"{rec['dataset']} {rec['episode']}, {rec['segmenter']}: {rec.get('n_similar')} of "
              f"{rec.get('n_reference')} reference segments matched within {rec.get('tolerance')} frames "
              f"({rec.get('reading', 'both_ends')})")
@@ -146,6 +149,8 @@ def write_report(result, cfg) -> Path:
         ep_dir = out / "episodes" / f"{o.record['dataset']}_{o.record['episode']}"
         figures[o.record["episode"]] = _episode_files(o, ep_dir, dpi, figures=draw)
     if draw:
+        from pipeline.stages.figures import plot_similarity_vs_tolerance
+
         if not curves.empty:
             headline = headline_curves(curves, cfg)
             by_ep = {f"{e} ({r})" if headline["rule"].nunique() > 1 else f"{e}": g
