@@ -20,7 +20,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from pipeline.hydra_context import SWEEP_ENV, SWEEP_KEYS_ENV
-from pipeline.tracking import PARENT_ENV
+from pipeline.mlflow_client import PARENT_ENV
 
 log = logging.getLogger("tumbench")
 
@@ -85,8 +85,8 @@ class SweepCallback(Callback):
         atexit.register(self._mark_failed_if_open)
         tcfg = config.get("tracking")
         if tcfg and tcfg.get("enabled", False):
-            from pipeline.stages.track import experiment_description, invocation_name, parent_tags
-            from pipeline.tracking import Tracker
+            from pipeline.stages.tracking import experiment_description, invocation_name, parent_tags
+            from pipeline.mlflow_client import Tracker
 
             # Creating the database, its schema and the experiment here, once, keeps parallel
             # jobs from racing to create them.

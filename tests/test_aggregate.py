@@ -15,7 +15,7 @@ from pipeline.errors import ConfigError
 from pipeline.records import read_records, result_columns, results_frame, write_records
 from pipeline.stages import aggregate
 from pipeline.stages.report import fig13_rows, headline_curves, report_heading
-from pipeline.stages.track import headline_metrics
+from pipeline.stages.tracking import headline_metrics
 
 
 def _rec(episode, segmenter, similarity, *, status="success", dataset="d", p=0.5, variant=None, overrides=()):

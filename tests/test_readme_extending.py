@@ -112,7 +112,7 @@ def test_adding_a_metric_in_process(user_folder, registry_restored):
     from pipeline.records import results_frame
     from pipeline.stages.aggregate import leaderboard
     from pipeline.stages.evaluate import evaluate_segmentation, reference_columns
-    from pipeline.stages.track import headline_metrics
+    from pipeline.stages.tracking import headline_metrics
     from pipeline.validation import import_user_modules
 
     write_section("metric", user_folder)

@@ -6,7 +6,7 @@ import base64
 
 import pytest
 
-from pipeline.stages import track
+from pipeline.stages import tracking as track
 from pipeline.stages.report_html import markdown_to_html
 
 PNG = base64.b64decode(b"iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNkYPhfDwAChwGA60e6kgAAAABJRU5ErkJggg==")

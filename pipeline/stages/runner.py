@@ -151,7 +151,7 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     if until == "data":  # fetches and parses only: not a run of the segmenter
         raise ValueError("stage='data' is pipeline.stages.data.run_data_stage (it segments nothing); "
                          f"run_stages runs one of {', '.join(s for s in STAGES if s != 'data')}")
-    from pipeline.stages.track import RunTracking
+    from pipeline.stages.tracking import RunTracking
 
     t0 = time.perf_counter()
     cfg = apply_variant(cfg)

@@ -1,4 +1,6 @@
-"""The tracking side of a run: parent run, child runs, what each one logs."""
+"""What a run records in MLflow (the ``tracking`` config group): its parent run, one child run
+per episode and setting, and what each one logs. The store itself (locks, retries, batches) is
+:mod:`pipeline.mlflow_client`."""
 
 from __future__ import annotations
 
@@ -11,9 +13,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from evaluation.metrics.registry import mlflow_keys
 from pipeline.hydra_context import SWEEP_KEYS_ENV, task_overrides
+from pipeline.mlflow_client import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
+                                    Tracker, flatten)
 from pipeline.run_folder import git_commit
-from pipeline.tracking import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
-                               Tracker, flatten)
 
 log = logging.getLogger("tumbench")
 

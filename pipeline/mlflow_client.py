@@ -1,4 +1,6 @@
-"""MLflow tracking: one parent run per invocation or sweep, one child run per (episode, configuration).
+"""The MLflow store as tumbench uses it: :class:`Tracker` creates runs and logs to them, safely
+under concurrency. What a run logs is decided by :mod:`pipeline.stages.tracking`: one parent run
+per invocation or sweep, one child run per (episode, configuration).
 
 Everything goes through :class:`mlflow.tracking.MlflowClient` with explicit run ids (no global
 "active run"), so parallel jobs of a sweep and threads cannot mix their runs up. SQLite is the
