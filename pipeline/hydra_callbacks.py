@@ -43,6 +43,73 @@ def swept_keys(config: DictConfig) -> list[str]:
     return list(dict.fromkeys(keys))
 
 
+BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
+
+
+def job_overrides(config: DictConfig) -> list[list[str]] | None:
+    """Every job's overrides, in launch order, as Hydra's basic sweeper will expand them (its
+    ``params`` first, then the command line's); None for another sweeper, which may decide its
+    jobs as it goes."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    sweeper = config.hydra.get("sweeper") or {}
+    if sweeper.get("_target_") != BASIC_SWEEPER:
+        return None
+    params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
+    parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
+    overrides = parser.parse_overrides(params + list(config.hydra.overrides.task))
+    return [list(job) for batch in BasicSweeper.split_arguments(overrides, None) for job in batch]
+
+
+def validate_jobs(config: DictConfig) -> int:
+    """Compose and validate every job of a basic sweep as its launcher will, before the first one
+    runs: a bad value in job 7 of 20 stops the sweep before any work. Raises
+    :class:`~pipeline.errors.ConfigError` naming the job and its overrides. Returns the number of
+    jobs checked (0 for a sweeper whose jobs are not known up front)."""
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import open_dict
+
+    from pipeline.errors import ConfigError
+    from pipeline.stages.runner import apply_variant
+    from pipeline.validation import validate_config
+
+    jobs = job_overrides(config)
+    if not jobs:
+        return 0
+    swept = set(swept_keys(config))
+    loader = GlobalHydra.instance().config_loader()
+    tumbench_log = logging.getLogger("tumbench")
+    level = tumbench_log.level
+    tumbench_log.setLevel(logging.ERROR)  # each job warns (appended keys, renamed keys) when it runs
+    try:
+        for num, overrides in enumerate(jobs):
+            job = loader.load_sweep_config(config, list(overrides))
+            with open_dict(job):
+                job.hydra.job.num = num
+                job.hydra.job.id = num
+                job.hydra.runtime.output_dir = str(Path(str(job.hydra.sweep.dir)) / str(job.hydra.sweep.subdir))
+            HydraConfig.instance().set_config(job)
+            try:
+                with open_dict(job):
+                    del job["hydra"]
+                try:
+                    job = apply_variant(job)
+                except KeyError as exc:
+                    raise ConfigError("experiment.variant", str(exc.args[0])) from None
+                validate_config(job, overrides=list(overrides))
+            except ConfigError as exc:
+                setting = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") in swept] or list(overrides)
+                raise ConfigError(exc.key, f"{str(exc).split(': ', 1)[1]} (job {num} of {len(jobs)}: "
+                                  f"{' '.join(setting)}; no job was run)") from None
+    finally:
+        tumbench_log.setLevel(level)
+        HydraConfig.instance().set_config(config)
+    return len(jobs)
+
+
 def _sweep_dir(config: DictConfig) -> Path:
     return Path(str(config.hydra.sweep.dir)).expanduser().resolve()
 
@@ -63,9 +130,10 @@ class SweepCallback(Callback):
 
         from pipeline.validation import import_user_modules
 
-        try:  # before any job runs: a sweep whose aggregate cannot exist does no work
+        try:  # before any job runs: a sweep whose aggregate cannot exist, or with a bad job, does no work
             import_user_modules(config)  # the aggregate (in this process) reads their metrics
             aggregate_kind(config)
+            validate_jobs(config)
         except ConfigError as exc:
             print(f"tumbench: bad setting: {exc}", file=sys.stderr)
             raise SystemExit(2) from None

@@ -219,11 +219,15 @@ def _check_segmenter(cfg):
                               "PYTHONPATH (or installed)?") from None
         raise ConfigError("segmenter", f"{target} cannot be built from its parameters: "
                           f"{type(cause).__name__}: {cause}") from None
-    # A parameter given under its old name works, and says so before any work.
+    # Values that cannot work whatever the data, and a parameter given under its old name (which
+    # works, and says so): both before any work.
     try:
+        if callable(getattr(segmenter, "check_params", None)):
+            segmenter.check_params()
         messages = segmenter.renamed_param_messages() if hasattr(segmenter, "renamed_param_messages") else []
-    except ValueError as exc:
-        raise ConfigError("segmenter", str(exc)) from None
+    except (ValueError, TypeError) as exc:
+        name = target.rpartition(".")[2]
+        raise ConfigError("segmenter", str(exc) if str(exc).startswith(name) else f"{name}: {exc}") from None
     for message in messages:
         log.warning("%s", message)
     return segmenter

@@ -300,16 +300,21 @@ def test_publish_a_sweep_and_refuse_an_ad_hoc_one(clone, data_mirror):
     assert "runs/0/records.jsonl" in listed and ".png" not in listed and "episodes/" not in listed
 
 
-def test_sweep_job_with_a_bad_setting_fails_before_fitting_and_the_sweep_exits_nonzero(project, data_mirror):
-    from harness_utils import sweep_folder
-
+def test_a_sweep_with_one_bad_job_runs_no_job_and_exits_2(project, data_mirror):
+    """Every job of a sweep is composed and validated before the first one runs."""
     fits = project / "fits.log"
     out = run_tumbench(project, ["-m", *FAST, "matching.tolerance=3,abc"], mirror=data_mirror,
                        check=False, extra_env={"TOY_FIT_LOG": str(fits)})
     assert out.returncode == 2, out.stderr[-3000:]
-    assert "bad setting: matching.tolerance" in out.stderr
-    sweep = sweep_folder(out)
-    bad = json.loads((sweep / "runs" / "1" / "run.json").read_text())
-    assert bad["status"] == "failed" and "bad setting" in bad["error"]
-    assert json.loads((sweep / "run.json").read_text())["status"] == "failed"
-    assert fits.read_text().split() == ["20"], "only the good job fits"
+    assert "bad setting: matching.tolerance: got 'abc'" in out.stderr
+    assert "(job 1 of 2: matching.tolerance=abc; no job was run)" in out.stderr
+    assert "Traceback" not in out.stderr
+    assert not fits.exists(), "a job was fitted before the sweep's settings were checked"
+    assert not (project / "multirun").exists()
+    # A bad name among the reproduction study's settings: the same, before any fit.
+    out = run_tumbench(project, ["experiment=reproduction_study", "experiment.variant=default,init:kmeans,nope",
+                                 "segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror, check=False,
+                       extra_env={"TOY_FIT_LOG": str(fits)})
+    assert out.returncode == 2 and "experiment.variant='nope' is not one of" in out.stderr
+    assert "(job 2 of 3: experiment.variant=nope; no job was run)" in out.stderr
+    assert not fits.exists() and not (project / "multirun").exists()

@@ -28,6 +28,14 @@ BAD_SETTINGS = [
     ("dataset.reference_streams=feet", "dataset.reference_streams"),
     ("segment_timeout_s=abc", "segment_timeout_s"),
     ("experiment.name=../escape", "experiment.name"),
+    # The segmenter's own checks that need no data (Segmenter.check_params), before any fit.
+    ("segmenter.tol=abc", "segmenter"),
+    ("segmenter.k_search=everything", "segmenter"),
+    ("segmenter.ratio_range=[0.9,1.5]", "segmenter"),
+    ("segmenter=hmm segmenter.covariance_type=tied", "segmenter"),
+    ("segmenter=velocity segmenter.zvc_window=4", "segmenter"),
+    ("segmenter=kernel_cpd segmenter.pca_components=1.5", "segmenter"),
+    ("segmenter=uniform segmenter.n_segments=0", "segmenter"),
 ]
 
 
@@ -57,7 +65,7 @@ def _no_hydra_config_after():
 
 @pytest.mark.parametrize("override, key", BAD_SETTINGS)
 def test_bad_setting_is_refused_naming_its_key(override, key, tmp_path):
-    cfg = _config(tmp_path, override)
+    cfg = _config(tmp_path, *override.split())
     with pytest.raises(ConfigError) as err:
         validate_config(cfg)
     assert err.value.key == key, str(err.value)
@@ -66,3 +74,8 @@ def test_bad_setting_is_refused_naming_its_key(override, key, tmp_path):
 
 def test_the_defaults_pass(tmp_path):
     validate_config(_config(tmp_path))
+
+
+def test_a_segmenter_value_is_refused_in_the_segmenters_own_words(tmp_path):
+    with pytest.raises(ConfigError, match="segmenter: PcaBicGmmSegmenter: tol must be a positive number"):
+        validate_config(_config(tmp_path, "segmenter.tol=abc"))

@@ -40,7 +40,9 @@ class Segmenter:
     - :meth:`report_figures`: its own figures in the episode's report folder;
     - :meth:`report_notes`: its own sentences in the episode's section of the report;
     - :attr:`result_invariant_params`: parameters that never change the result (left out of the
-      stage cache's key).
+      stage cache's key);
+    - :meth:`check_params`: the parameter checks that need no data, which a run makes before
+      any work.
 
     A parameter that is renamed keeps its old name for a while (:attr:`renamed_params`), so
     configs and scripts written with it keep working and say what to write instead.
@@ -107,6 +109,11 @@ class Segmenter:
 
     def _fit(self, X: np.ndarray, fps: float, *, reference=None) -> None:  # pragma: no cover
         raise NotImplementedError
+
+    def check_params(self) -> None:
+        """Raise ValueError for a parameter value that cannot work whatever the data. A run calls
+        it while validating its settings, before any work; checks that need the data (its
+        length, its frame rate) stay in :meth:`fit`. Nothing to check by default."""
 
     # -- results ------------------------------------------------------------------------------
     @property

@@ -97,6 +97,9 @@ class _PenalisedCPD(Segmenter):
     def _detector(self):  # pragma: no cover - overridden
         raise NotImplementedError
 
+    def check_params(self) -> None:
+        self._check_params()
+
     def _check_params(self) -> None:
         check_choice(self, self._cost_param, self._cost_name(), self._costs)
         check_int(self, "min_size", self.min_size, 1)

@@ -145,6 +145,9 @@ class GaussianHmmSegmenter(Segmenter):
             return list(range(int(values[0]), int(values[1]) + 1))
         return sorted({int(k) for k in values})
 
+    def check_params(self) -> None:
+        self._check_params()
+
     def _check_params(self) -> list[int]:
         check_choice(self, "covariance_type", self.covariance_type, {"full", "diag"})
         check_pca_components(self, "pca_components", self._param("pca_components"))

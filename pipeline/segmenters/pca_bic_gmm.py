@@ -386,7 +386,7 @@ class PcaBicGmmSegmenter(Segmenter):
         self.n_jobs = n_jobs
 
     # -- fitting ------------------------------------------------------------------------------
-    def _check_params(self, n_frames):
+    def check_params(self) -> None:
         if self.k_search not in STRATEGIES:
             raise ValueError(f"k_search must be one of {STRATEGIES}, got {self.k_search!r}")
         if self.init not in INITS:
@@ -412,14 +412,18 @@ class PcaBicGmmSegmenter(Segmenter):
             raise ValueError(f"tol must be a positive number (nats per frame), got {self.tol!r}")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
+        if int(self.k_min) < 1:
+            raise ValueError(f"k_min must be >= 1, got {self.k_min}")
+
+    def _check_params(self, n_frames):
+        self.check_params()
+        lo, hi = (float(v) for v in self.ratio_range)
         if n_frames < MIN_FRAMES:
             raise ValueError(
                 f"the motion has {n_frames} frames; the PCA+BIC+GMM segmenter needs at least {MIN_FRAMES}"
             )
         if self.n_components is not None and self.n_components != "reference" and not 1 <= int(self.n_components) <= n_frames:
             raise ValueError(f"n_components={self.n_components} must lie in [1, {n_frames}] (the frames)")
-        if int(self.k_min) < 1:
-            raise ValueError(f"k_min must be >= 1, got {self.k_min}")
         return lo, hi
 
     def _candidates(self, cumulative, lo, hi):

@@ -42,10 +42,13 @@ class UniformSegmenter(Segmenter):
     def __init__(self, n_segments: int | None = None):
         self.n_segments = n_segments
 
-    def _fit(self, X, fps, *, reference=None):
-        n = len(X)
+    def check_params(self) -> None:
         if self.n_segments is not None:
             check_int(self, "n_segments", self.n_segments, 1)
+
+    def _fit(self, X, fps, *, reference=None):
+        n = len(X)
+        self.check_params()
         if reference is not None:
             if not hasattr(reference, "starts"):
                 raise TypeError(

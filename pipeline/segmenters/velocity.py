@@ -141,6 +141,9 @@ class VelocitySegmenter(Segmenter):
         self.zvc_min_dims = zvc_min_dims
         self.zvc_window = zvc_window
 
+    def check_params(self) -> None:
+        self._check_params(fps=float("inf"))  # the Nyquist check needs the episode's rate: in fit
+
     def _check_params(self, fps: float) -> None:
         check_choice(self, "method", self.method, {"msv", "zvc"})
         check_choice(self, "threshold_mode", self.threshold_mode, {"mean", "quantile"})
