@@ -312,9 +312,14 @@ def test_a_sweep_with_one_bad_job_runs_no_job_and_exits_2(project, data_mirror):
     assert not fits.exists(), "a job was fitted before the sweep's settings were checked"
     assert not (project / "multirun").exists()
     # A bad name among the reproduction study's settings: the same, before any fit.
-    out = run_tumbench(project, ["experiment=reproduction_study", "experiment.variant=default,init:kmeans,nope",
+    out = run_tumbench(project, ["experiment=reproduction_study", "experiment.variant=default,min_reference_length:2,nope",
                                  "segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror, check=False,
                        extra_env={"TOY_FIT_LOG": str(fits)})
-    assert out.returncode == 2 and "experiment.variant='nope' is not one of" in out.stderr
+    assert out.returncode == 2 and "experiment.variant='nope' is not one of" in out.stderr, out.stderr[-2000:]
     assert "(job 2 of 3: experiment.variant=nope; no job was run)" in out.stderr
+    # A setting the segmenter cannot take (the toy has no EM initialisation): named, before any fit.
+    out = run_tumbench(project, ["experiment=reproduction_study", "experiment.variant=default,init:kmeans",
+                                 "segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror, check=False,
+                       extra_env={"TOY_FIT_LOG": str(fits)})
+    assert out.returncode == 2 and "unexpected keyword argument 'init'" in out.stderr and "job 1 of 2" in out.stderr
     assert not fits.exists() and not (project / "multirun").exists()
