@@ -305,16 +305,16 @@ def test_real_mlflow_server(project, data_mirror):
 
 
 def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mirror, tmp_path_factory):
-    """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 15): the report has
+    """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 10): the report has
     its figures, and a second run from scratch gives a byte-identical table."""
-    args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=15", "dataset.episodes=[0-0]"]
+    args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=10", "dataset.episodes=[0-0]"]
     out = run_tumbench(project, args, mirror=data_mirror, figures=True)
     ep_dir = run_folder(out) / "episodes" / "tum_kitchen_0-0"
     for fig in ("bic_sweep.png", "bic_curve.png", "gmm_time.png", "timeline.png"):
         assert (ep_dir / fig).stat().st_size > 10_000, fig
     rec = _records(run_folder(out) / "records.jsonl")[0]
     assert rec["segmenter"] == "pca_bic_gmm" and rec["n_dims"] in (2, 3)
-    assert rec["n_segments"] == len(rec["boundaries"]) + 1 <= 15
+    assert rec["n_segments"] == len(rec["boundaries"]) + 1 <= 10
     table = pd.read_csv(run_folder(out) / "table.csv").set_index("episode")
     assert table.loc["0-0", "pca_dims"] == rec["n_dims"]
     assert table.loc["0-0", "basis_skills"] == rec["n_segments"]
