@@ -101,7 +101,9 @@ def validate_jobs(config: DictConfig) -> int:
                     raise ConfigError("experiment.variant", str(exc.args[0])) from None
                 validate_config(job, overrides=list(overrides))
             except ConfigError as exc:
-                setting = [o.replace("\\:", ":") for o in overrides if o.split("=", 1)[0].lstrip("+~") in swept] or list(overrides)
+                # The job's own setting (what the sweep varies), unescaped as the user typed it.
+                setting = [o.replace("\\:", ":") for o in overrides
+                           if o.split("=", 1)[0].lstrip("+~") in swept] or list(overrides)
                 raise ConfigError(exc.key, f"{str(exc).split(': ', 1)[1]} (job {num} of {len(jobs)}: "
                                   f"{' '.join(setting)}; no job was run)") from None
     finally:
