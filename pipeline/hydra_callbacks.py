@@ -80,6 +80,8 @@ def validate_jobs(config: DictConfig) -> int:
     if not jobs:
         return 0
     swept = set(swept_keys(config))
+    if len(jobs) > 1:
+        log.info("checking the settings of all %d jobs before the first one runs", len(jobs))
     loader = GlobalHydra.instance().config_loader()
     tumbench_log = logging.getLogger("tumbench")
     level = tumbench_log.level
@@ -104,7 +106,7 @@ def validate_jobs(config: DictConfig) -> int:
                 # The job's own setting (what the sweep varies), unescaped as the user typed it.
                 setting = [o.replace("\\:", ":") for o in overrides
                            if o.split("=", 1)[0].lstrip("+~") in swept] or list(overrides)
-                raise ConfigError(exc.key, f"{str(exc).split(': ', 1)[1]} (job {num} of {len(jobs)}: "
+                raise ConfigError(exc.key, f"{str(exc).split(': ', 1)[1]} (job {num} of jobs 0-{len(jobs) - 1}: "
                                   f"{' '.join(setting)}; no job was run)") from None
     finally:
         tumbench_log.setLevel(level)
@@ -138,6 +140,17 @@ class SweepCallback(Callback):
             validate_jobs(config)
         except ConfigError as exc:
             print(f"tumbench: bad setting: {exc}", file=sys.stderr)
+            raise SystemExit(2) from None
+        except Exception as exc:
+            # Hydra turns an exception raised in a callback into a warning and goes on with the
+            # sweep, unvalidated: any failure to compose or check a job (an interpolation that
+            # does not resolve, a config option that does not exist) must stop it here instead.
+            print(f"tumbench: bad setting: the sweep's jobs cannot be composed: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                import traceback
+
+                traceback.print_exc()
             raise SystemExit(2) from None
         from pipeline.run_folder import git_commit, utc_now, write_status
 

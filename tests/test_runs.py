@@ -307,7 +307,7 @@ def test_a_sweep_with_one_bad_job_runs_no_job_and_exits_2(project, data_mirror):
                        check=False, extra_env={"TOY_FIT_LOG": str(fits)})
     assert out.returncode == 2, out.stderr[-3000:]
     assert "bad setting: matching.tolerance: got 'abc'" in out.stderr
-    assert "(job 1 of 2: matching.tolerance=abc; no job was run)" in out.stderr
+    assert "(job 1 of jobs 0-1: matching.tolerance=abc; no job was run)" in out.stderr
     assert "Traceback" not in out.stderr
     assert not fits.exists(), "a job was fitted before the sweep's settings were checked"
     assert not (project / "multirun").exists()
@@ -316,10 +316,18 @@ def test_a_sweep_with_one_bad_job_runs_no_job_and_exits_2(project, data_mirror):
                                  "segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror, check=False,
                        extra_env={"TOY_FIT_LOG": str(fits)})
     assert out.returncode == 2 and "experiment.variant='nope' is not one of" in out.stderr, out.stderr[-2000:]
-    assert "(job 2 of 3: experiment.variant=nope; no job was run)" in out.stderr
+    assert "(job 2 of jobs 0-2: experiment.variant=nope; no job was run)" in out.stderr
+    assert not fits.exists() and not (project / "multirun").exists()
+    # A job whose config cannot even be composed (Hydra would only warn about it in a callback).
+    for bad in ("matching.tolerance=3,${oc.env:TUMBENCH_NO_SUCH_VARIABLE}", "segmenter=uniform,no_such_segmenter"):
+        out = run_tumbench(project, ["-m", *FAST, bad], mirror=data_mirror, check=False,
+                           extra_env={"TOY_FIT_LOG": str(fits)})
+        assert out.returncode == 2, (bad, out.returncode, out.stderr[-2000:])
+        assert "tumbench: bad setting:" in out.stderr, out.stderr[-2000:]
+        assert not fits.exists() and not (project / "multirun").exists(), bad
     # A setting the segmenter cannot take (the toy has no EM initialisation): named, before any fit.
     out = run_tumbench(project, ["experiment=reproduction_study", "experiment.variant=default,init:kmeans",
                                  "segmenter=toy", "dataset.episodes=[0-0]"], mirror=data_mirror, check=False,
                        extra_env={"TOY_FIT_LOG": str(fits)})
-    assert out.returncode == 2 and "unexpected keyword argument 'init'" in out.stderr and "job 1 of 2" in out.stderr
+    assert out.returncode == 2 and "unexpected keyword argument 'init'" in out.stderr and "job 1 of jobs 0-1" in out.stderr
     assert not fits.exists() and not (project / "multirun").exists()
