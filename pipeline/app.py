@@ -40,7 +40,7 @@ def run(cfg: DictConfig):
     """Validate ``cfg``, then run the stage(s) ``cfg.stage`` names. Returns the stage's result."""
     from pipeline.run_folder import git_commit
     from pipeline.stages.runner import apply_variant
-    from pipeline.validation import import_user_modules, validate_config
+    from pipeline.validation import apply_renamed_keys, import_user_modules, validate_config
 
     git_commit()  # read the commit before the run writes anything
     import_user_modules(cfg)  # a user's metrics register themselves before anything reads the registry
@@ -50,6 +50,7 @@ def run(cfg: DictConfig):
     except KeyError as exc:
         raise ConfigError("experiment.variant", str(exc.args[0])) from None
     validate_config(cfg, overrides=overrides, groups=groups)
+    cfg = apply_renamed_keys(cfg)
     stage = cfg.stage
     if stage == "data":
         from pipeline.stages.data import run_data_stage

@@ -17,9 +17,10 @@ import difflib
 import logging
 import math
 import re
+import warnings
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError, DataFormatError
@@ -171,7 +172,14 @@ def _check_dataset(cfg):
     if not isinstance(streams, str) or not streams.strip():
         raise ConfigError("dataset.reference_streams", f"got {streams!r}; name a stream choice or label columns")
     try:
-        dataset = build_dataset(cfg.dataset)
+        with warnings.catch_warnings(record=True) as caught:  # a renamed key: a tumbench warning, once
+            warnings.simplefilter("always", FutureWarning)
+            dataset = build_dataset(cfg.dataset)
+        for w in caught:
+            if issubclass(w.category, FutureWarning):
+                log.warning("%s", w.message)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     except ConfigError:
         raise
     except Exception as error:
@@ -277,6 +285,31 @@ def import_user_modules(cfg) -> list[str]:
             raise ConfigError("imports", f"{name!r} cannot be imported: {type(exc).__name__}: {exc} "
                               "(is its folder on PYTHONPATH?)") from None
     return list(names)
+
+
+def apply_renamed_keys(cfg: DictConfig) -> DictConfig:
+    """Move a value given under a renamed key's old name to its new name (the old one back to
+    ``renamed``), after :func:`validate_config` has warned about it and refused both at once:
+    records, the stage cache key, ``config.yaml`` and MLflow then name the key that was used,
+    and a run written with the old name reuses the fits of one written with the new."""
+    from hydra.utils import get_class
+
+    from pipeline import renamed
+
+    moves = [("dataset", "cache_dir", "download_dir")]
+    target = _value(cfg, "segmenter._target_")
+    try:
+        cls = get_class(target) if isinstance(target, str) else None
+    except Exception:  # validation has named an unimportable class already
+        cls = None
+    moves += [("segmenter", old, new) for old, new in (getattr(cls, "renamed_params", None) or {}).items()]
+    with open_dict(cfg):
+        for group, old, new in moves:
+            node = cfg.get(group)
+            if node is not None and old in node and renamed.was_given(node[old]):
+                node[new] = node[old]
+                node[old] = renamed.RENAMED
+    return cfg
 
 
 def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, groups=()) -> DictConfig:

@@ -313,6 +313,20 @@ def test_a_config_with_the_old_name_is_warned_about_before_any_work(tmp_path, ca
     assert seg.n_components == 3
     assert "GaussianHmmSegmenter: segmenter.n_components is renamed segmenter.pca_components" in caplog.text
     assert "Write segmenter.pca_components instead" in caplog.text
+    # After validation the config says what is used: the same stage cache key as the new name.
+    import pandas as pd
+
+    from pipeline.episode import Episode
+    from pipeline.stages.segment import segmentation_key
+    from pipeline.validation import apply_renamed_keys
+
+    X, _ = piecewise_constant(n=300, d=5)
+    episode = Episode("d", "e", FPS, labels=None, motion=pd.DataFrame(X))
+    new = compose_config("segmenter=hmm", "segmenter.pca_components=3", f"cache_dir={tmp_path}")
+    before = segmentation_key(episode, cfg.segmenter)
+    moved = apply_renamed_keys(cfg)
+    assert moved.segmenter.pca_components == 3 and moved.segmenter.n_components == "renamed"
+    assert segmentation_key(episode, moved.segmenter) == segmentation_key(episode, new.segmenter) != before
     both = compose_config("segmenter=pelt", "segmenter.n_components=3", "segmenter.pca_components=2",
                           f"cache_dir={tmp_path}")
     with pytest.raises(ConfigError, match="segmenter: PeltSegmenter: segmenter.n_components is the old name of segmenter.pca_components"):

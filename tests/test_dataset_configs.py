@@ -49,14 +49,18 @@ def test_the_old_name_of_download_dir_still_works_and_says_so(tmp_path):
         TumKitchen(cache_dir=str(tmp_path / "a"), download_dir=tmp_path / "b", mirror=False)
 
 
-def test_a_config_with_the_old_download_key_runs_and_both_keys_are_refused(tmp_path):
+def test_a_config_with_the_old_download_key_runs_and_both_keys_are_refused(tmp_path, caplog):
     from conftest import compose_config
     from pipeline.errors import ConfigError
-    from pipeline.validation import _check_dataset
+    from pipeline.validation import _check_dataset, apply_renamed_keys
 
     cfg = compose_config(f"dataset.cache_dir={tmp_path / 'dl'}", "dataset.mirror=null", f"cache_dir={tmp_path}")
-    with pytest.warns(FutureWarning, match="Write dataset.download_dir instead"):
+    with caplog.at_level("WARNING", logger="tumbench"):  # a tumbench warning, before any work
         assert _check_dataset(cfg).download_dir == tmp_path / "dl"
+    assert "TumKitchen: dataset.cache_dir is renamed dataset.download_dir" in caplog.text
+    # After validation the run's config names the key that is used: records, config.yaml, MLflow.
+    moved = apply_renamed_keys(cfg)
+    assert moved.dataset.download_dir == str(tmp_path / "dl") and moved.dataset.cache_dir == "renamed"
     both = compose_config(f"dataset.cache_dir={tmp_path / 'a'}", f"dataset.download_dir={tmp_path / 'b'}",
                           "dataset.mirror=null", f"cache_dir={tmp_path}")
     with pytest.raises(ConfigError, match="dataset.cache_dir: .*give only dataset.download_dir"):
