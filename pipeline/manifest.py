@@ -162,6 +162,10 @@ def load_manifest(name_or_path: str | Path) -> Manifest:
         if key not in raw:
             raise DataFormatError(path, f"missing top-level key {key!r}")
     _check_name(path, raw["name"], "top-level 'name'")
+    parser = raw["parser"]
+    if not (isinstance(parser, str) and "." in parser and all(part.isidentifier() for part in parser.split("."))):
+        raise DataFormatError(path, f"top-level 'parser' is {parser!r}; it must name the dataset's class as "
+                              "module.Class (e.g. pipeline.datasets.mocap6.Mocap6)")
     if raw.get("mirror_subdir") is not None:
         _check_name(path, raw["mirror_subdir"], "top-level 'mirror_subdir'")
     shared_hosts = raw.get("redirect_hosts") or []

@@ -194,6 +194,13 @@ def _check_dataset(cfg):
                else "dataset.stride" if "stride" in str(exc) else "dataset.manifest"
                if isinstance(exc, (OSError, KeyError, DataFormatError)) or "manifest" in str(exc).lower() else "dataset")
         raise ConfigError(key, f"the dataset cannot be built: {text}") from None
+    # One place names a dataset's class: its manifest's parser. A conf/dataset file of the older
+    # kind, whose _target_ is a class, must build that class, or the two disagree silently.
+    built = f"{type(dataset).__module__}.{type(dataset).__qualname__}"
+    if built != dataset.manifest.parser:
+        raise ConfigError("dataset._target_", f"builds {built}, but the manifest {dataset.manifest.path} names "
+                          f"parser: {dataset.manifest.parser}; set dataset._target_ to pipeline.datasets.load_dataset "
+                          "(the manifest decides), or name that class in the manifest")
     known = dataset.manifest.meta.get("label_streams")
     cols = STREAM_CHOICES.get(streams) or tuple(s.strip() for s in streams.split(",") if s.strip())
     if known:
@@ -235,7 +242,12 @@ def _check_segmenter(cfg):
         messages = segmenter.renamed_param_messages() if hasattr(segmenter, "renamed_param_messages") else []
     except (ValueError, TypeError) as exc:
         name = target.rpartition(".")[2]
-        raise ConfigError("segmenter", str(exc) if str(exc).startswith(name) else f"{name}: {exc}") from None
+        text = str(exc).removeprefix(f"{name}: ")
+        # The key is the parameter the message starts with (check_params names it first).
+        first = re.match(r"[A-Za-z_][A-Za-z0-9_]*", text)
+        params = segmenter.get_params(deep=False) if callable(getattr(segmenter, "get_params", None)) else {}
+        key = f"segmenter.{first.group()}" if first and first.group() in params else "segmenter"
+        raise ConfigError(key, f"{name}: {text}") from None
     for message in messages:
         log.warning("%s", message)
     return segmenter

@@ -209,9 +209,14 @@ def test_uniform_has_as_many_equal_segments_as_the_reference():
     assert seg.n_segments_source_ == "reference"
 
 
-def test_uniform_uses_n_segments_without_a_reference():
+def test_uniform_uses_n_segments_when_set_and_is_then_no_oracle():
     seg = UniformSegmenter(n_segments=4).fit(np.zeros((100, 1)), FPS)
     np.testing.assert_array_equal(seg.boundaries_, [25, 50, 75])
+    # Set, it wins over a reference (a run passes one to every oracle): a count of one's own.
+    reference = Segments.from_boundaries([10, 11, 50, 90], 101)
+    seg = UniformSegmenter(n_segments=4).fit(np.zeros((100, 1)), FPS, reference=reference)
+    assert len(seg.segments_) == 4 and seg.n_segments_source_ == "n_segments"
+    assert not UniformSegmenter(n_segments=4).uses_reference and UniformSegmenter().uses_reference
 
 
 def test_uniform_without_reference_or_n_segments_says_what_to_do():

@@ -31,7 +31,7 @@ def test_every_dataset_config_builds_through_its_manifest(conf, tmp_path):
 
 def test_a_manifest_naming_no_dataset_class_is_an_error_naming_file_and_key(tmp_path):
     for parser, why in (("no_such_module.Reader", "ModuleNotFoundError"), ("pathlib.Path", "not a subclass"),
-                        ("Reader", "not module.Class")):
+                        ("pipeline.datasets.base.Dataset", "does not implement load")):
         bad = tmp_path / "bad.yaml"
         bad.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
             "parser: pipeline.datasets.mocap6.Mocap6", f"parser: {parser}"))
@@ -65,3 +65,30 @@ def test_a_config_with_the_old_download_key_runs_and_both_keys_are_refused(tmp_p
                           "dataset.mirror=null", f"cache_dir={tmp_path}")
     with pytest.raises(ConfigError, match="dataset.cache_dir: .*give only dataset.download_dir"):
         _check_dataset(both)
+
+
+@pytest.mark.parametrize("parser", ["Reader", "''", "[1, 2]", "null"])
+def test_a_parser_that_is_not_a_dotted_name_is_refused_by_the_manifest_reader(tmp_path, parser):
+    from pipeline.manifest import load_manifest
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
+        "parser: pipeline.datasets.mocap6.Mocap6", f"parser: {parser}"))
+    with pytest.raises(DataFormatError, match="top-level 'parser' is .*module.Class") as err:
+        load_manifest(bad)
+    assert str(bad) in str(err.value)
+
+
+def test_a_target_class_that_disagrees_with_the_manifests_parser_is_a_bad_setting(tmp_path):
+    from conftest import compose_config
+    from pipeline.errors import ConfigError
+    from pipeline.validation import _check_dataset
+
+    cfg = compose_config("dataset._target_=pipeline.datasets.mocap6.Mocap6", "dataset.mirror=null",
+                         f"cache_dir={tmp_path}")
+    with pytest.raises(ConfigError, match="dataset._target_: builds pipeline.datasets.mocap6.Mocap6, but the "
+                                          "manifest .*tum_kitchen.yaml names parser: pipeline.datasets.tum_kitchen"):
+        _check_dataset(cfg)
+    old_style = compose_config("dataset._target_=pipeline.datasets.tum_kitchen.TumKitchen", "dataset.mirror=null",
+                               f"cache_dir={tmp_path}")
+    assert type(_check_dataset(old_style)).__name__ == "TumKitchen"  # agreeing: fine

@@ -28,14 +28,28 @@ BAD_SETTINGS = [
     ("dataset.reference_streams=feet", "dataset.reference_streams"),
     ("segment_timeout_s=abc", "segment_timeout_s"),
     ("experiment.name=../escape", "experiment.name"),
-    # The segmenter's own checks that need no data (Segmenter.check_params), before any fit.
-    ("segmenter.tol=abc", "segmenter"),
-    ("segmenter.k_search=everything", "segmenter"),
-    ("segmenter.ratio_range=[0.9,1.5]", "segmenter"),
-    ("segmenter=hmm segmenter.covariance_type=tied", "segmenter"),
-    ("segmenter=velocity segmenter.zvc_window=4", "segmenter"),
-    ("segmenter=kernel_cpd segmenter.pca_components=1.5", "segmenter"),
-    ("segmenter=uniform segmenter.n_segments=0", "segmenter"),
+    # The segmenter's own checks that need no data (Segmenter.check_params), before any fit,
+    # named by the parameter.
+    ("segmenter.tol=abc", "segmenter.tol"),
+    ("segmenter.tol=inf", "segmenter.tol"),
+    ("segmenter.k_search=everything", "segmenter.k_search"),
+    ("segmenter.ratio_range=[0.9,1.5]", "segmenter.ratio_range"),
+    ("segmenter.ratio_range=[0.9]", "segmenter.ratio_range"),
+    ("segmenter.k_min=abc", "segmenter.k_min"),
+    ("segmenter.k_max=0", "segmenter.k_max"),
+    ("segmenter.k_min=20 segmenter.k_max=10", "segmenter.k_max"),
+    ("segmenter.n_components=0", "segmenter.n_components"),
+    ("segmenter.n_dims=[0]", "segmenter.n_dims"),
+    ("segmenter.n_dims=abc", "segmenter.n_dims"),
+    ("segmenter.reg_covar=inf", "segmenter.reg_covar"),
+    ("segmenter.max_iter=true", "segmenter.max_iter"),
+    ("segmenter.n_init=0", "segmenter.n_init"),
+    ("segmenter=hmm segmenter.covariance_type=tied", "segmenter.covariance_type"),
+    ("segmenter=hmm segmenter.standardize=abc", "segmenter.standardize"),
+    ("segmenter=hmm segmenter.tol=inf", "segmenter.tol"),
+    ("segmenter=velocity segmenter.zvc_window=4", "segmenter.zvc_window"),
+    ("segmenter=kernel_cpd segmenter.pca_components=1.5", "segmenter.pca_components"),
+    ("segmenter=uniform segmenter.n_segments=0", "segmenter.n_segments"),
 ]
 
 
@@ -77,5 +91,13 @@ def test_the_defaults_pass(tmp_path):
 
 
 def test_a_segmenter_value_is_refused_in_the_segmenters_own_words(tmp_path):
-    with pytest.raises(ConfigError, match="segmenter: PcaBicGmmSegmenter: tol must be a positive number"):
+    with pytest.raises(ConfigError, match="segmenter.tol: PcaBicGmmSegmenter: tol must be a finite number > 0"):
         validate_config(_config(tmp_path, "segmenter.tol=abc"))
+
+
+@pytest.mark.parametrize("override", ["segmenter.k_max=null", "segmenter.n_dims=all", "segmenter.n_dims=[2,3]",
+                                      "segmenter.n_components=reference", "segmenter.reg_covar=0",
+                                      "segmenter.time_reg_covar=null", "segmenter.n_jobs=-1",
+                                      "segmenter=hmm segmenter.pca_components=null"])
+def test_valid_segmenter_values_pass(override, tmp_path):
+    validate_config(_config(tmp_path, *override.split()))

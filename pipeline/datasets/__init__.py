@@ -26,6 +26,8 @@ def dataset_class(dotted: str, manifest=None) -> type[Dataset]:
         found, cause = None, f"{type(exc).__name__}: {exc}"
     else:
         cause = "" if found is not None else "it is not module.Class"
+    if isinstance(found, type) and issubclass(found, Dataset) and found.load is Dataset.load:
+        found, cause = None, "it does not implement load(name); name a subclass that does"
     if not (isinstance(found, type) and issubclass(found, Dataset)):
         where = getattr(manifest, "path", None) or "the manifest"
         raise DataFormatError(where, f"parser: {dotted!r} is not a Dataset class "

@@ -154,8 +154,10 @@ class GaussianHmmSegmenter(Segmenter):
         check_int(self, "n_iter", self.n_iter, 1)
         check_int(self, "min_duration", self.min_duration, 1)
         check_int(self, "random_state", self.random_state, 0)
-        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
-            raise ValueError(f"GaussianHmmSegmenter: tol must be a number > 0, got {self.tol!r}")
+        if isinstance(self.tol, bool) or not (isinstance(self.tol, (int, float)) and np.isfinite(self.tol) and self.tol > 0):
+            raise ValueError(f"GaussianHmmSegmenter: tol must be a finite number > 0, got {self.tol!r}")
+        if not isinstance(self.standardize, bool):
+            raise ValueError(f"GaussianHmmSegmenter: standardize must be true or false, got {self.standardize!r}")
         return self._candidates()
 
     def _fit(self, X, fps, *, reference=None):

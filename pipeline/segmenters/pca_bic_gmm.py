@@ -387,33 +387,64 @@ class PcaBicGmmSegmenter(Segmenter):
 
     # -- fitting ------------------------------------------------------------------------------
     def check_params(self) -> None:
+        """Every parameter's type and range, before any data (each message starts with its name)."""
+        def is_int(v):
+            return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+        def is_number(v):
+            return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
+
         if self.k_search not in STRATEGIES:
             raise ValueError(f"k_search must be one of {STRATEGIES}, got {self.k_search!r}")
         if self.init not in INITS:
             raise ValueError(f"init must be one of {INITS}, got {self.init!r}")
-        lo, hi = (float(v) for v in self.ratio_range)
-        if not 0.0 <= lo <= hi <= 1.0:
-            raise ValueError(f"ratio_range must satisfy 0 <= low <= high <= 1, got {self.ratio_range}")
+        rr = self.ratio_range
+        if not (isinstance(rr, (list, tuple)) and len(rr) == 2 and all(is_number(v) for v in rr)
+                and 0.0 <= rr[0] <= rr[1] <= 1.0):
+            raise ValueError(f"ratio_range must be [low, high] with 0 <= low <= high <= 1, got {rr!r}")
+        dims = self.n_dims
+        if dims is not None and dims != "all":
+            values = list(dims) if isinstance(dims, (list, tuple)) else [dims]
+            if not values or not all(is_int(v) and v >= 1 for v in values):
+                raise ValueError(f"n_dims must be an integer >= 1, a list of them, \"all\" or null, got {dims!r}")
+        if self.n_components is not None and self.n_components != "reference" and not (
+                is_int(self.n_components) and self.n_components >= 1):
+            raise ValueError(f"n_components (a fixed K) must be an integer >= 1, \"reference\" or null, "
+                             f"got {self.n_components!r}")
+        if not (is_int(self.k_min) and self.k_min >= 1):
+            raise ValueError(f"k_min must be an integer >= 1, got {self.k_min!r}")
+        if self.k_max is not None:
+            if not (is_int(self.k_max) and self.k_max >= 1):
+                raise ValueError(f"k_max must be an integer >= 1 or null (the frames' cap), got {self.k_max!r}")
+            if self.k_max < self.k_min:
+                raise ValueError(f"k_max ({self.k_max}) must be at least k_min ({self.k_min})")
+        if not (is_int(self.coarse_points) and self.coarse_points >= 2):
+            raise ValueError(f"coarse_points must be an integer >= 2, got {self.coarse_points!r}")
         if isinstance(self.reg_covar, str):
             if self.reg_covar not in NOISE_RULES:
                 raise ValueError(f"reg_covar must be a number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
-        elif not (isinstance(self.reg_covar, (int, float)) and self.reg_covar >= 0):
-            raise ValueError(f"reg_covar must be a number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
-        if self.time_reg_covar is not None and not (
-                isinstance(self.time_reg_covar, (int, float)) and self.time_reg_covar >= 0):
-            raise ValueError(f"time_reg_covar must be a number >= 0 (frames^2) or null, got {self.time_reg_covar!r}")
-        if not (isinstance(self.time_scale, (int, float)) and math.isfinite(self.time_scale) and self.time_scale > 0):
+        elif not (is_number(self.reg_covar) and self.reg_covar >= 0):
+            raise ValueError(f"reg_covar must be a finite number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
+        if self.time_reg_covar is not None and not (is_number(self.time_reg_covar) and self.time_reg_covar >= 0):
+            raise ValueError(f"time_reg_covar must be a finite number >= 0 (frames^2) or null, got {self.time_reg_covar!r}")
+        if not (is_number(self.time_scale) and self.time_scale > 0):
             raise ValueError(f"time_scale must be a positive number (time units per frame), got {self.time_scale!r}")
         if self.standardize not in STANDARDIZE:
             raise ValueError(f"standardize must be one of {STANDARDIZE}, got {self.standardize!r}")
         if self.selection not in SELECTION_RULES:
             raise ValueError(f"selection must be one of {SELECTION_RULES}, got {self.selection!r}")
-        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
-            raise ValueError(f"tol must be a positive number (nats per frame), got {self.tol!r}")
-        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+        if not (is_number(self.tol) and self.tol > 0):
+            raise ValueError(f"tol must be a finite number > 0 (nats per frame), got {self.tol!r}")
+        if not (is_int(self.max_iter) and self.max_iter >= 1):
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
-        if int(self.k_min) < 1:
-            raise ValueError(f"k_min must be >= 1, got {self.k_min}")
+        if not (is_int(self.n_init) and self.n_init >= 1):
+            raise ValueError(f"n_init must be an integer >= 1, got {self.n_init!r}")
+        if self.random_state is not None and not (is_int(self.random_state) and self.random_state >= 0):
+            raise ValueError(f"random_state must be an integer >= 0 or null, got {self.random_state!r}")
+        if self.n_jobs is not None and not (is_int(self.n_jobs) and (self.n_jobs >= 1 or self.n_jobs == -1)):
+            raise ValueError(f"n_jobs must be an integer >= 1, -1 (every core) or null, got {self.n_jobs!r}")
+        if not (is_number(self.fit_store_max_mb) and self.fit_store_max_mb > 0):
+            raise ValueError(f"fit_store_max_mb must be a number > 0, got {self.fit_store_max_mb!r}")
 
     def _check_params(self, n_frames):
         self.check_params()

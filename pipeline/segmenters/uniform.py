@@ -1,4 +1,5 @@
-"""Uniform segmentation: equal-length segments, as many as the reference has (an oracle floor).
+"""Uniform segmentation: equal-length segments, as many as the reference has (an oracle floor),
+or a number of one's own.
 
 Source: none; this is the floor the harness compares every method with. It
 reads the number of reference segments, nothing else of the reference, and ignores the motion.
@@ -6,8 +7,9 @@ A score no better than this one says a method has found no more than the number 
 
 What is implemented, exactly: with K segments over N frames, segment k (0-based) starts at frame
 ``round(k * N / K)`` (numpy's round-half-to-even), so lengths differ by at most one frame. K is
-``len(reference)`` when a reference (a :class:`~evaluation.segments.Segments`) is passed to
-``fit``; otherwise ``n_segments``; if neither is there, ``fit`` raises.
+``n_segments`` when it is set (then nothing of the reference is read: not an oracle); otherwise
+``len(reference)``, the reference (a :class:`~evaluation.segments.Segments`) passed to ``fit``
+(the oracle floor); if neither is there, ``fit`` raises.
 """
 
 from __future__ import annotations
@@ -19,12 +21,13 @@ from pipeline.segmenters.base import Segmenter
 
 
 class UniformSegmenter(Segmenter):
-    """Equal-length segments; as many as the reference passed to ``fit``, else ``n_segments``.
+    """Equal-length segments: ``n_segments`` of them, or (``None``) as many as the reference.
 
     Parameters
     ----------
     n_segments : int or None
-        Number of segments when ``fit`` gets no reference. ``None``: a reference is required.
+        The number of segments. ``None``: as many as the reference passed to ``fit`` (an oracle
+        baseline, marked so in every table); without a reference, ``fit`` raises.
 
     Attributes
     ----------
@@ -36,11 +39,15 @@ class UniformSegmenter(Segmenter):
     """
 
     name = "uniform"
-    #: An oracle: the harness passes it the episode's kept reference segments.
-    uses_reference = True
 
     def __init__(self, n_segments: int | None = None):
         self.n_segments = n_segments
+
+    @property
+    def uses_reference(self) -> bool:
+        """An oracle (the harness passes it the episode's kept reference segments) only when it
+        takes its number from the reference."""
+        return self.n_segments is None
 
     def check_params(self) -> None:
         if self.n_segments is not None:
@@ -49,15 +56,15 @@ class UniformSegmenter(Segmenter):
     def _fit(self, X, fps, *, reference=None):
         n = len(X)
         self.check_params()
-        if reference is not None:
+        if self.n_segments is not None:
+            k, source = int(self.n_segments), "n_segments"
+        elif reference is not None:
             if not hasattr(reference, "starts"):
                 raise TypeError(
                     f"UniformSegmenter: reference must be a Segments (evaluation.segments), got "
                     f"{type(reference).__name__}"
                 )
             k, source = len(reference), "reference"
-        elif self.n_segments is not None:
-            k, source = int(self.n_segments), "n_segments"
         else:
             raise ValueError(
                 "UniformSegmenter needs the number of segments: pass reference=<Segments> to fit "
