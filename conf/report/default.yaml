@@ -2,8 +2,8 @@
 # own folder (Hydra's run directory, or the job's folder of a sweep). A folder inside the
 # project's committed reports/ is refused: `tumbench-publish <run folder>` copies a finished run there.
 dir: ${hydra:runtime.output_dir}
-# false: no figures (faster; the tables, records and each episode's segments.csv and
-# reference.csv are written either way).
+# false: no per-run figures (faster; the tables, records and each episode's segments.csv and
+# reference.csv are written either way, and so are a sweep's few aggregate figures).
 figures: true
 dpi: 120
 # The reproduction study whose measurements the Fig. 13 report's "why the numbers differ" section
