@@ -82,6 +82,7 @@ def _discard_run_folder(folder: Path | None) -> None:
 
 
 def _task(cfg: DictConfig):
+    EXIT["started"] = True
     try:
         result = run(cfg)
     except ConfigError as exc:
@@ -110,8 +111,19 @@ _hydra_main = hydra.main(config_path=str(PROJECT_ROOT / "conf"), config_name="co
 
 def main():
     """The console script: Hydra's command line, then the run's exit code."""
-    EXIT["code"] = 0
-    _hydra_main()
+    EXIT.update(code=0, started=False)
+    try:
+        _hydra_main()
+    except SystemExit as exc:
+        # Hydra exits 1 when it cannot compose the config (a key that is not in it, a config
+        # group option that does not exist), before any of tumbench's code runs: that is a bad
+        # setting, exit code 2 like every other (Hydra's message, naming the key, is above).
+        if exc.code == 1 and not EXIT["started"]:
+            print("tumbench: bad setting: the config cannot be composed from these overrides (Hydra's message "
+                  "above names the key); `tumbench --help` lists the config groups, `tumbench --cfg job` the keys",
+                  file=sys.stderr)
+            sys.exit(EXIT_BAD_CONFIG)
+        raise
     sys.exit(EXIT["code"])
 
 

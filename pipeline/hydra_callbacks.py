@@ -128,6 +128,9 @@ class SweepCallback(Callback):
         self.t0 = 0.0
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from pipeline.run_folder import PROCESS_EXIT
+
+        PROCESS_EXIT["started"] = True  # Hydra composed the sweep's config; our exit codes from here
         _enable_hydra_resolver(config)
         from pipeline.errors import ConfigError
         from pipeline.stages.aggregate import aggregate_kind

@@ -32,8 +32,9 @@ RUN_STATUS = "run.json"
 BAD_STATUSES = ("failed", "timeout", "data_error")
 
 #: The exit code of this process, raised by each run (or by the sweep callback after every job)
-#: and returned by the console script (:func:`pipeline.app.main`).
-PROCESS_EXIT = {"code": 0}
+#: and returned by the console script (:func:`pipeline.app.main`); ``started``: whether tumbench's
+#: own code got control (a run's task, or a sweep's callback), i.e. Hydra composed the config.
+PROCESS_EXIT = {"code": 0, "started": False}
 
 _RUN_ID: str | None = None
 _SLUG_MAX = 80

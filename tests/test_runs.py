@@ -52,6 +52,17 @@ def test_bad_setting_fails_before_any_work_naming_the_key(project, data_mirror, 
         assert not (project / name).exists(), name
 
 
+@pytest.mark.parametrize("override", ["matchin.tolerance=3", "segmenter.pca_components=3", "segmenter=no_such"])
+def test_a_key_or_option_hydra_cannot_compose_is_a_bad_setting_too(project, data_mirror, override):
+    """Hydra refuses these before tumbench runs (and would exit 1): still exit 2, nothing written."""
+    out = run_tumbench(project, [override], mirror=data_mirror, check=False)
+    assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
+    assert "tumbench: bad setting: the config cannot be composed" in out.stderr
+    assert override.split("=")[0].split(".")[-1] in out.stderr  # Hydra's own message names it
+    for name in ("outputs", "multirun", "mlflow.db", ".cache"):
+        assert not (project / name).exists(), name
+
+
 def test_report_dir_inside_committed_reports_is_refused(project, data_mirror):
     from pipeline import PROJECT_ROOT
 
