@@ -164,6 +164,11 @@ def _check_dataset(cfg):
         if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
             raise ConfigError(key, "it must be a path, or null")
     check_bool(cfg, "dataset.progress")
+    deadline = _value(cfg, "dataset.download_deadline_s") if "download_deadline_s" in cfg.dataset else None
+    if deadline is not None and (isinstance(deadline, bool) or not isinstance(deadline, (int, float))
+                                 or not math.isfinite(deadline) or deadline <= 0):
+        raise ConfigError("dataset.download_deadline_s", f"got {deadline!r}; it must be a number of seconds > 0, "
+                          "or null (no limit)")
     if OmegaConf.select(cfg, "dataset.stride") is not None:
         check_int(cfg, "dataset.stride", minimum=1)
     if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:

@@ -92,3 +92,22 @@ def test_a_target_class_that_disagrees_with_the_manifests_parser_is_a_bad_settin
     old_style = compose_config("dataset._target_=pipeline.datasets.tum_kitchen.TumKitchen", "dataset.mirror=null",
                                f"cache_dir={tmp_path}")
     assert type(_check_dataset(old_style)).__name__ == "TumKitchen"  # agreeing: fine
+
+
+def test_the_download_deadline_is_a_dataset_option_that_reaches_the_fetcher(tmp_path, monkeypatch):
+    import pipeline.fetch
+
+    seen = {}
+
+    def fake_fetch(source, **kw):
+        seen.update(kw)
+        return tmp_path / source.name, {"sha256": "0" * 64}
+
+    monkeypatch.setattr(pipeline.fetch, "fetch_verified", fake_fetch)
+    TumKitchen(mirror=False, download_dir=tmp_path, download_deadline_s=7).fetch("labels_train.csv")
+    assert seen["deadline"] == 7
+    TumKitchen(mirror=False, download_dir=tmp_path, download_deadline_s=None).fetch("labels_train.csv")
+    assert seen["deadline"] is None
+    assert TumKitchen(mirror=False).download_deadline_s == pipeline.fetch.DEFAULT_DEADLINE_S
+    with pytest.raises(ValueError, match="dataset.download_deadline_s must be a number of seconds > 0"):
+        TumKitchen(mirror=False, download_deadline_s=-1)

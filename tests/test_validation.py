@@ -28,6 +28,8 @@ BAD_SETTINGS = [
     ("dataset.reference_streams=feet", "dataset.reference_streams"),
     ("segment_timeout_s=abc", "segment_timeout_s"),
     ("experiment.name=../escape", "experiment.name"),
+    ("dataset.download_deadline_s=0", "dataset.download_deadline_s"),
+    ("dataset.download_deadline_s=soon", "dataset.download_deadline_s"),
     # The segmenter's own checks that need no data (Segmenter.check_params), before any fit,
     # named by the parameter.
     ("segmenter.tol=abc", "segmenter.tol"),

@@ -12,6 +12,8 @@ download_dir: null
 # given here is used as download_dir, with a warning.
 cache_dir: renamed
 progress: true
+# The longest one file's download may take in all, retries included, in seconds (null: no limit).
+download_deadline_s: 1800
 # Episodes to run (null = all 19 labelled episodes of the manifest).
 # An experiment may name them per dataset (experiment.episodes.<manifest name>, also when
 # dataset.manifest is a path to a manifest); an override of dataset.episodes wins over both.

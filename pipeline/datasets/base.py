@@ -8,6 +8,7 @@ from pathlib import Path
 
 from pipeline import PROJECT_ROOT, renamed
 from pipeline.episode import Episode
+from pipeline.fetch import DEFAULT_DEADLINE_S
 from pipeline.manifest import Manifest, load_manifest
 
 #: Environment variable naming a local mirror directory used instead of the network.
@@ -33,6 +34,9 @@ class Dataset:
         cache); a value given here is used as ``download_dir``, with a FutureWarning.
     progress : bool
         Show download progress bars.
+    download_deadline_s : float or None
+        The longest one source file's download may take in all, retries included (a server that
+        drips a byte at a time is cut off); None: no limit.
     reference_streams : str
         The label streams that define reference segments for this dataset (see
         :func:`evaluation.segments.reference_segments`).
@@ -47,8 +51,8 @@ class Dataset:
     """
 
     def __init__(self, manifest, *, mirror=None, download_dir=None, progress: bool = True,
-                 reference_streams: str = "union", episodes=None, stride: int = 1, cache_dir=renamed.RENAMED,
-                 **options):
+                 reference_streams: str = "union", episodes=None, stride: int = 1,
+                 download_deadline_s: float | None = DEFAULT_DEADLINE_S, cache_dir=renamed.RENAMED, **options):
         self.manifest: Manifest = manifest if isinstance(manifest, Manifest) else load_manifest(manifest)
         if mirror is False:
             mirror = None
@@ -62,6 +66,11 @@ class Dataset:
         self.download_dir = (Path(download_dir) if download_dir
                              else PROJECT_ROOT / "datasets" / "cache" / self.manifest.name)
         self.progress = progress
+        if download_deadline_s is not None and (isinstance(download_deadline_s, bool) or not isinstance(
+                download_deadline_s, (int, float)) or not download_deadline_s > 0):
+            raise ValueError(f"dataset.download_deadline_s must be a number of seconds > 0, or null (no limit), "
+                             f"got {download_deadline_s!r}")
+        self.download_deadline_s = download_deadline_s
         self.reference_streams = reference_streams
         self.selected = [str(e) for e in episodes] if episodes else list(self.manifest.episodes)
         if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
@@ -92,7 +101,8 @@ class Dataset:
         from pipeline.fetch import fetch_verified
 
         path, sums = fetch_verified(self.manifest.file(file_name), cache_dir=self.download_dir, mirror=self.mirror,
-                                    mirror_subdir=self.manifest.mirror_subdir, progress=self.progress)
+                                    mirror_subdir=self.manifest.mirror_subdir, progress=self.progress,
+                                    deadline=self.download_deadline_s)
         self._verified[file_name] = sums
         return path
 
