@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers.bvh_motion import MAX_ABS_VALUE, _precise_parse, read_bvh_motion
+from pipeline.parsers.bvh_motion import MAX_PLAUSIBLE_VALUE, _precise_parse, read_bvh_motion
 
 C = 87
 
@@ -57,7 +57,7 @@ def test_harmless_layout_is_accepted(tmp_path, variant):
     path = _write(tmp_path, lines, end=end)
     np.testing.assert_array_equal(read_bvh_motion(path, C).frames, frames)
     # The slow pass (which names bad tokens) accepts exactly what the fast pass accepts.
-    np.testing.assert_array_equal(_precise_parse(path, C, MAX_ABS_VALUE).frames, frames)
+    np.testing.assert_array_equal(_precise_parse(path, C, MAX_PLAUSIBLE_VALUE).frames, frames)
 
 
 @pytest.mark.parametrize("start", [0, 1])
@@ -155,12 +155,12 @@ def test_nan_and_inf(tmp_path, token):
 @pytest.mark.parametrize("token", ["1e308", "-1.7e308", "2e7"])
 def test_absurdly_large_value(tmp_path, token):
     err = _error(_with_token(tmp_path, 26, 1, token))
-    assert (err.line, err.column) == (26, 1) and f"above {MAX_ABS_VALUE:g}" in str(err)
+    assert (err.line, err.column) == (26, 1) and f"above {MAX_PLAUSIBLE_VALUE:g}" in str(err)
 
 
 def test_largest_accepted_value_is_accepted(tmp_path):
     frames = _frames()
-    frames[2, 4] = -MAX_ABS_VALUE
+    frames[2, 4] = -MAX_PLAUSIBLE_VALUE
     np.testing.assert_array_equal(read_bvh_motion(_write(tmp_path, _lines(frames)), C).frames, frames)
 
 

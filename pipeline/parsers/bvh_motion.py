@@ -39,10 +39,12 @@ import numpy as np
 from pipeline.errors import DataFormatError
 from pipeline.parsers.text import REDOWNLOAD_HINT, read_lines
 
-#: Largest magnitude accepted. TUM Kitchen positions are millimetres inside a kitchen (below 1e4)
-#: and angles are degrees (a few hundred, a few thousand unwrapped); 1e7 is 10 km or 27,000 turns:
-#: nothing a motion capture of a person produces, and far from where float64 FK overflows.
-MAX_ABS_VALUE = 1e7
+#: Largest magnitude accepted in a motion file: a plausibility bound, far below the text readers'
+#: numeric one (:data:`pipeline.parsers.text.MAX_ABS_VALUE`, where squares overflow). TUM Kitchen
+#: positions are millimetres inside a kitchen (below 1e4) and angles are degrees (a few hundred, a
+#: few thousand unwrapped); 1e7 is 10 km or 27,000 turns: nothing a motion capture of a person
+#: produces, and far from where float64 FK overflows.
+MAX_PLAUSIBLE_VALUE = 1e7
 
 #: A plain decimal number as BVH writers print it (``%g``/``%f``): sign, digits, point, exponent.
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
@@ -72,7 +74,7 @@ class MotionTable:
         return int(self.frames.shape[0])
 
 
-def read_bvh_motion(path, n_channels: int, *, max_abs: float = MAX_ABS_VALUE) -> MotionTable:
+def read_bvh_motion(path, n_channels: int, *, max_abs: float = MAX_PLAUSIBLE_VALUE) -> MotionTable:
     """Read a headerless BVH motion file: ``n_channels`` numbers per line, every token checked.
 
     Parameters
@@ -81,7 +83,7 @@ def read_bvh_motion(path, n_channels: int, *, max_abs: float = MAX_ABS_VALUE) ->
     n_channels : int
         Channels of the hierarchy the columns follow (TUM Kitchen: 87).
     max_abs : float
-        Largest accepted magnitude of a value (see :data:`MAX_ABS_VALUE`).
+        Largest accepted magnitude of a value (see :data:`MAX_PLAUSIBLE_VALUE`).
 
     Returns
     -------
