@@ -53,7 +53,7 @@ def test_factor_summary_states_the_measured_ranges():
     assert text.startswith("**init.**")
     assert "K over 10 to 30" in text and "cap-bound D' count over 0 to 3" in text
     assert "50.0%" in text and "40.0%" in text
-    assert f"lift stays at or below +20.0 points (largest at `default`)" in text
+    assert "lift stays at or below +20.0 points (largest at `default`)" in text
 
 
 def test_factor_effects_against_the_default():
