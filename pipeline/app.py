@@ -119,9 +119,9 @@ def main():
         # group option that does not exist), before any of tumbench's code runs: that is a bad
         # setting, exit code 2 like every other (Hydra's message, naming the key, is above).
         if exc.code == 1 and not EXIT["started"]:
-            print("tumbench: bad setting: the config cannot be composed from these overrides (Hydra's message "
-                  "above names the key); `tumbench --help` lists the config groups, `tumbench --cfg job` the keys",
-                  file=sys.stderr)
+            print("tumbench: bad setting: Hydra stopped before tumbench ran, most often because the config cannot "
+                  "be composed from these overrides (its message above names the key or option); `tumbench --help` "
+                  "lists the config groups, `tumbench --cfg job` the keys", file=sys.stderr)
             sys.exit(EXIT_BAD_CONFIG)
         raise
     sys.exit(EXIT["code"])

@@ -57,7 +57,7 @@ def test_a_key_or_option_hydra_cannot_compose_is_a_bad_setting_too(project, data
     """Hydra refuses these before tumbench runs (and would exit 1): still exit 2, nothing written."""
     out = run_tumbench(project, [override], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
-    assert "tumbench: bad setting: the config cannot be composed" in out.stderr
+    assert "tumbench: bad setting: Hydra stopped before tumbench ran" in out.stderr
     assert override.split("=")[0].split(".")[-1] in out.stderr  # Hydra's own message names it
     for name in ("outputs", "multirun", "mlflow.db", ".cache"):
         assert not (project / name).exists(), name
