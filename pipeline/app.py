@@ -1,10 +1,12 @@
 """The ``tumbench`` command: a Hydra application over conf/.
 
 Exit codes: 0 when the run did its work; 1 when every episode failed (``failed``, ``timeout``
-or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found by
-:mod:`pipeline.validation` before any work (nothing is written then: the run folder Hydra made
-for the run is removed again; in a sweep, the job's folder keeps a run.json that says why, and
-the other jobs go on).
+or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found before
+any work: by Hydra (a key or option the config does not have), by :mod:`pipeline.validation`
+(nothing is written then: the run folder Hydra made for the run is removed again), or, for a
+basic sweep, by validating every job before the first (:mod:`pipeline.hydra_callbacks`). With
+another sweeper a bad job is found when it starts: its folder keeps a run.json that says why,
+and the other jobs go on.
 """
 
 from __future__ import annotations
@@ -89,8 +91,9 @@ def _task(cfg: DictConfig):
         _, _, folder, in_sweep = _hydra_context()
         print(f"tumbench: bad setting: {exc}", file=sys.stderr)
         if in_sweep:
-            # The other jobs go on; the sweep's aggregate lists this one as failed and the sweep
-            # exits with this code (SweepCallback).
+            # (A sweeper whose jobs are not known up front: the basic one has validated every job
+            # before the first.) The other jobs go on; the sweep's aggregate lists this one as
+            # failed and the sweep exits with this code (SweepCallback).
             from pipeline.run_folder import utc_now, write_status
 
             write_status(folder, status="failed", exit_code=EXIT_BAD_CONFIG, error=f"bad setting: {exc}",
@@ -111,6 +114,8 @@ _hydra_main = hydra.main(config_path=str(PROJECT_ROOT / "conf"), config_name="co
 
 def main():
     """The console script: Hydra's command line, then the run's exit code."""
+    from hydra.errors import HydraException
+
     EXIT.update(code=0, started=False)
     try:
         _hydra_main()
@@ -119,12 +124,24 @@ def main():
         # group option that does not exist), before any of tumbench's code runs: that is a bad
         # setting, exit code 2 like every other (Hydra's message, naming the key, is above).
         if exc.code == 1 and not EXIT["started"]:
-            print("tumbench: bad setting: Hydra stopped before tumbench ran, most often because the config cannot "
-                  "be composed from these overrides (its message above names the key or option); `tumbench --help` "
-                  "lists the config groups, `tumbench --cfg job` the keys", file=sys.stderr)
+            print(_HYDRA_REFUSED, file=sys.stderr)
             sys.exit(EXIT_BAD_CONFIG)
         raise
+    except HydraException:
+        # The same under HYDRA_FULL_ERROR=1, where Hydra raises instead of exiting.
+        if EXIT["started"]:
+            raise
+        import traceback
+
+        traceback.print_exc()
+        print(_HYDRA_REFUSED, file=sys.stderr)
+        sys.exit(EXIT_BAD_CONFIG)
     sys.exit(EXIT["code"])
+
+
+_HYDRA_REFUSED = ("tumbench: bad setting: Hydra stopped before tumbench ran, most often because the config cannot "
+                  "be composed from these overrides (its message above names the key or option); `tumbench --help` "
+                  "lists the config groups, `tumbench --cfg job` the keys")
 
 
 if __name__ == "__main__":  # pragma: no cover

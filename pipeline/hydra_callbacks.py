@@ -146,15 +146,21 @@ class SweepCallback(Callback):
             raise SystemExit(2) from None
         except Exception as exc:
             # Hydra turns an exception raised in a callback into a warning and goes on with the
-            # sweep, unvalidated: any failure to compose or check a job (an interpolation that
-            # does not resolve, a config option that does not exist) must stop it here instead.
-            print(f"tumbench: bad setting: the sweep's jobs cannot be composed: {type(exc).__name__}: {exc}",
-                  file=sys.stderr)
-            if os.environ.get("HYDRA_FULL_ERROR") == "1":
-                import traceback
+            # sweep, unvalidated: a job that cannot be composed (an interpolation that does not
+            # resolve, a config option that does not exist) is a bad setting, stopped here; any
+            # other error is a failure of tumbench itself, stopped with its traceback.
+            from hydra.errors import HydraException
+            from omegaconf.errors import OmegaConfBaseException
 
-                traceback.print_exc()
-            raise SystemExit(2) from None
+            if isinstance(exc, (HydraException, OmegaConfBaseException)):
+                print(f"tumbench: bad setting: the sweep's jobs cannot be composed: {type(exc).__name__}: {exc}",
+                      file=sys.stderr)
+                raise SystemExit(2) from None
+            import traceback
+
+            traceback.print_exc()
+            print(f"tumbench: the sweep's settings could not be checked: {type(exc).__name__}: {exc}", file=sys.stderr)
+            raise SystemExit(1) from None
         from pipeline.run_folder import git_commit, utc_now, write_status
 
         self.t0 = time.perf_counter()

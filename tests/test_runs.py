@@ -58,9 +58,12 @@ def test_a_key_or_option_hydra_cannot_compose_is_a_bad_setting_too(project, data
     out = run_tumbench(project, [override], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
     assert "tumbench: bad setting: Hydra stopped before tumbench ran" in out.stderr
-    assert override.split("=")[0].split(".")[-1] in out.stderr  # Hydra's own message names it
+    assert override.split(".")[-1].split("=")[-1 if "=no_" in override else 0] in out.stderr  # Hydra names it
     for name in ("outputs", "multirun", "mlflow.db", ".cache"):
         assert not (project / name).exists(), name
+    # The same exit code when Hydra is asked for its full error (it raises instead of exiting).
+    full = run_tumbench(project, [override], mirror=data_mirror, check=False, extra_env={"HYDRA_FULL_ERROR": "1"})
+    assert full.returncode == 2 and "Hydra stopped before tumbench ran" in full.stderr, full.stderr[-2000:]
 
 
 def test_report_dir_inside_committed_reports_is_refused(project, data_mirror):
