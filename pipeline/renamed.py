@@ -13,22 +13,31 @@ from __future__ import annotations
 RENAMED = "renamed"
 
 
-def was_given(value) -> bool:
-    """Whether an old name holds a value of its own (anything but :data:`RENAMED`)."""
-    return not (isinstance(value, str) and value == RENAMED)
+def was_given(value, former_default=RENAMED) -> bool:
+    """Whether an old name holds a value of its own: anything but :data:`RENAMED` and the old
+    name's former default (a config of the older kind still lists it, e.g. ``cache_dir: null``)."""
+    if isinstance(value, str) and value == RENAMED:
+        return False
+    return not (former_default is not RENAMED and value == former_default)
 
 
-def resolve(owner: str, old: str, old_value, new: str, new_value, new_default, *, key_prefix: str = ""):
+def resolve(owner: str, old: str, old_value, new: str, new_value, new_default, *, key_prefix: str = "",
+            former_default=RENAMED):
     """The value to use for ``new`` and the warning to give (``None`` when the old name was not
     given). Raises ValueError when both names hold a value.
 
     ``owner`` names the class in the messages; ``key_prefix`` (``"dataset."``) the config group,
-    so the message names the key as it is written on the command line.
+    so the message names the key as it is written on the command line; ``former_default`` is the
+    old name's default before the rename, which means "not given" too.
     """
-    if not was_given(old_value):
+    if not was_given(old_value, former_default):
         return new_value, None
     if new_value != new_default:
         raise ValueError(f"{owner}: {key_prefix}{old} is the old name of {key_prefix}{new}; give only "
                          f"{key_prefix}{new} (got {old}={old_value!r} and {new}={new_value!r})")
     return old_value, (f"{owner}: {key_prefix}{old} is renamed {key_prefix}{new}; using {new}={old_value!r}. "
                        f"Write {key_prefix}{new} instead: the old name will go.")
+
+
+#: Renamed keys of the datasets: (old, new, the old key's former default).
+DATASET_RENAMES = (("cache_dir", "download_dir", None),)

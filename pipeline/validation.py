@@ -164,11 +164,13 @@ def _check_dataset(cfg):
         if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
             raise ConfigError(key, "it must be a path, or null")
     check_bool(cfg, "dataset.progress")
-    deadline = _value(cfg, "dataset.download_deadline_s") if "download_deadline_s" in cfg.dataset else None
-    if deadline is not None and (isinstance(deadline, bool) or not isinstance(deadline, (int, float))
-                                 or not math.isfinite(deadline) or deadline <= 0):
-        raise ConfigError("dataset.download_deadline_s", f"got {deadline!r}; it must be a number of seconds > 0, "
-                          "or null (no limit)")
+    if "download_deadline_s" in cfg.dataset:
+        from pipeline.datasets.base import check_download_deadline
+
+        try:
+            check_download_deadline(_value(cfg, "dataset.download_deadline_s"))
+        except ValueError as exc:
+            raise ConfigError("dataset.download_deadline_s", str(exc).split(" ", 1)[1]) from None
     if OmegaConf.select(cfg, "dataset.stride") is not None:
         check_int(cfg, "dataset.stride", minimum=1)
     if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:
@@ -201,8 +203,10 @@ def _check_dataset(cfg):
         raise ConfigError(key, f"the dataset cannot be built: {text}") from None
     # One place names a dataset's class: its manifest's parser. A conf/dataset file of the older
     # kind, whose _target_ is a class, must build that class, or the two disagree silently.
-    built = f"{type(dataset).__module__}.{type(dataset).__qualname__}"
-    if built != dataset.manifest.parser:
+    from pipeline.datasets import dataset_class
+
+    if type(dataset) is not dataset_class(dataset.manifest.parser, dataset.manifest):
+        built = f"{type(dataset).__module__}.{type(dataset).__qualname__}"
         raise ConfigError("dataset._target_", f"builds {built}, but the manifest {dataset.manifest.path} names "
                           f"parser: {dataset.manifest.parser}; set dataset._target_ to pipeline.datasets.load_dataset "
                           "(the manifest decides), or name that class in the manifest")
@@ -249,9 +253,9 @@ def _check_segmenter(cfg):
         name = target.rpartition(".")[2]
         text = str(exc).removeprefix(f"{name}: ")
         # The key is the parameter the message starts with (check_params names it first).
-        first = re.match(r"[A-Za-z_][A-Za-z0-9_]*", text)
+        first = re.match(r"(?:segmenter\.)?([A-Za-z_][A-Za-z0-9_]*)", text)
         params = segmenter.get_params(deep=False) if callable(getattr(segmenter, "get_params", None)) else {}
-        key = f"segmenter.{first.group()}" if first and first.group() in params else "segmenter"
+        key = f"segmenter.{first.group(1)}" if first and first.group(1) in params else "segmenter"
         raise ConfigError(key, f"{name}: {text}") from None
     for message in messages:
         log.warning("%s", message)
@@ -313,18 +317,20 @@ def apply_renamed_keys(cfg: DictConfig) -> DictConfig:
 
     from pipeline import renamed
 
-    moves = [("dataset", "cache_dir", "download_dir")]
+    moves = [("dataset", old, new, former) for old, new, former in renamed.DATASET_RENAMES]
     target = _value(cfg, "segmenter._target_")
     try:
         cls = get_class(target) if isinstance(target, str) else None
     except Exception:  # validation has named an unimportable class already
         cls = None
-    moves += [("segmenter", old, new) for old, new in (getattr(cls, "renamed_params", None) or {}).items()]
+    moves += [("segmenter", old, new, renamed.RENAMED)
+              for old, new in (getattr(cls, "renamed_params", None) or {}).items()]
     with open_dict(cfg):
-        for group, old, new in moves:
+        for group, old, new, former in moves:
             node = cfg.get(group)
-            if node is not None and old in node and renamed.was_given(node[old]):
-                node[new] = node[old]
+            if node is not None and old in node:
+                if renamed.was_given(node[old], former):
+                    node[new] = node[old]
                 node[old] = renamed.RENAMED
     return cfg
 

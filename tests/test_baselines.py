@@ -238,7 +238,7 @@ def test_same_input_same_boundaries(make):
         (VelocitySegmenter(method="speed"), "method must be one of"),
         (VelocitySegmenter(cutoff_hz=20.0, above_nyquist="error"), "Nyquist"),
         (VelocitySegmenter(threshold=-1.0), "threshold must be"),
-        (VelocitySegmenter(threshold_mode="quantile", threshold=2.0), "quantile threshold must lie in"),
+        (VelocitySegmenter(threshold_mode="quantile", threshold=2.0), "threshold as a quantile must lie in"),
         (VelocitySegmenter(zvc_window=4), "zvc_window must be odd"),
         (VelocitySegmenter(zvc_min_dims=1.5), "fraction of the dimensions"),
         (VelocitySegmenter(min_length=0), "min_length must be an integer >= 1"),
@@ -334,5 +334,6 @@ def test_a_config_with_the_old_name_is_warned_about_before_any_work(tmp_path, ca
     assert segmentation_key(episode, moved.segmenter) == segmentation_key(episode, new.segmenter) != before
     both = compose_config("segmenter=pelt", "segmenter.n_components=3", "segmenter.pca_components=2",
                           f"cache_dir={tmp_path}")
-    with pytest.raises(ConfigError, match="segmenter: PeltSegmenter: segmenter.n_components is the old name of segmenter.pca_components"):
+    with pytest.raises(ConfigError, match="segmenter.n_components: PeltSegmenter: segmenter.n_components is the old name of "
+                                          "segmenter.pca_components"):
         _check_segmenter(both)

@@ -23,7 +23,7 @@ def test_every_dataset_config_builds_through_its_manifest(conf, tmp_path):
     raw = yaml.safe_load(conf.read_text())
     assert raw["_target_"] == "pipeline.datasets.load_dataset"
     ds = load_dataset(raw["manifest"], mirror=False, download_dir=tmp_path, progress=False)
-    assert f"{type(ds).__module__}.{type(ds).__name__}" == ds.manifest.parser
+    assert f"{type(ds).__module__}.{type(ds).__name__}" == ds.manifest.parser  # these name the defining module
     copy = tmp_path / "copy.yaml"
     copy.write_text((PROJECT_ROOT / "datasets" / f"{raw['manifest']}.yaml").read_text())
     assert type(load_dataset(str(copy), mirror=False, download_dir=tmp_path, progress=False)) is type(ds)
@@ -38,6 +38,20 @@ def test_a_manifest_naming_no_dataset_class_is_an_error_naming_file_and_key(tmp_
         with pytest.raises(DataFormatError) as err:
             load_dataset(str(bad), mirror=False)
         assert str(bad) in str(err.value) and f"parser: {parser!r}" in str(err.value) and why in str(err.value)
+
+
+def test_an_old_style_config_listing_cache_dir_null_is_not_a_rename(tmp_path, recwarn):
+    """A conf/dataset file of the older kind has `cache_dir: null`: that says nothing, so neither a
+    warning nor a conflict with download_dir."""
+    ds = TumKitchen(cache_dir=None, download_dir=tmp_path / "dl", mirror=False)
+    assert ds.download_dir == tmp_path / "dl"
+    assert not [w for w in recwarn if issubclass(w.category, FutureWarning)]
+    from conftest import compose_config
+    from pipeline.validation import apply_renamed_keys
+
+    cfg = apply_renamed_keys(compose_config("dataset.cache_dir=null", f"dataset.download_dir={tmp_path}",
+                                            f"cache_dir={tmp_path}"))
+    assert cfg.dataset.download_dir == str(tmp_path) and cfg.dataset.cache_dir == "renamed"
 
 
 def test_the_old_name_of_download_dir_still_works_and_says_so(tmp_path):
@@ -111,3 +125,17 @@ def test_the_download_deadline_is_a_dataset_option_that_reaches_the_fetcher(tmp_
     assert TumKitchen(mirror=False).download_deadline_s == pipeline.fetch.DEFAULT_DEADLINE_S
     with pytest.raises(ValueError, match="dataset.download_deadline_s must be a number of seconds > 0"):
         TumKitchen(mirror=False, download_deadline_s=-1)
+
+
+def test_a_parser_may_name_a_class_where_a_package_re_exports_it(tmp_path, monkeypatch):
+    """The check that _target_ and parser agree compares classes, not their dotted names."""
+    from conftest import compose_config
+    from pipeline.validation import _check_dataset
+
+    (tmp_path / "reexport.py").write_text("from pipeline.datasets.mocap6 import Mocap6  # noqa: F401\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    copy = tmp_path / "mocap6_copy.yaml"
+    copy.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
+        "parser: pipeline.datasets.mocap6.Mocap6", "parser: reexport.Mocap6"))
+    cfg = compose_config("dataset=mocap6", f"dataset.manifest={copy}", "dataset.mirror=null", f"cache_dir={tmp_path}")
+    assert type(_check_dataset(cfg)).__name__ == "Mocap6"

@@ -189,3 +189,17 @@ def test_episode_0_0_at_the_papers_dimensions(data_mirror):
     assert s.sweep_summary_["cumulative_ratio"].iloc[0] == pytest.approx(0.9931, abs=1e-4)
     assert len(s.basis_skills_) == len(s.boundaries_) + 1 == 72 - s.n_never_dominant_
     assert np.all(np.isfinite(s.responsibilities_))
+
+
+def test_check_params_takes_the_sequences_scripts_pass():
+    """Arrays, ranges and OmegaConf lists are sequences too; joblib's negative n_jobs are valid."""
+    from omegaconf import OmegaConf
+
+    for kw in (dict(ratio_range=OmegaConf.create([0.9, 1.0])), dict(ratio_range=np.array([0.9, 1.0])),
+               dict(n_dims=np.array([2, 3])), dict(n_dims=range(2, 4)), dict(n_dims=np.int64(3)), dict(n_jobs=-2),
+               dict(coarse_points=1)):
+        PcaBicGmmSegmenter(**kw).check_params()
+    for kw, name in ((dict(n_jobs=0), "n_jobs"), (dict(n_dims=np.array([0, 2])), "n_dims"),
+                     (dict(ratio_range=[0.9]), "ratio_range")):
+        with pytest.raises(ValueError, match=f"^{name} must"):
+            PcaBicGmmSegmenter(**kw).check_params()

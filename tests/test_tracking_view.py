@@ -89,3 +89,15 @@ def test_a_sweep_job_is_named_by_the_keys_the_sweep_varies(monkeypatch):
         "segmenter.step=20"]
     monkeypatch.delenv(SWEEP_KEYS_ENV)
     assert track.swept_overrides(["a=1"]) == ["a=1"]
+
+
+def test_run_params_leave_out_the_placeholders_of_renamed_keys(tmp_path):
+    from conftest import compose_config
+    from pipeline.validation import apply_renamed_keys
+
+    cfg = apply_renamed_keys(compose_config("segmenter=hmm", "segmenter.n_components=3", f"cache_dir={tmp_path}",
+                                            "tracking=none", f"report.dir={tmp_path}", f"report.study_results={tmp_path}"))
+    params = track.run_params(cfg)
+    assert params["segmenter.pca_components"] == 3
+    assert "segmenter.n_components" not in params and "dataset.cache_dir" not in params
+    assert "renamed" not in params.values()

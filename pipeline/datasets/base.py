@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import warnings
 from pathlib import Path
@@ -13,6 +14,14 @@ from pipeline.manifest import Manifest, load_manifest
 
 #: Environment variable naming a local mirror directory used instead of the network.
 MIRROR_ENV = "TUMBENCH_DATA_MIRROR"
+
+
+def check_download_deadline(value) -> None:
+    """``dataset.download_deadline_s`` is a finite number of seconds > 0, or None (no limit)."""
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                              or not math.isfinite(value) or value <= 0):
+        raise ValueError(f"dataset.download_deadline_s must be a number of seconds > 0, or null (no limit), "
+                         f"got {value!r}")
 
 
 class Dataset:
@@ -59,17 +68,15 @@ class Dataset:
         elif mirror in (None, ""):
             mirror = os.environ.get(MIRROR_ENV) or None
         self.mirror = Path(mirror).expanduser().resolve() if mirror else None
-        download_dir, message = renamed.resolve(type(self).__name__, "cache_dir", cache_dir, "download_dir",
-                                                download_dir, None, key_prefix="dataset.")
+        ((old, new, former),) = renamed.DATASET_RENAMES
+        download_dir, message = renamed.resolve(type(self).__name__, old, cache_dir, new, download_dir, None,
+                                                key_prefix="dataset.", former_default=former)
         if message:  # shown before any work: validation builds the dataset first
             warnings.warn(message, FutureWarning, stacklevel=2)
         self.download_dir = (Path(download_dir) if download_dir
                              else PROJECT_ROOT / "datasets" / "cache" / self.manifest.name)
         self.progress = progress
-        if download_deadline_s is not None and (isinstance(download_deadline_s, bool) or not isinstance(
-                download_deadline_s, (int, float)) or not download_deadline_s > 0):
-            raise ValueError(f"dataset.download_deadline_s must be a number of seconds > 0, or null (no limit), "
-                             f"got {download_deadline_s!r}")
+        check_download_deadline(download_deadline_s)
         self.download_deadline_s = download_deadline_s
         self.reference_streams = reference_streams
         self.selected = [str(e) for e in episodes] if episodes else list(self.manifest.episodes)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -398,13 +399,15 @@ class PcaBicGmmSegmenter(Segmenter):
             raise ValueError(f"k_search must be one of {STRATEGIES}, got {self.k_search!r}")
         if self.init not in INITS:
             raise ValueError(f"init must be one of {INITS}, got {self.init!r}")
-        rr = self.ratio_range
-        if not (isinstance(rr, (list, tuple)) and len(rr) == 2 and all(is_number(v) for v in rr)
+        # Sequences may come as lists, tuples, numpy arrays, ranges or OmegaConf ListConfigs.
+        rr = list(self.ratio_range) if isinstance(self.ratio_range, Iterable) and not isinstance(
+            self.ratio_range, str) else self.ratio_range
+        if not (isinstance(rr, list) and len(rr) == 2 and all(is_number(v) for v in rr)
                 and 0.0 <= rr[0] <= rr[1] <= 1.0):
-            raise ValueError(f"ratio_range must be [low, high] with 0 <= low <= high <= 1, got {rr!r}")
+            raise ValueError(f"ratio_range must be [low, high] with 0 <= low <= high <= 1, got {self.ratio_range!r}")
         dims = self.n_dims
-        if dims is not None and dims != "all":
-            values = list(dims) if isinstance(dims, (list, tuple)) else [dims]
+        if dims is not None and not (isinstance(dims, str) and dims == "all"):
+            values = list(dims) if isinstance(dims, Iterable) and not isinstance(dims, str) else [dims]
             if not values or not all(is_int(v) and v >= 1 for v in values):
                 raise ValueError(f"n_dims must be an integer >= 1, a list of them, \"all\" or null, got {dims!r}")
         if self.n_components is not None and self.n_components != "reference" and not (
@@ -418,8 +421,8 @@ class PcaBicGmmSegmenter(Segmenter):
                 raise ValueError(f"k_max must be an integer >= 1 or null (the frames' cap), got {self.k_max!r}")
             if self.k_max < self.k_min:
                 raise ValueError(f"k_max ({self.k_max}) must be at least k_min ({self.k_min})")
-        if not (is_int(self.coarse_points) and self.coarse_points >= 2):
-            raise ValueError(f"coarse_points must be an integer >= 2, got {self.coarse_points!r}")
+        if not (is_int(self.coarse_points) and self.coarse_points >= 1):
+            raise ValueError(f"coarse_points must be an integer >= 1, got {self.coarse_points!r}")
         if isinstance(self.reg_covar, str):
             if self.reg_covar not in NOISE_RULES:
                 raise ValueError(f"reg_covar must be a number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
@@ -441,8 +444,9 @@ class PcaBicGmmSegmenter(Segmenter):
             raise ValueError(f"n_init must be an integer >= 1, got {self.n_init!r}")
         if self.random_state is not None and not (is_int(self.random_state) and self.random_state >= 0):
             raise ValueError(f"random_state must be an integer >= 0 or null, got {self.random_state!r}")
-        if self.n_jobs is not None and not (is_int(self.n_jobs) and (self.n_jobs >= 1 or self.n_jobs == -1)):
-            raise ValueError(f"n_jobs must be an integer >= 1, -1 (every core) or null, got {self.n_jobs!r}")
+        if self.n_jobs is not None and not (is_int(self.n_jobs) and self.n_jobs != 0):
+            raise ValueError(f"n_jobs must be a non-zero integer (joblib's: -1 every core, -2 all but one) or null, "
+                             f"got {self.n_jobs!r}")
         if not (is_number(self.fit_store_max_mb) and self.fit_store_max_mb > 0):
             raise ValueError(f"fit_store_max_mb must be a number > 0, got {self.fit_store_max_mb!r}")
 

@@ -150,13 +150,13 @@ class VelocitySegmenter(Segmenter):
         check_choice(self, "boundary_at", self.boundary_at, {"crossings", "rest_minimum"})
         check_positive(self, "threshold", self.threshold)
         if self.threshold_mode == "quantile" and not self.threshold < 1:
-            raise ValueError(f"VelocitySegmenter: a quantile threshold must lie in (0, 1), got {self.threshold!r}")
+            raise ValueError(f"VelocitySegmenter: threshold as a quantile must lie in (0, 1), got {self.threshold!r}")
         check_int(self, "min_length", self.min_length, 1)
         check_int(self, "filter_order", self.filter_order, 1)
         if isinstance(self.zvc_min_dims, float):
             if not 0.0 < self.zvc_min_dims < 1.0:
                 raise ValueError(
-                    f"VelocitySegmenter: a float zvc_min_dims is a fraction of the dimensions and must lie "
+                    f"VelocitySegmenter: zvc_min_dims as a float is a fraction of the dimensions and must lie "
                     f"in (0, 1), got {self.zvc_min_dims!r}"
                 )
         else:

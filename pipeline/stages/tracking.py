@@ -15,6 +15,7 @@ from evaluation.metrics.registry import mlflow_keys
 from pipeline.hydra_context import SWEEP_KEYS_ENV, task_overrides
 from pipeline.mlflow_client import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
                                     Tracker, flatten)
+from pipeline.renamed import RENAMED
 from pipeline.run_folder import git_commit
 
 log = logging.getLogger("tumbench")
@@ -138,7 +139,8 @@ def run_params(cfg: DictConfig) -> dict:
     c = OmegaConf.to_container(cfg, resolve=True)
     keep = {k: c[k] for k in ("dataset", "segmenter", "matching", "experiment", "seed") if k in c}
     keep.get("experiment", {}).pop("variants", None)
-    return flatten(keep)
+    # The old name of a renamed key holds a placeholder: its value is under the new name.
+    return {k: v for k, v in flatten(keep).items() if not (isinstance(v, str) and v == RENAMED)}
 
 
 class RunTracking:
