@@ -25,4 +25,5 @@ class ConfigError(TumbenchError, ValueError):
 
     def __init__(self, key: str, message: str):
         self.key = key
+        self.message = message
         super().__init__(f"{key}: {message}")

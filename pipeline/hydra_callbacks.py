@@ -106,7 +106,7 @@ def validate_jobs(config: DictConfig) -> int:
                 # The job's own setting (what the sweep varies), unescaped as the user typed it.
                 setting = [o.replace("\\:", ":") for o in overrides
                            if o.split("=", 1)[0].lstrip("+~") in swept] or list(overrides)
-                raise ConfigError(exc.key, f"{str(exc).split(': ', 1)[1]} (job {num} of jobs 0-{len(jobs) - 1}: "
+                raise ConfigError(exc.key, f"{exc.message} (job {num} of jobs 0-{len(jobs) - 1}: "
                                   f"{' '.join(setting)}; no job was run)") from None
     finally:
         tumbench_log.setLevel(level)

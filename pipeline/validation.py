@@ -170,7 +170,7 @@ def _check_dataset(cfg):
         try:
             check_download_deadline(_value(cfg, "dataset.download_deadline_s"))
         except ValueError as exc:
-            raise ConfigError("dataset.download_deadline_s", str(exc).split(" ", 1)[1]) from None
+            raise ConfigError("dataset.download_deadline_s", str(exc).removeprefix("dataset.download_deadline_s ")) from None
     if OmegaConf.select(cfg, "dataset.stride") is not None:
         check_int(cfg, "dataset.stride", minimum=1)
     if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:
