@@ -146,25 +146,24 @@ class Segmenter:
         return []
 
     # -- renamed parameters ------------------------------------------------------------------------
+    def _renamed(self) -> dict[str, tuple[object, str | None]]:
+        """New name -> (the value to use, the warning to give or None) of every renamed parameter
+        (:func:`pipeline.renamed.resolve`). Raises ValueError when both names are given."""
+        defaults = {p.name: p.default for p in inspect.signature(type(self).__init__).parameters.values()}
+        return {new: renamed.resolve(type(self).__name__, old, getattr(self, old, RENAMED), new, getattr(self, new),
+                                     defaults.get(new), key_prefix="segmenter.")
+                for old, new in self.renamed_params.items()}
+
     def renamed_param_messages(self) -> list[str]:
         """One sentence per renamed parameter given under its old name (none when every value is
         given under its current name). Raises ValueError when both names are given."""
-        defaults = {p.name: p.default for p in inspect.signature(type(self).__init__).parameters.values()}
-        out = []
-        for old, new in self.renamed_params.items():
-            _, message = renamed.resolve(type(self).__name__, old, getattr(self, old, RENAMED), new,
-                                         getattr(self, new), defaults.get(new), key_prefix="segmenter.")
-            if message:
-                out.append(message)
-        return out
+        return [message for _, message in self._renamed().values() if message]
 
     def _param(self, name: str):
         """The value of parameter ``name``, or of its old name when that was given (see
         :attr:`renamed_params`; :meth:`fit` has warned about it)."""
-        for old, new in self.renamed_params.items():
-            if new == name and renamed.was_given(getattr(self, old, RENAMED)):
-                return getattr(self, old)
-        return getattr(self, name)
+        value = self._renamed().get(name)
+        return getattr(self, name) if value is None else value[0]
 
     # -- scikit-learn style parameter access ----------------------------------------------------
     @classmethod

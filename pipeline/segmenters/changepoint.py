@@ -98,9 +98,6 @@ class _PenalisedCPD(Segmenter):
         raise NotImplementedError
 
     def check_params(self) -> None:
-        self._check_params()
-
-    def _check_params(self) -> None:
         check_choice(self, self._cost_param, self._cost_name(), self._costs)
         check_int(self, "min_size", self.min_size, 1)
         check_pca_components(self, "pca_components", self._param("pca_components"))
@@ -111,7 +108,7 @@ class _PenalisedCPD(Segmenter):
             raise ValueError(f"{type(self).__name__}: standardize must be true or false, got {self.standardize!r}")
 
     def _fit(self, X, fps, *, reference=None):
-        self._check_params()
+        self.check_params()
         Z, info = preprocess(X, standardize=self.standardize, pca_components=self._param("pca_components"))
         n, d = Z.shape
         self.n_dims_ = info["n_dims"]
@@ -205,8 +202,8 @@ class KernelCPDSegmenter(_PenalisedCPD):
     def _cost_name(self) -> str:
         return self.kernel
 
-    def _check_params(self) -> None:
-        super()._check_params()
+    def check_params(self) -> None:
+        super().check_params()
         if self.gamma is not None:
             check_positive(self, "gamma", self.gamma)
 

@@ -146,9 +146,6 @@ class GaussianHmmSegmenter(Segmenter):
         return sorted({int(k) for k in values})
 
     def check_params(self) -> None:
-        self._check_params()
-
-    def _check_params(self) -> list[int]:
         check_choice(self, "covariance_type", self.covariance_type, {"full", "diag"})
         check_pca_components(self, "pca_components", self._param("pca_components"))
         check_int(self, "n_iter", self.n_iter, 1)
@@ -158,12 +155,13 @@ class GaussianHmmSegmenter(Segmenter):
             raise ValueError(f"GaussianHmmSegmenter: tol must be a finite number > 0, got {self.tol!r}")
         if not isinstance(self.standardize, bool):
             raise ValueError(f"GaussianHmmSegmenter: standardize must be true or false, got {self.standardize!r}")
-        return self._candidates()
+        self._candidates()  # n_states: its own checks
 
     def _fit(self, X, fps, *, reference=None):
         from hmmlearn.hmm import GaussianHMM
 
-        candidates = self._check_params()
+        self.check_params()
+        candidates = self._candidates()
         Z, info = preprocess(X, standardize=self.standardize, pca_components=self._param("pca_components"))
         self.n_dims_ = info["n_dims"]
         self.cumulative_ratio_ = info["explained_variance_ratio"]

@@ -142,9 +142,6 @@ class VelocitySegmenter(Segmenter):
         self.zvc_window = zvc_window
 
     def check_params(self) -> None:
-        self._check_params(fps=float("inf"))  # the Nyquist check needs the episode's rate: in fit
-
-    def _check_params(self, fps: float) -> None:
         check_choice(self, "method", self.method, {"msv", "zvc"})
         check_choice(self, "threshold_mode", self.threshold_mode, {"mean", "quantile"})
         check_choice(self, "boundary_at", self.boundary_at, {"crossings", "rest_minimum"})
@@ -167,11 +164,14 @@ class VelocitySegmenter(Segmenter):
         check_choice(self, "above_nyquist", self.above_nyquist, {"error", "skip"})
         if self.cutoff_hz is not None:
             check_positive(self, "cutoff_hz", self.cutoff_hz)
-            if self.cutoff_hz >= fps / 2 and self.above_nyquist == "error":
-                raise ValueError(
-                    f"VelocitySegmenter: cutoff_hz={self.cutoff_hz} must be below the Nyquist frequency "
-                    f"fps/2 = {fps / 2:g} Hz; lower it or set cutoff_hz: null to skip the filter"
-                )
+
+    def _check_rate(self, fps: float) -> None:
+        """The check that needs the episode's frame rate: the cut-off below its Nyquist frequency."""
+        if self.cutoff_hz is not None and self.cutoff_hz >= fps / 2 and self.above_nyquist == "error":
+            raise ValueError(
+                f"VelocitySegmenter: cutoff_hz={self.cutoff_hz} must be below the Nyquist frequency "
+                f"fps/2 = {fps / 2:g} Hz; lower it or set cutoff_hz: null to skip the filter"
+            )
 
     # -- signal ---------------------------------------------------------------------------------
     def _velocity(self, X: np.ndarray, fps: float) -> np.ndarray:
@@ -190,7 +190,8 @@ class VelocitySegmenter(Segmenter):
         return np.gradient(X, axis=0) * fps
 
     def _fit(self, X, fps, *, reference=None):
-        self._check_params(fps)
+        self.check_params()
+        self._check_rate(fps)
         V = self._velocity(X, fps)
         E = np.sum(V**2, axis=1)
         if self.threshold_mode == "mean":
