@@ -9,6 +9,8 @@ new one, with a warning that names the key to write instead; both names given is
 
 from __future__ import annotations
 
+from pipeline.errors import ConfigError
+
 #: The default (and YAML value) of a renamed parameter's old name: "not given".
 RENAMED = "renamed"
 
@@ -24,7 +26,8 @@ def was_given(value, former_default=RENAMED) -> bool:
 def resolve(owner: str, old: str, old_value, new: str, new_value, new_default, *, key_prefix: str = "",
             former_default=RENAMED):
     """The value to use for ``new`` and the warning to give (``None`` when the old name was not
-    given). Raises ValueError when both names hold a value.
+    given). Raises :class:`~pipeline.errors.ConfigError` (a ValueError) keyed by the old name
+    when both names hold a value.
 
     ``owner`` names the class in the messages; ``key_prefix`` (``"dataset."``) the config group,
     so the message names the key as it is written on the command line; ``former_default`` is the
@@ -33,8 +36,8 @@ def resolve(owner: str, old: str, old_value, new: str, new_value, new_default, *
     if not was_given(old_value, former_default):
         return new_value, None
     if new_value != new_default:
-        raise ValueError(f"{owner}: {key_prefix}{old} is the old name of {key_prefix}{new}; give only "
-                         f"{key_prefix}{new} (got {old}={old_value!r} and {new}={new_value!r})")
+        raise ConfigError(f"{key_prefix}{old}", f"{owner}: {key_prefix}{old} is the old name of {key_prefix}{new}; "
+                          f"give only {key_prefix}{new} (got {old}={old_value!r} and {new}={new_value!r})")
     return old_value, (f"{owner}: {key_prefix}{old} is renamed {key_prefix}{new}; using {new}={old_value!r}. "
                        f"Write {key_prefix}{new} instead: the old name will go.")
 

@@ -196,8 +196,7 @@ def _check_dataset(cfg):
         if isinstance(exc, ConfigError):
             raise exc from None
         text = f"{type(exc).__name__}: {exc}"
-        key = ("dataset.cache_dir" if "dataset.cache_dir is the old name" in str(exc)
-               else "dataset.episodes" if "episode" in str(exc) and "is not in" in str(exc)
+        key = ("dataset.episodes" if "episode" in str(exc) and "is not in" in str(exc)
                else "dataset.stride" if "stride" in str(exc) else "dataset.manifest"
                if isinstance(exc, (OSError, KeyError, DataFormatError)) or "manifest" in str(exc).lower() else "dataset")
         raise ConfigError(key, f"the dataset cannot be built: {text}") from None
@@ -249,13 +248,15 @@ def _check_segmenter(cfg):
         if callable(getattr(segmenter, "check_params", None)):
             segmenter.check_params()
         messages = segmenter.renamed_param_messages() if hasattr(segmenter, "renamed_param_messages") else []
+    except ConfigError:  # a renamed parameter given under both names: keyed by its old name
+        raise
     except (ValueError, TypeError) as exc:
         name = target.rpartition(".")[2]
         text = str(exc).removeprefix(f"{name}: ")
         # The key is the parameter the message starts with (check_params names it first).
-        first = re.match(r"(?:segmenter\.)?([A-Za-z_][A-Za-z0-9_]*)", text)
+        first = re.match(r"[A-Za-z_][A-Za-z0-9_]*", text)
         params = segmenter.get_params(deep=False) if callable(getattr(segmenter, "get_params", None)) else {}
-        key = f"segmenter.{first.group(1)}" if first and first.group(1) in params else "segmenter"
+        key = f"segmenter.{first.group()}" if first and first.group() in params else "segmenter"
         raise ConfigError(key, f"{name}: {text}") from None
     for message in messages:
         log.warning("%s", message)
