@@ -7,7 +7,6 @@ from __future__ import annotations
 import getpass
 import logging
 import os
-import sys
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -45,15 +44,10 @@ FAILURE_STATUSES = ("failed", "timeout", "data_error")
 
 
 def package_versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
+    """The Python version and each of :data:`PACKAGES`' (``not installed`` when missing)."""
+    from pipeline.cache import library_versions
 
-    out = {"python": sys.version.split()[0]}
-    for p in PACKAGES:
-        try:
-            out[p] = version(p)
-        except PackageNotFoundError:
-            out[p] = "not installed"
-    return out
+    return {k: "not installed" if v is None else v for k, v in library_versions(PACKAGES).items()}
 
 
 def source_tags(experiment: str) -> dict[str, str]:
