@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from harness_utils import command, make_toy_project, run_folder, run_tumbench, sweep_folder
+from harness_utils import command, make_toy_project, quiet_base, run_folder, run_tumbench, sweep_folder
 
 pytestmark = pytest.mark.slow
 
@@ -184,8 +184,7 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     log = project / "fits.log"
     args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=1.0", "dataset.episodes=[0-0]"]
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), TOY_FIT_LOG=str(log))
-    base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
-            f"cache_dir={project / '.cache'}", "report.figures=false"]
+    base = quiet_base(project, args, mlflow=True)
     proc = subprocess.Popen(command(base, args), cwd=project, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     cache = project / ".cache" / "segment"

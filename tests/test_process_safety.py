@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from harness_utils import command, make_toy_project, only_run_folder
+from harness_utils import command, make_toy_project, only_run_folder, quiet_base
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path("/proc/self/environ").exists(),
                                                    reason="needs /proc to list processes")]
@@ -104,8 +104,7 @@ def start_tumbench(project: Path, args: list[str], mirror: Path, marker: str) ->
     make waiting for the output wait for the worker too, and hide it."""
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(mirror), MPLBACKEND="Agg",
                TUMBENCH_TEST_MARK=marker, LOKY_PIDS=str(project / "pids.json"))
-    base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
-            f"cache_dir={project / '.cache'}"]
+    base = quiet_base(project, args, mlflow=True, figures=True)
     with open(project / "stdout.txt", "wb") as out, open(project / "stderr.txt", "wb") as err:
         return subprocess.Popen(command(base, args), cwd=project, env=env, stdin=subprocess.DEVNULL,
                                 stdout=out, stderr=err, start_new_session=True)

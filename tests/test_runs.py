@@ -119,12 +119,11 @@ def test_manifest_given_by_path_keeps_the_experiment_episode_list():
 def test_four_plain_runs_at_once_in_a_fresh_directory(project, data_mirror):
     """Four runs of one experiment start together on a fresh directory (no mlflow.db yet): each
     gets its own folder with a consistent report, all are in MLflow, and the store still works."""
-    from harness_utils import command
+    from harness_utils import command, quiet_base
     from mlflow.tracking import MlflowClient
 
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), MPLBACKEND="Agg")
-    base = [f"hydra.searchpath=[file://{project / 'conf'}]", "dataset.progress=false", "progress=false",
-            f"cache_dir={project / '.cache'}", "segmenter=toy", "dataset.episodes=[0-0,0-2]", "report.figures=false"]
+    base = [*quiet_base(project, [], mlflow=True), "segmenter=toy", "dataset.episodes=[0-0,0-2]"]
     procs = {tol: subprocess.Popen(command(base, [f"matching.tolerance={tol}"]), cwd=project, env=env,
                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for tol in (2, 3, 4, 5)}
