@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from pipeline.cache import make_temp_file  # noqa: E402
+from pipeline.atomic import make_temp_file  # noqa: E402
 
 
 def save_figure(fig, path, dpi: int = 120) -> Path:

@@ -15,7 +15,8 @@ import pytest
 
 from harness_utils import make_toy_project, only_run_folder, run_tumbench
 from pipeline import PROJECT_ROOT
-from pipeline.cache import StageCache, atomic_write_text
+from pipeline.atomic import atomic_write_text
+from pipeline.cache import StageCache
 from pipeline.errors import DataFormatError
 from pipeline.manifest import load_manifest
 
