@@ -8,6 +8,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import preloaded
+
 TOY_SEGMENTER = textwrap.dedent('''
     """A segmenter that exists only in a test: a boundary every `step` frames."""
     import os
@@ -90,14 +92,13 @@ def quiet_base(cwd: Path, args: list[str], *, mlflow: bool = False, figures: boo
 
 def run_tumbench(cwd: Path, args: list[str], *, mirror: Path, extra_env: dict | None = None,
                  timeout: float = 600, check: bool = True, mlflow: bool = False,
-                 figures: bool = False) -> subprocess.CompletedProcess:
+                 figures: bool = False, fresh: bool = False) -> subprocess.CompletedProcess:
     """Run the CLI in ``cwd`` with the toy segmenter importable and the data mirror set
-    (``mlflow``, ``figures``: see :func:`quiet_base`)."""
+    (``mlflow``, ``figures``: see :func:`quiet_base`; ``fresh``: see :func:`preloaded.run`)."""
     env = dict(os.environ, PYTHONPATH=str(cwd), TUMBENCH_DATA_MIRROR=str(mirror), MPLBACKEND="Agg")
     env.update(extra_env or {})
     base = quiet_base(cwd, args, mlflow=mlflow, figures=figures)
-    out = subprocess.run(command(base, args), cwd=cwd, env=env, capture_output=True, text=True,
-                         timeout=timeout)
+    out = preloaded.run(command(base, args), cwd=cwd, env=env, timeout=timeout, fresh=fresh)
     if check and out.returncode != 0:
         raise AssertionError(f"tumbench failed ({out.returncode}):\nSTDOUT\n{out.stdout[-4000:]}\nSTDERR\n{out.stderr[-6000:]}")
     return out

@@ -111,10 +111,11 @@ def test_tolerance_ablation_reuses_fits_and_rerun_is_identical(project, data_mir
     assert set(curve["rule"]) == {"optimal", "greedy_reference", "greedy_nearest", "many_to_one", "ruptures"}
     rec = next(r for r in _records(rep / "records.jsonl") if r["episode"] == "0-0")
     assert rec["cached"] is True
-    # Determinism: a fresh folder (no cache) gives the identical table.
+    # Determinism: a fresh folder (no cache) and a fresh process (another hash seed) give the
+    # identical table.
     other = tmp_path_factory.mktemp("again")
     make_toy_project(other)
-    again = run_tumbench(other, ["segmenter=toy"], mirror=data_mirror)
+    again = run_tumbench(other, ["segmenter=toy"], mirror=data_mirror, fresh=True)
     assert (run_folder(again) / "table.csv").read_bytes() == first
 
 
@@ -319,7 +320,7 @@ def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mi
     assert table.loc["0-0", "basis_skills"] == rec["n_segments"]
     other = tmp_path_factory.mktemp("again")
     make_toy_project(other)
-    again = run_tumbench(other, args, mirror=data_mirror)
+    again = run_tumbench(other, args, mirror=data_mirror, fresh=True)  # another process, another hash seed
     assert (run_folder(again) / "table.csv").read_bytes() == (run_folder(out) / "table.csv").read_bytes()
 
 

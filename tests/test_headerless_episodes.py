@@ -224,14 +224,13 @@ def test_own_copy_with_another_checksum_is_used_and_marked_unverified(synthetic,
 # -- the tumbench command on the synthetic files --------------------------------------------------
 
 def _cli(project: Path, args: list[str], check=True):
-    import subprocess
-
+    import preloaded
     from harness_utils import command
 
     env = dict(os.environ, MPLBACKEND="Agg", TUMBENCH_DATA_MIRROR="")
     base = ["dataset.progress=false", "progress=false", f"cache_dir={project / '.cache'}",
             f"dataset.download_dir={project / 'dl'}", "report.figures=false"]
-    out = subprocess.run(command(base, args), cwd=project, env=env, capture_output=True, text=True, timeout=900)
+    out = preloaded.run(command(base, args), cwd=project, env=env, timeout=900)
     if check and out.returncode != 0:
         raise AssertionError(f"tumbench failed ({out.returncode}):\n{out.stdout[-4000:]}\n{out.stderr[-6000:]}")
     return out

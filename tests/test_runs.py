@@ -17,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+import preloaded
 from harness_utils import make_toy_project, run_folder, run_tumbench, switches
 from conftest import compose_config
 
@@ -194,8 +195,7 @@ def _in_clone(clone, args, mirror, check=True, module="pipeline.app", mlflow=Fal
     if module == "pipeline.app":
         cmd += [f"hydra.searchpath=[file://{toy / 'conf'}]", "progress=false", "dataset.progress=false",
                 *switches(args, mlflow=mlflow, figures=figures)]
-    out = subprocess.run(cmd + args, cwd=repo, env=env, capture_output=True, text=True, timeout=600,
-                         preexec_fn=lambda: os.umask(0o022))
+    out = preloaded.run(cmd + args, cwd=repo, env=env, timeout=600, umask=0o022)
     if check and out.returncode != 0:
         raise AssertionError(f"{cmd + args} failed ({out.returncode}):\n{out.stdout[-3000:]}\n{out.stderr[-4000:]}")
     return out
