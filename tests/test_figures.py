@@ -12,6 +12,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
@@ -65,8 +66,10 @@ def test_display_draws_reference_bands_and_predicted_boundaries(tmp_path, monkey
 
     def spy(fig, path, dpi=120):
         ax = fig.axes[0]
-        seen["bands"] = sum(1 for p in ax.patches)
-        seen["lines"] = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+        seen["bands"] = [p.get_extents().intervalx for c in ax.collections if isinstance(c, PolyCollection)
+                         for p in c.get_paths()]
+        seen["lines"] = [seg for c in ax.collections if isinstance(c, LineCollection) for seg in c.get_segments()]
+        seen["ylim"] = ax.get_ylim()
         seen["n_panels"] = sum(1 for a in fig.axes if a.get_ylabel().startswith("PC"))
         return real_save(fig, path, dpi)
 
@@ -74,8 +77,14 @@ def test_display_draws_reference_bands_and_predicted_boundaries(tmp_path, monkey
     path = figures.plot_display(X, ref, pred, 25.0, "toy", tmp_path / "display.png", n_scores=2, dpi=50)
     assert path.exists() and png_size(path)[0] > 0
     assert seen["n_panels"] == 2
-    assert seen["bands"] == len(ref.all)                       # one shaded band per reference segment
-    assert sorted(ln.get_xdata()[0] for ln in seen["lines"]) == [58, 150, 221]
+    # One shaded band per reference segment, over its frames; one dashed line per boundary;
+    # both span the panel's height (axes units) and leave its y range to the scores.
+    assert [tuple(b) for b in seen["bands"]] == list(zip(ref.all.starts.tolist(), ref.all.ends.tolist()))
+    assert sorted(seg[0][0] for seg in seen["lines"]) == [58, 150, 221]
+    assert all(seg[0][1] == 0 and seg[1][1] == 1 for seg in seen["lines"])
+    scores, _ = figures.principal_scores(X, 2)
+    assert seen["ylim"][0] < scores[:, 0].min() and seen["ylim"][1] > scores[:, 0].max()
+    assert seen["ylim"][1] - seen["ylim"][0] < 1.2 * np.ptp(scores[:, 0])
 
 
 def test_dpi_is_honoured_by_every_figure(tmp_path, fitted):

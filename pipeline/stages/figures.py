@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.collections import LineCollection, PolyCollection
 
 from pipeline.plotting import plt, save_figure
 
@@ -34,9 +35,14 @@ def plot_timeline(reference, predicted, pairs, fps: float, title: str, path: Pat
     # A pair number is written inside a bar only where it fits (about 1/150 of the axis per digit).
     min_width = n_frames / 150.0
 
+    # One collection per row and hatch, not one artist per bar: drawing time grows with the number
+    # of artists, and an episode has a hundred segments or more.
+    bars: dict[tuple[float, str | None], tuple[list, list]] = {}
+
     def bar(s, e, y, k, hatch=None):
-        ax.broken_barh([(s / fps, (e - s) / fps)], (y, 0.8), facecolors=cmap(k % 20) if k is not None else "0.85",
-                       edgecolors="k", linewidth=0.4, hatch=hatch)
+        ranges, colours = bars.setdefault((y, hatch), ([], []))
+        ranges.append((s / fps, (e - s) / fps))
+        colours.append(cmap(k % 20) if k is not None else "0.85")
         if k is not None and (e - s) >= min_width * len(str(k + 1)):
             ax.text(0.5 * (s + e) / fps, y + 0.4, str(k + 1), ha="center", va="center", fontsize=5)
 
@@ -45,10 +51,11 @@ def plot_timeline(reference, predicted, pairs, fps: float, title: str, path: Pat
         bar(s, e, 1.1, k, hatch="///" if (int(s), int(e)) not in kept else None)
     for j, (s, e) in enumerate(zip(predicted.starts, predicted.ends)):
         bar(s, e, 0.1, pred_match.get(j))
-    for i, j in pairs:
-        r0 = reference.kept.starts[i] / fps
-        p0 = predicted.starts[j] / fps
-        ax.plot([p0, r0], [0.9, 1.1], color="k", linewidth=0.5)
+    for (y, hatch), (ranges, colours) in bars.items():
+        ax.broken_barh(ranges, (y, 0.8), facecolors=colours, edgecolors="k", linewidth=0.4, hatch=hatch)
+    if len(pairs):
+        ax.add_collection(LineCollection([[(predicted.starts[j] / fps, 0.9), (reference.kept.starts[i] / fps, 1.1)]
+                                          for i, j in pairs], colors="k", linewidths=0.5))
     ax.set_yticks([0.5, 1.5], ["predicted", "reference"])
     ax.set_xlabel("time (s)")
     ax.set_xlim(0, n_frames / fps)
@@ -90,12 +97,18 @@ def plot_display(X, reference, predicted, fps: float, title: str, path: Path, *,
     fig, axes = plt.subplots(scores.shape[1], 1, figsize=(14, 1.9 * scores.shape[1] + 0.8), sharex=True,
                              squeeze=False, layout="constrained")
     axes = axes[:, 0]
+    # The bands and the boundaries span each panel's height (x in frames, y in axes units); one
+    # collection each, not one artist per segment, and left out of the autoscaling as axvspan
+    # and axvline are.
+    bands = [[(s, 0), (s, 1), (e, 1), (e, 0)] for s, e in zip(reference.all.starts, reference.all.ends)]
+    band_colours = ["#4c72b0" if n % 2 else "#dd8452" for n in range(len(bands))]
+    lines = [[(b, 0), (b, 1)] for b in predicted.boundaries]
     for k, ax in enumerate(axes):
-        for n, (s, e) in enumerate(zip(reference.all.starts, reference.all.ends)):
-            ax.axvspan(s, e, color="#4c72b0" if n % 2 else "#dd8452", alpha=0.18, lw=0)
+        ax.add_collection(PolyCollection(bands, facecolors=band_colours, alpha=0.18, linewidths=0,
+                                         transform=ax.get_xaxis_transform()), autolim=False)
         ax.plot(frames, scores[:, k], color="0.15", lw=0.8)
-        for b in predicted.boundaries:
-            ax.axvline(b, color="k", ls="--", lw=0.7)
+        ax.add_collection(LineCollection(lines, colors="k", linestyles="--", linewidths=0.7,
+                                         transform=ax.get_xaxis_transform()), autolim=False)
         ax.set_ylabel(f"PC {k + 1}\n({100 * share[k]:.0f}% var.)")
         ax.grid(alpha=0.2)
     axes[-1].set_xlabel("frame")
