@@ -13,6 +13,7 @@ an exclusive lock on ``<db>.lock`` beside it: the first creates the schema, the 
 from __future__ import annotations
 
 import logging
+import math
 import os
 import socket
 import time
@@ -63,6 +64,15 @@ def flatten(d: Mapping, prefix: str = "") -> dict[str, Any]:
         else:
             out[key] = v
     return out
+
+
+def _finite(value) -> float | None:
+    """``value`` as a float, or None when it is not a finite number (MLflow refuses NaN and inf)."""
+    try:
+        fv = float(value)
+    except (TypeError, ValueError):
+        return None
+    return fv if math.isfinite(fv) else None
 
 
 def _pid_alive(pid: int) -> bool:
@@ -161,34 +171,39 @@ class Tracker:
         _retry(self.client.set_terminated, run_id, status=status,
                end_time=None if end_time is None else int(end_time * 1000))
 
+    #: MLflow's limits for one ``log_batch`` request: 1000 entities in all, of which at most 100
+    #: params and 100 tags (``mlflow.utils.validation.MAX_*_PER_BATCH``).
+    BATCH_ENTITIES, BATCH_PARAMS, BATCH_TAGS = 1000, 100, 100
+
     def log(self, run_id: str, *, params: Mapping | None = None, metrics: Mapping | None = None,
-            tags: Mapping | None = None, step: int = 0) -> None:
-        """Log params (values cut to MLflow's 6000 characters), finite metrics and tags in batches."""
+            tags: Mapping | None = None, series: Mapping[str, Mapping[int, float]] | None = None,
+            step: int = 0) -> None:
+        """Log params (values cut to MLflow's 6000 characters), finite metrics (at ``step``),
+        metric series (``{key: {step: value}}``, e.g. similarity at tolerance 0..10 with
+        step = tolerance) and tags, in as few requests as MLflow's batch limits allow: one for a
+        run's usual load, which matters against a remote server (one round trip each)."""
         from mlflow.entities import Metric, Param, RunTag
 
         now = int(time.time() * 1000)
         p = [Param(str(k)[:250], str(v)[:6000]) for k, v in (params or {}).items()]
-        m = []
-        for k, v in (metrics or {}).items():
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                continue
-            if fv == fv and abs(fv) != float("inf"):
-                m.append(Metric(str(k), fv, now, step))
+        m = [Metric(str(k), fv, now, step) for k, fv in ((k, _finite(v)) for k, v in (metrics or {}).items())
+             if fv is not None]
+        for key, values in (series or {}).items():
+            m += [Metric(str(key), fv, now, int(s)) for s, fv in ((s, _finite(v)) for s, v in values.items())
+                  if fv is not None]
         t = [RunTag(str(k), str(v)[:8000]) for k, v in (tags or {}).items() if v is not None and str(v) != ""]
-        for i in range(0, max(len(p), 1), 100):
-            _retry(self.client.log_batch, run_id, metrics=m if i == 0 else [], params=p[i:i + 100],
-                   tags=t if i == 0 else [])
+        while True:
+            bp, p = p[:self.BATCH_PARAMS], p[self.BATCH_PARAMS:]
+            bt, t = t[:self.BATCH_TAGS], t[self.BATCH_TAGS:]
+            room = self.BATCH_ENTITIES - len(bp) - len(bt)
+            bm, m = m[:room], m[room:]
+            if not (bp or bt or bm):
+                break
+            _retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
 
     def log_metric_series(self, run_id: str, key: str, values: Mapping[int, float]) -> None:
-        """One metric at several steps (e.g. similarity at tolerance 0..10, step = tolerance)."""
-        from mlflow.entities import Metric
-
-        now = int(time.time() * 1000)
-        ms = [Metric(key, float(v), now, int(s)) for s, v in values.items() if v == v]
-        for i in range(0, len(ms), 1000):
-            _retry(self.client.log_batch, run_id, metrics=ms[i:i + 1000])
+        """One metric at several steps (see :meth:`log`)."""
+        self.log(run_id, series={key: values})
 
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
         path = Path(path)

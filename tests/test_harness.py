@@ -235,7 +235,10 @@ def test_real_mlflow_server(project, data_mirror):
     server = subprocess.Popen(
         [str(mlflow_exe), "server", "--host", "127.0.0.1", "--port", str(port), "--workers", "1",
          "--backend-store-uri", f"sqlite:///{project / 'server.db'}", "--artifacts-destination", str(project / "art")],
-        cwd=project, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        cwd=project, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        # A tracking server only: without MLflow's job runner (GenAI evaluation jobs, trace
+        # roll-ups), which starts about eight more Python processes that tumbench never uses.
+        env=dict(os.environ, MLFLOW_SERVER_ENABLE_JOB_EXECUTION="false"))
     try:
         url = f"http://127.0.0.1:{port}"
         deadline = time.time() + 120

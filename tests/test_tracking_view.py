@@ -1,4 +1,4 @@
-"""What the MLflow UI shows, as pure functions: run names, curves, headline, the HTML report."""
+"""What the MLflow UI shows, as pure functions: run names, curves, headline, the HTML report; and how it is sent."""
 
 from __future__ import annotations
 
@@ -101,3 +101,34 @@ def test_run_params_leave_out_the_placeholders_of_renamed_keys(tmp_path):
     assert params["segmenter.pca_components"] == 3
     assert "segmenter.n_components" not in params and "dataset.cache_dir" not in params
     assert "renamed" not in params.values()
+
+
+def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_path):
+    """A run's params, metrics, curves and tags go in one request when they fit (a remote server
+    pays a round trip per request), and in several, none lost, when they pass MLflow's limits
+    (1000 entities, 100 params, 100 tags per batch)."""
+    from pipeline.mlflow_client import Tracker
+
+    tracker = Tracker(f"sqlite:///{tmp_path / 'mlflow.db'}", "t")
+    calls = []
+    real = tracker.client.log_batch
+    tracker.client.log_batch = lambda run_id, **kw: (calls.append({k: len(v) for k, v in kw.items()}),
+                                                      real(run_id, **kw))[1]
+    small = tracker.start_run("small")
+    tracker.log(small, params={"a": 1}, metrics={"m": 0.5, "nan": float("nan"), "text": "x"}, tags={"t": "v", "e": ""},
+                series={"curve": {0: 0.1, 1: 0.2, 2: float("inf")}})
+    assert calls == [{"metrics": 3, "params": 1, "tags": 1}]
+    hist = tracker.client.get_metric_history(small, "curve")
+    assert sorted((m.step, m.value) for m in hist) == [(0, 0.1), (1, 0.2)]
+
+    calls.clear()
+    big = tracker.start_run("big")
+    tracker.log(big, params={f"p{i}": i for i in range(150)}, tags={f"t{i}": i for i in range(120)},
+                series={"s": {i: float(i) for i in range(1500)}})
+    assert all(c["params"] <= 100 and c["tags"] <= 100 and sum(c.values()) <= 1000 for c in calls), calls
+    assert sum(c["metrics"] for c in calls) == 1500 and sum(c["params"] for c in calls) == 150
+    run = tracker.client.get_run(big)
+    assert len(run.data.params) == 150 and sum(k[1:].isdigit() for k in run.data.tags) == 120
+    assert len(tracker.client.get_metric_history(big, "s")) == 1500
+    tracker.log(big)  # nothing to log: no request
+    assert sum(c["metrics"] for c in calls) == 1500

@@ -184,17 +184,16 @@ class RunTracking:
                 "overrides": " ".join(rec.get("overrides", [])), **unverified_tag(rec),
             })
             try:
-                self.tracker.log(run_id, params=params,
-                                 metrics={key: rec[f] for f, key in mlflow_keys().items() if rec.get(f) is not None})
                 # One curve per rule and reading; the headline's chance level beside its curve.
-                for key, series in curve_series(rec).items():
-                    self.tracker.log_metric_series(run_id, key, series)
+                series = dict(curve_series(rec))
                 rows = [row for row in rec.get("curve", []) if row.get("rule", rec.get("rule")) == rec.get("rule")
                         and row.get("reading", rec.get("reading")) == rec.get("reading")]
                 for name, column in CURVE_SERIES.items():
-                    series = {row["tolerance"]: row[column] for row in rows if row.get(column) is not None}
-                    if series:
-                        self.tracker.log_metric_series(run_id, name, series)
+                    values = {row["tolerance"]: row[column] for row in rows if row.get(column) is not None}
+                    if values:
+                        series[name] = values
+                self.tracker.log(run_id, params=params, series=series,
+                                 metrics={key: rec[f] for f, key in mlflow_keys().items() if rec.get(f) is not None})
                 ep_dir = result.report_dir / "episodes" / f"{rec['dataset']}_{rec['episode']}"
                 self.tracker.log_artifact(run_id, ep_dir, "episode")
             finally:
@@ -205,14 +204,12 @@ class RunTracking:
     def _log_parent(self, result, cfg: DictConfig) -> None:
         t = self.tracker
         t.log(self.parent_id, params=run_params(cfg),
-              tags={f"version.{k}": v for k, v in package_versions().items()},
-              metrics={"wall_time_s": result.wall_time_s, **headline_metrics(result.records)})
-        note = run_note(result, cfg)
-        if note:
-            t.log(self.parent_id, tags={NOTE_TAG: note})
-        t.log(self.parent_id, tags={"data_checksums": " ".join(
-            sorted({f"{r['episode']}={r.get('data_checksum', '-')}" for r in result.records})),
-            **unverified_tag(*result.records)})
+              metrics={"wall_time_s": result.wall_time_s, **headline_metrics(result.records)},
+              tags={**{f"version.{k}": v for k, v in package_versions().items()},
+                    NOTE_TAG: run_note(result, cfg),
+                    "data_checksums": " ".join(sorted({f"{r['episode']}={r.get('data_checksum', '-')}"
+                                                       for r in result.records})),
+                    **unverified_tag(*result.records)})
         if result.report_dir and result.report_dir.exists():
             for path in sorted(result.report_dir.iterdir()):
                 if not path.name.startswith("."):  # not Hydra's .hydra/ (its config is in config.yaml)
