@@ -183,7 +183,7 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     """kill -9 in the middle of a sweep; the rerun refits only what had not finished, and no run
     stays RUNNING."""
     log = project / "fits.log"
-    args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=1.0", "dataset.episodes=[0-0]"]
+    args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=0.5", "dataset.episodes=[0-0]"]
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), TOY_FIT_LOG=str(log))
     base = quiet_base(project, args, mlflow=True)
     proc = subprocess.Popen(command(base, args), cwd=project, env=env, stdout=subprocess.DEVNULL,

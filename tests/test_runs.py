@@ -289,7 +289,8 @@ def test_publish_a_sweep_and_refuse_an_ad_hoc_one(clone, data_mirror):
     _git(repo, "checkout", "--", "reports")
     _git(repo, "clean", "-fdq", "reports")
     sweep = sweep_folder(_in_clone(clone, ["experiment=compare_segmenters", "hydra.sweeper.params.dataset=mocap6",
-                                           "hydra.sweeper.params.segmenter='uniform,toy'"], data_mirror,
+                                           "hydra.sweeper.params.segmenter='uniform,toy'",
+                                           "dataset.episodes=['13_29','13_30']"], data_mirror,
                                 figures=True))  # the jobs' figures exist, so leaving them out can be seen
     assert sweep.parent == repo / "multirun" / "compare_segmenters"
     assert json.loads((sweep / "run.json").read_text())["status"] == "complete"
