@@ -8,26 +8,34 @@ start is a ``fork()`` of it: the same preloading idea as Android's Zygote or Rub
 The child is an ordinary process of its own (its own pid, exit code, files, signals). Before it
 runs the program it becomes what ``exec`` would have made it:
 
-- its working directory, its environment (``os.environ``, so also C's ``getenv``), ``sys.argv``;
+- its working directory, umask, environment (``os.environ``, so also C's ``getenv``),
+  ``sys.argv``, and a session of its own when asked (``start_new_session``);
 - ``sys.path`` rebuilt as Python builds it: the script's directory (or the working directory for
   ``python -m``), then ``PYTHONPATH``, then the installation's paths; importlib's caches emptied;
-- stdin from /dev/null, stdout and stderr to files;
-- the program then runs as ``__main__`` (:mod:`runpy`), and the interpreter ends as any other:
-  an uncaught exception prints its traceback and exits 1, ``sys.exit(n)`` exits n, atexit
-  handlers and non-daemon threads are waited for.
+- numpy's global random state reseeded from the OS, as a fresh import would (Python's
+  ``random`` reseeds itself after a fork);
+- stdin from /dev/null; stdout and stderr are pipes (named, in a temporary folder) read to their
+  end as ``subprocess`` does, so a run returns only when every process holding them has closed
+  them, a leaked worker included;
+- the program then runs as ``__main__`` (a script as ``python script`` runs it, a module as
+  ``python -m`` does), and the interpreter ends as any other: an uncaught exception prints its
+  traceback and exits 1, ``sys.exit(n)`` exits n, atexit handlers and non-daemon threads are
+  waited for.
 
 The server imports only third-party libraries, never this project's modules, so a test that
 runs another checkout's ``python -m pipeline.app`` still gets that checkout's code.
 
-What a fork cannot reproduce, and what falls back to a fresh ``exec`` instead
-(:func:`run` does it by itself):
+What a fork cannot reproduce:
 
-- an environment that differs from the server's in a variable read while a library is imported
-  (``OMP_*``, ``OPENBLAS_*``, ``MKL_*``, ``MPL*``, ``MLFLOW_*``, ``PYTHON*`` other than
-  ``PYTHONPATH``, the locale);
-- the hash seed: every child of one server shares it, so a test of determinism across processes
-  passes ``fresh=True``;
-- a program other than the venv's ``tumbench`` or ``python -m <module>``.
+- a variable read while a library is imported (``OMP_*``, ``OPENBLAS_*``, ``MKL_*``, ``MPL*``,
+  ``MLFLOW_*``, ``TQDM_*``, ``JOBLIB_*``, ``TZ``, ``HOME``, ``XDG_*``, ``PYTHON*`` other than
+  ``PYTHONPATH``, the locale, ...): a start whose value differs from the server's is a fresh
+  ``exec`` instead (:func:`start` does it by itself);
+- the hash seed, the same in every child of one server: a test of determinism across processes
+  starts its second run with ``fresh=True``;
+- ``/proc/<pid>/environ`` and ``/proc/<pid>/cmdline``, which stay the server's: tests that find
+  processes by them (the kill tests) start fresh processes;
+- a program other than the venv's ``tumbench`` or ``python -m <module>`` (started fresh).
 
 ``TUMBENCH_TESTS_FRESH_PROCESSES=1`` makes every start a fresh ``exec``: the same suite, at its
 full cost, to check that nothing depends on the preloading.
@@ -36,9 +44,11 @@ full cost, to check that nothing depends on the preloading.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import json
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -56,9 +66,10 @@ PRELOAD = ("numpy", "scipy.optimize", "scipy.signal", "scipy.stats", "scipy.lina
            "mlflow.entities", "mlflow.store.tracking.sqlalchemy_store", "mlflow.store.db.utils", "sqlalchemy",
            "alembic", "hmmlearn.hmm", "ruptures", "tqdm")
 
-#: Environment variables a library reads while it is imported: a child whose value differs from
-#: the server's is started fresh instead.
-IMPORT_TIME_ENV = ("OMP_", "OPENBLAS_", "MKL_", "NUMEXPR_", "VECLIB_", "MPL", "MLFLOW_", "PYTHON", "LANG", "LC_")
+#: Environment variables a library reads while it is imported (or the C library at start): a
+#: start whose value of any of them differs from the server's is a fresh exec instead.
+IMPORT_TIME_ENV = ("OMP_", "OPENBLAS_", "MKL_", "NUMEXPR_", "VECLIB_", "NPY_", "MPL", "MLFLOW_", "TQDM_",
+                   "JOBLIB_", "LOKY_", "PYTHON", "LANG", "LC_", "TZ", "HOME", "XDG_")
 
 FRESH_ENV = "TUMBENCH_TESTS_FRESH_PROCESSES"
 
@@ -67,54 +78,119 @@ def _import_time_env(env: dict) -> dict:
     return {k: v for k, v in env.items() if k.startswith(IMPORT_TIME_ENV) and k != "PYTHONPATH"}
 
 
+class _Lines:
+    """Whole lines from a pipe's descriptor. ``select`` and a buffered file object disagree about
+    what is waiting (the file may hold a line the descriptor no longer shows), so the bytes are
+    read with ``os.read`` and split here."""
+
+    def __init__(self, fd: int):
+        self.fd, self.buf = fd, b""
+
+    def read(self) -> list[bytes] | None:
+        """The lines completed by one ``os.read``; None at the end of the pipe."""
+        data = os.read(self.fd, 65536)
+        if not data:
+            return None
+        self.buf += data
+        *lines, self.buf = self.buf.split(b"\n")
+        return lines
+
+
 # -- the server ---------------------------------------------------------------------------------
 
-def _serve(requests, replies) -> dict:
-    """The server's loop; returns (in the child only) the request the child is to run."""
+def _serve(req_fd: int, rep_fd: int) -> dict:
+    """The server's loop: fork one child per request, reply with its pid, and with its exit
+    status once it ends (several may run at once). Returns, in the child only, its request."""
+    requests = _Lines(req_fd)
+    children: dict[int, int] = {}  # pid -> request id
+
+    def reply(obj) -> None:
+        os.write(rep_fd, (json.dumps(obj) + "\n").encode())
+
     while True:
-        line = requests.readline()
-        if not line:
+        # Children are reaped by polling: a SIGCHLD handler would interrupt the children's own
+        # system calls (they inherit it until they exec).
+        ready = select.select([req_fd], [], [], 0.02 if children else None)[0]
+        while children:
+            pid, status, usage = os.wait4(-1, os.WNOHANG)
+            if pid == 0:
+                break
+            reply({"id": children.pop(pid), "returncode": os.waitstatus_to_exitcode(status),
+                   "cpu_s": usage.ru_utime + usage.ru_stime})
+        if not ready:
+            continue
+        lines = requests.read()
+        if lines is None:  # the tests' side has gone: stop; children end on their own
             os._exit(0)
-        req = json.loads(line)
-        sys.stdout.flush()
-        sys.stderr.flush()
-        pid = os.fork()
-        if pid == 0:
-            requests.close()
-            replies.close()
-            return req
-        replies.write(json.dumps({"pid": pid}) + "\n")
-        replies.flush()
-        _, status, usage = os.wait4(pid, 0)
-        replies.write(json.dumps({"pid": pid, "returncode": os.waitstatus_to_exitcode(status),
-                                  "cpu_s": usage.ru_utime + usage.ru_stime}) + "\n")
-        replies.flush()
+        for line in lines:
+            req = json.loads(line)
+            try:
+                # Opened before the fork, so the tests' side never sees an end of file before
+                # the child has its copy.
+                out = [os.open(p, os.O_WRONLY) if p else os.open(os.devnull, os.O_WRONLY)
+                       for p in (req["stdout"], req["stderr"])]
+            except OSError as exc:
+                reply({"id": req["id"], "error": f"cannot open the child's output: {exc}"})
+                continue
+            sys.stdout.flush()
+            sys.stderr.flush()
+            pid = os.fork()
+            if pid == 0:
+                os.close(req_fd)
+                os.close(rep_fd)
+                req["fds"] = out
+                return req
+            for fd in out:
+                os.close(fd)
+            children[pid] = req["id"]
+            reply({"id": req["id"], "pid": pid})
 
 
 def _become(req: dict, base_path: list[str]) -> None:
     """Turn the forked child into the process ``exec`` of ``req['argv']`` would have made."""
+    if req["new_session"]:
+        os.setsid()
     null = os.open(os.devnull, os.O_RDONLY)
     os.dup2(null, 0)
     os.close(null)
-    for fd, name in ((1, "stdout"), (2, "stderr")):
-        out = os.open(req[name], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        os.dup2(out, fd)
-        os.close(out)
+    for fd, target in zip(req["fds"], (1, 2)):
+        os.dup2(fd, target)
+        os.close(fd)
     os.chdir(req["cwd"])
-    if req.get("umask") is not None:
-        os.umask(req["umask"])
+    os.umask(req["umask"])
     os.environ.clear()
     os.environ.update(req["env"])
     argv = req["argv"]
-    if req["module"]:
-        first, sys.argv = os.getcwd(), [argv[2], *argv[3:]]
+    sys.orig_argv = [sys.executable, *argv[1:]] if req["module"] else [sys.executable, *argv]
+    if req["module"]:  # runpy puts the module's path in argv[0], as ``python -m`` does
+        first, sys.argv = os.getcwd(), ["-m", *argv[3:]]
     else:
-        first, sys.argv = os.path.dirname(os.path.realpath(argv[0])), list(argv)
+        first, sys.argv = os.path.dirname(os.path.abspath(argv[0])), list(argv)
     extra = [p for p in req["env"].get("PYTHONPATH", "").split(os.pathsep) if p]
     sys.path[:] = [first, *[os.path.abspath(p) for p in extra], *base_path]
     sys.path_importer_cache.clear()
     import importlib
     importlib.invalidate_caches()
+    if "numpy" in sys.modules:
+        sys.modules["numpy"].random.seed()  # from the OS, as a fresh import seeds it
+
+
+def _run_as_main(req: dict) -> None:
+    """Run the program as ``python -m module`` or ``python script`` would, leaving ``__main__``
+    and ``sys.argv`` as they are when it returns (atexit handlers see them)."""
+    import runpy
+    import types
+
+    if req["module"]:
+        runpy._run_module_as_main(req["argv"][2], alter_argv=True)  # what ``python -m`` calls
+        return
+    path = os.path.abspath(req["argv"][0])
+    main = types.ModuleType("__main__")
+    main.__file__, main.__cached__, main.__builtins__ = path, None, __builtins__
+    sys.modules["__main__"] = main
+    with open(path, "rb") as fh:
+        code = compile(fh.read(), path, "exec")
+    exec(code, main.__dict__)
 
 
 def _warm_up() -> None:
@@ -130,8 +206,7 @@ def _warm_up() -> None:
 
 
 def _main() -> None:
-    requests = os.fdopen(int(sys.argv[1]), "r")
-    replies = os.fdopen(int(sys.argv[2]), "w")
+    req_fd, rep_fd = int(sys.argv[1]), int(sys.argv[2])
     own = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     base_path = [p for p in sys.path[1:] if p not in own]
     import importlib
@@ -146,18 +221,17 @@ def _main() -> None:
     import gc
     gc.collect()
     gc.freeze()
-    replies.write(json.dumps({"ready": True}) + "\n")
-    replies.flush()
-    req = _serve(requests, replies)
+    os.write(rep_fd, b'{"ready": true}\n')
+    req = _serve(req_fd, rep_fd)
     _become(req, base_path)
-    import runpy
-    if req["module"]:
-        runpy.run_module(req["argv"][2], run_name="__main__", alter_sys=True)
-    else:
-        runpy.run_path(req["argv"][0], run_name="__main__")
+    _run_as_main(req)
 
 
 # -- the tests' side ----------------------------------------------------------------------------
+
+class ServerError(RuntimeError):
+    """The preloaded server ended or stopped answering; its own stderr is in the message."""
+
 
 class _Server:
     def __init__(self, env: dict):
@@ -170,53 +244,182 @@ class _Server:
                                      env=self.env)
         os.close(req_r)
         os.close(rep_w)
-        self.requests = os.fdopen(req_w, "w")
-        self.replies = os.fdopen(rep_r, "r")
+        self.req_fd, self.replies = req_w, _Lines(rep_r)
         self.lock = threading.Lock()
-        if json.loads(self._reply(120)).get("ready") is not True:
-            raise RuntimeError("the preloaded server did not start")
+        self.changed = threading.Condition(self.lock)
+        self.answers: dict[int, list[dict]] = {}
+        self.next_id = 0
+        self.dead: str | None = None
+        try:
+            line = self._first_line(timeout=120)
+            if json.loads(line).get("ready") is not True:
+                raise ServerError(f"unexpected first reply {line!r}")
+        except BaseException:
+            self.proc.kill()
+            self.proc.wait()
+            raise
+        threading.Thread(target=self._read_replies, name="preloaded-replies", daemon=True).start()
 
-    def _reply(self, timeout: float | None) -> str:
-        if timeout is not None and not select.select([self.replies], [], [], timeout)[0]:
-            raise TimeoutError
-        line = self.replies.readline()
-        if not line:
-            self.log.seek(0)
-            raise RuntimeError(f"the preloaded server ended (exit {self.proc.poll()}):\n"
-                               f"{self.log.read().decode(errors='replace')[-4000:]}")
-        return line
+    def _first_line(self, timeout: float) -> bytes:
+        deadline = time.monotonic() + timeout
+        while True:
+            if not select.select([self.replies.fd], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                raise ServerError(f"the preloaded server did not start in {timeout:.0f} s:\n{self._log()}")
+            lines = self.replies.read()
+            if lines is None:
+                raise ServerError(f"the preloaded server ended (exit {self.proc.wait()}):\n{self._log()}")
+            if lines:
+                self.replies.buf = b"".join(line + b"\n" for line in lines[1:]) + self.replies.buf
+                return lines[0]
 
-    def run(self, argv: list[str], *, cwd, env: dict, timeout: float | None,
-            umask: int | None) -> subprocess.CompletedProcess:
-        with self.lock, tempfile.TemporaryDirectory(prefix="preloaded-") as tmp:
-            out, err = Path(tmp, "stdout"), Path(tmp, "stderr")
-            self.requests.write(json.dumps({"argv": list(argv), "cwd": str(cwd), "env": env,
-                                            "stdout": str(out), "stderr": str(err), "umask": umask,
-                                            "module": _is_python_m(argv)}) + "\n")
-            self.requests.flush()
-            pid = json.loads(self._reply(60))["pid"]
-            deadline = None if timeout is None else time.monotonic() + timeout
+    def _log(self) -> str:
+        self.log.seek(0)
+        return self.log.read().decode(errors="replace")[-4000:]
+
+    def _read_replies(self) -> None:
+        while True:
+            lines = self.replies.read()
+            with self.changed:
+                if lines is None:
+                    self.dead = f"the preloaded server ended (exit {self.proc.wait()}):\n{self._log()}"
+                    self.changed.notify_all()
+                    return
+                for line in lines:
+                    obj = json.loads(line)
+                    self.answers.setdefault(obj["id"], []).append(obj)
+                self.changed.notify_all()
+
+    def answer(self, rid: int, key: str, timeout: float | None) -> dict:
+        """The reply to request ``rid`` that carries ``key`` (``pid``, ``returncode``)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self.changed:
+            while True:
+                for obj in self.answers.get(rid, []):
+                    if key in obj or "error" in obj:
+                        if "error" in obj:
+                            raise ServerError(obj["error"])
+                        return obj
+                if self.dead:
+                    raise ServerError(self.dead)
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    raise subprocess.TimeoutExpired("preloaded", timeout)
+                self.changed.wait(left)
+
+    def start(self, req: dict) -> int:
+        with self.lock:
+            if self.dead:
+                raise ServerError(self.dead)
+            rid = self.next_id = self.next_id + 1
             try:
-                reply = self._reply(None if deadline is None else max(0.0, deadline - time.monotonic()))
-            except TimeoutError:
-                os.kill(pid, signal.SIGKILL)
-                self._reply(60)
-                raise subprocess.TimeoutExpired(argv, timeout, out.read_text(), err.read_text()) from None
-            reply = json.loads(reply)
-            global children_cpu_s
-            children_cpu_s += reply["cpu_s"]
-            code = reply["returncode"]
-            return subprocess.CompletedProcess(list(argv), code, out.read_text(), err.read_text())
+                os.write(self.req_fd, (json.dumps({**req, "id": rid}) + "\n").encode())
+            except OSError as exc:
+                raise ServerError(f"the preloaded server does not take requests ({exc}):\n{self._log()}") from None
+        return rid
 
     def close(self) -> None:
+        with contextlib.suppress(OSError):
+            os.close(self.req_fd)
         try:
-            self.requests.close()
             self.proc.wait(timeout=30)
-        except Exception:  # noqa: BLE001 - at exit: make sure it is gone
+        except subprocess.TimeoutExpired:
             self.proc.kill()
 
 
+class Process:
+    """A forked child, with the part of :class:`subprocess.Popen` the tests use: ``pid``,
+    ``returncode``, ``poll``, ``wait``, ``send_signal``, ``kill`` and ``communicate``."""
+
+    def __init__(self, server: _Server, args: list[str], *, cwd, env: dict, capture: bool,
+                 start_new_session: bool, umask: int | None):
+        self.args, self.returncode, self.cpu_s = list(args), None, 0.0
+        self._server = server
+        self._tmp = tempfile.mkdtemp(prefix="preloaded-")
+        self._readers: list[tuple[int, bytearray]] = []
+        paths = [None, None]
+        if capture:
+            for i, name in enumerate(("stdout", "stderr")):
+                paths[i] = os.path.join(self._tmp, name)
+                os.mkfifo(paths[i])
+                # Opened for reading first (without waiting for a writer), so the server's open
+                # for writing does not block.
+                self._readers.append((os.open(paths[i], os.O_RDONLY | os.O_NONBLOCK), bytearray()))
+        if umask is None:
+            umask = os.umask(0o022)
+            os.umask(umask)
+        self._id = server.start({"argv": self.args, "cwd": str(cwd), "env": env, "stdout": paths[0],
+                                 "stderr": paths[1], "umask": umask, "new_session": start_new_session,
+                                 "module": _is_python_m(self.args)})
+        try:
+            self.pid = server.answer(self._id, "pid", timeout=60)["pid"]
+        except BaseException:
+            self._cleanup()
+            raise
+
+    def poll(self) -> int | None:
+        if self.returncode is None:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                self._finish(self._server.answer(self._id, "returncode", timeout=0))
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        if self.returncode is None:
+            try:
+                self._finish(self._server.answer(self._id, "returncode", timeout))
+            except subprocess.TimeoutExpired:
+                raise subprocess.TimeoutExpired(self.args, timeout) from None
+        return self.returncode
+
+    def _finish(self, reply: dict) -> None:
+        global children_cpu_s
+        self.returncode, self.cpu_s = reply["returncode"], reply["cpu_s"]
+        children_cpu_s += self.cpu_s
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+    def communicate(self, timeout: float | None = None) -> tuple[str, str]:
+        """Read stdout and stderr to their end (every holder closed them), then wait; as
+        :meth:`subprocess.Popen.communicate` with ``text=True``."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        open_fds = {fd: buf for fd, buf in self._readers}
+        while open_fds:
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0:
+                raise subprocess.TimeoutExpired(self.args, timeout, *self._texts())
+            for fd in select.select(list(open_fds), [], [], left)[0]:
+                try:
+                    data = os.read(fd, 65536)
+                except BlockingIOError:
+                    continue
+                if data:
+                    open_fds[fd] += data
+                else:  # every holder has closed it (the server opened it before the pid reply)
+                    del open_fds[fd]
+        self.wait(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        texts = self._texts()
+        self._cleanup()
+        return texts
+
+    def _texts(self) -> tuple[str, str]:
+        out = [bytes(buf).decode(errors="replace") for _, buf in self._readers] or ["", ""]
+        return out[0], out[1]
+
+    def _cleanup(self) -> None:
+        for fd, _ in self._readers:
+            with contextlib.suppress(OSError):
+                os.close(fd)
+        self._readers = [(-1, buf) for _, buf in self._readers]
+        shutil.rmtree(self._tmp, ignore_errors=True)
+
+
 _server: _Server | None = None
+_server_lock = threading.Lock()
 
 #: CPU seconds used by the forked children so far (and their waited-for descendants).
 children_cpu_s = 0.0
@@ -230,25 +433,49 @@ def _preloadable(argv: list[str]) -> bool:
     return argv[0] == str(Path(sys.executable).parent / "tumbench") or _is_python_m(argv)
 
 
+def _the_server(env: dict) -> _Server:
+    global _server
+    with _server_lock:
+        if _server is not None and _server.dead:
+            _server = None  # ended: the next start gets a new one, this one's error was raised
+        if _server is None:
+            _server = _Server({k: v for k, v in env.items() if k != "PYTHONPATH"})
+            atexit.register(_server.close)
+        return _server
+
+
+def start(argv: list[str], *, cwd, env: dict, capture: bool = True, start_new_session: bool = False,
+          umask: int | None = None, fresh: bool = False):
+    """``subprocess.Popen(argv, cwd=cwd, env=env, ...)``: a :class:`Process` forked from the
+    preloaded server, or, when ``fresh`` or the module docstring's cases say exec, a real
+    ``Popen``. ``capture``: stdout and stderr as text for ``communicate`` (else /dev/null)."""
+    if fresh or os.environ.get(FRESH_ENV) == "1" or not _preloadable(argv):
+        server = None
+    else:
+        server = _the_server(env)
+        if _import_time_env(env) != _import_time_env(server.env):
+            server = None
+    if server is None:
+        out = subprocess.PIPE if capture else subprocess.DEVNULL
+        return subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=out, stderr=out,
+                                text=True, start_new_session=start_new_session,
+                                preexec_fn=None if umask is None else (lambda: os.umask(umask)))
+    return Process(server, argv, cwd=cwd, env=env, capture=capture, start_new_session=start_new_session,
+                   umask=umask)
+
+
 def run(argv: list[str], *, cwd, env: dict, timeout: float | None = None, fresh: bool = False,
         umask: int | None = None) -> subprocess.CompletedProcess:
     """``subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)``
-    (with ``umask`` set in the child when given), forked from the preloaded server unless
-    ``fresh`` or the module docstring's cases say exec."""
-    global _server
-
-    def fresh_run():
-        return subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout,
-                              preexec_fn=None if umask is None else (lambda: os.umask(umask)))
-
-    if fresh or os.environ.get(FRESH_ENV) == "1" or not _preloadable(argv):
-        return fresh_run()
-    if _server is None:
-        _server = _Server({k: v for k, v in env.items() if k != "PYTHONPATH"})
-        atexit.register(_server.close)
-    if _import_time_env(env) != _import_time_env(_server.env):
-        return fresh_run()
-    return _server.run(argv, cwd=cwd, env=env, timeout=timeout, umask=umask)
+    through :func:`start`; on a timeout the child is killed, as ``subprocess.run`` does."""
+    proc = start(argv, cwd=cwd, env=env, umask=umask, fresh=fresh)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
+    return subprocess.CompletedProcess(list(argv), proc.returncode, stdout, stderr)
 
 
 if __name__ == "__main__":

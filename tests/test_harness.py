@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+import preloaded
 from harness_utils import command, make_toy_project, quiet_base, run_folder, run_tumbench, sweep_folder
 
 pytestmark = pytest.mark.slow
@@ -186,8 +187,7 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     args = ["-m", "segmenter=toy", "segmenter.step=10,20,30,40", "segmenter.sleep_s=0.5", "dataset.episodes=[0-0]"]
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), TOY_FIT_LOG=str(log))
     base = quiet_base(project, args, mlflow=True)
-    proc = subprocess.Popen(command(base, args), cwd=project, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = preloaded.start(command(base, args), cwd=project, env=env, capture=False, start_new_session=True)
     cache = project / ".cache" / "segment"
     deadline = time.time() + 240
     while time.time() < deadline and len(list(cache.glob("*.pkl"))) < 2:

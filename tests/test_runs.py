@@ -125,8 +125,7 @@ def test_four_plain_runs_at_once_in_a_fresh_directory(project, data_mirror):
 
     env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), MPLBACKEND="Agg")
     base = [*quiet_base(project, [], mlflow=True), "segmenter=toy", "dataset.episodes=[0-0,0-2]"]
-    procs = {tol: subprocess.Popen(command(base, [f"matching.tolerance={tol}"]), cwd=project, env=env,
-                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    procs = {tol: preloaded.start(command(base, [f"matching.tolerance={tol}"]), cwd=project, env=env)
              for tol in (2, 3, 4, 5)}
     outs = {tol: p.communicate(timeout=600) for tol, p in procs.items()}
     for tol, (stdout, stderr) in outs.items():
