@@ -308,8 +308,9 @@ def test_real_mlflow_server(project, data_mirror):
 
 
 def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mirror, tmp_path_factory):
-    """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 10): the report has
-    its figures, and a second run from scratch gives a byte-identical table."""
+    """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 10), fitted in
+    parallel as by default (the other end-to-end tests fit in one process): the report has its
+    figures, and a second run from scratch gives a byte-identical table."""
     args = ["segmenter.n_dims=[2,3]", "segmenter.k_max=10", "dataset.episodes=[0-0]"]
     out = run_tumbench(project, args, mirror=data_mirror, figures=True)
     ep_dir = run_folder(out) / "episodes" / "tum_kitchen_0-0"

@@ -265,7 +265,8 @@ def test_fig13_runs_the_paper_episodes_with_motion(synthetic, server, tmp_path):
     from harness_utils import only_run_folder
 
     _cli(tmp_path, [f"dataset.manifest={manifest}", "dataset.episodes=[0-0,0-2,0-11,0-12]",
-                    "segmenter.n_dims=[2]", "segmenter.k_max=8", f"tracking.uri=sqlite:///{tmp_path / 'mlflow.db'}",
+                    "segmenter.n_dims=[2]", "segmenter.k_max=8", "segmenter.n_jobs=1",  # the wiring, not parallel fits
+                    f"tracking.uri=sqlite:///{tmp_path / 'mlflow.db'}",
                     f"dataset.local_files={{poses_test.bvh: {mine}}}"])
     rep = only_run_folder(tmp_path)
     recs = {r["episode"]: r for r in map(json.loads, (rep / "records.jsonl").read_text().splitlines())}
@@ -301,7 +302,7 @@ def test_angles_representation_runs_on_real_0_0(data_mirror, tmp_path):
 
     make_toy_project(tmp_path)
     run_tumbench(tmp_path, ["dataset.representation=angles", "dataset.episodes=[0-0]", "segmenter.n_dims=[2]",
-                            "segmenter.k_max=10"], mirror=data_mirror)
+                            "segmenter.k_max=10", "segmenter.n_jobs=1"], mirror=data_mirror)
     rep = only_run_folder(tmp_path)
     (rec,) = map(json.loads, (rep / "records.jsonl").read_text().splitlines())
     assert rec["status"] == "success" and rec["provenance"]["representation"] == "angles"

@@ -103,7 +103,10 @@ def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mir
     from harness_utils import make_toy_project, run_folder, run_tumbench, sweep_folder
 
     make_toy_project(tmp_path)
-    reduced = ["segmenter.n_dims=[2,3]", "segmenter.k_max=12", "dataset.episodes=[0-0]", "matching.chance.draws=200"]
+    # One fitting process: the wiring is checked here; parallel fits give the same selection
+    # (tests/test_pca_bic_gmm.py) and are run end to end by the determinism test of test_harness.
+    reduced = ["segmenter.n_dims=[2,3]", "segmenter.k_max=12", "dataset.episodes=[0-0]", "matching.chance.draws=200",
+               "segmenter.n_jobs=1"]
     settings = "default,selection:lowest_bic,reg_covar:1e-6,min_reference_length:2"
     out = run_tumbench(tmp_path, ["experiment=reproduction_study", f"experiment.variant={settings}",
                                   *reduced], mirror=data_mirror, timeout=900, mlflow=True)
