@@ -355,6 +355,10 @@ class Process:
         except BaseException:
             self._cleanup()
             raise
+        finally:
+            # Both ends are open once the pid is known (the server opened the pipes before it
+            # forked), so their names are no longer needed.
+            shutil.rmtree(self._tmp, ignore_errors=True)
 
     def poll(self) -> int | None:
         if self.returncode is None:
@@ -375,6 +379,7 @@ class Process:
         self.returncode, self.cpu_s = reply["returncode"], reply["cpu_s"]
         children_cpu_s += self.cpu_s
 
+
     def send_signal(self, sig: int) -> None:
         if self.poll() is None:
             with contextlib.suppress(ProcessLookupError):
@@ -387,7 +392,7 @@ class Process:
         """Read stdout and stderr to their end (every holder closed them), then wait; as
         :meth:`subprocess.Popen.communicate` with ``text=True``."""
         deadline = None if timeout is None else time.monotonic() + timeout
-        open_fds = {fd: buf for fd, buf in self._readers}
+        open_fds = {fd: buf for fd, buf in self._readers if fd >= 0}
         while open_fds:
             left = None if deadline is None else deadline - time.monotonic()
             if left is not None and left <= 0:
@@ -411,11 +416,13 @@ class Process:
         return out[0], out[1]
 
     def _cleanup(self) -> None:
-        for fd, _ in self._readers:
-            with contextlib.suppress(OSError):
-                os.close(fd)
-        self._readers = [(-1, buf) for _, buf in self._readers]
-        shutil.rmtree(self._tmp, ignore_errors=True)
+        for fd, _ in getattr(self, "_readers", ()):  # also from __del__ of a half-made one
+            if fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+        self._readers = [(-1, buf) for _, buf in getattr(self, "_readers", ())]
+
+    __del__ = _cleanup
 
 
 _server: _Server | None = None
@@ -472,9 +479,12 @@ def run(argv: list[str], *, cwd, env: dict, timeout: float | None = None, fresh:
     try:
         stdout, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
+        proc.kill()  # and wait for it alone, not for its output's other holders (as subprocess.run)
+        proc.wait()
         raise
+    finally:
+        if isinstance(proc, Process):
+            proc._cleanup()
     return subprocess.CompletedProcess(list(argv), proc.returncode, stdout, stderr)
 
 
