@@ -123,12 +123,13 @@ def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_pa
 
     calls.clear()
     big = tracker.start_run("big")
-    tracker.log(big, params={f"p{i}": i for i in range(150)}, tags={f"t{i}": i for i in range(120)},
-                series={"s": {i: float(i) for i in range(1500)}})
+    tracker.log(big, params={f"p{i}": i for i in range(101)}, tags={f"t{i}": i for i in range(101)},
+                series={"s": {i: float(i) for i in range(1001)}})
+    assert len(calls) == 2, calls  # 1203 entities: the fewest batches MLflow takes
     assert all(c["params"] <= 100 and c["tags"] <= 100 and sum(c.values()) <= 1000 for c in calls), calls
-    assert sum(c["metrics"] for c in calls) == 1500 and sum(c["params"] for c in calls) == 150
+    assert sum(c["metrics"] for c in calls) == 1001 and sum(c["params"] for c in calls) == 101
     run = tracker.client.get_run(big)
-    assert len(run.data.params) == 150 and sum(k[1:].isdigit() for k in run.data.tags) == 120
-    assert len(tracker.client.get_metric_history(big, "s")) == 1500
+    assert len(run.data.params) == 101 and sum(k[1:].isdigit() for k in run.data.tags) == 101
+    assert len(tracker.client.get_metric_history(big, "s")) == 1001
     tracker.log(big)  # nothing to log: no request
-    assert sum(c["metrics"] for c in calls) == 1500
+    assert len(calls) == 2
