@@ -29,8 +29,8 @@ What a fork cannot reproduce:
 
 - a variable read while a library is imported (``OMP_*``, ``OPENBLAS_*``, ``MKL_*``, ``MPL*``,
   ``MLFLOW_*``, ``TQDM_*``, ``JOBLIB_*``, ``TZ``, ``HOME``, ``XDG_*``, ``PYTHON*`` other than
-  ``PYTHONPATH``, the locale, ...): a start whose value differs from the server's is a fresh
-  ``exec`` instead (:func:`start` does it by itself);
+  ``PYTHONPATH``, the locale, ...): each distinct set of their values has a server of its own,
+  started with them (:func:`start` picks it);
 - the hash seed, the same in every child of one server: a test of determinism across processes
   starts its second run with ``fresh=True``;
 - ``/proc/<pid>/environ`` and ``/proc/<pid>/cmdline``, which stay the server's: tests that find
@@ -48,6 +48,7 @@ import contextlib
 import json
 import os
 import select
+import selectors
 import shutil
 import signal
 import subprocess
@@ -67,7 +68,7 @@ PRELOAD = ("numpy", "scipy.optimize", "scipy.signal", "scipy.stats", "scipy.lina
            "alembic", "hmmlearn.hmm", "ruptures", "tqdm")
 
 #: Environment variables a library reads while it is imported (or the C library at start): a
-#: start whose value of any of them differs from the server's is a fresh exec instead.
+#: distinct set of their values has a server of its own.
 IMPORT_TIME_ENV = ("OMP_", "OPENBLAS_", "MKL_", "NUMEXPR_", "VECLIB_", "NPY_", "MPL", "MLFLOW_", "TQDM_",
                    "JOBLIB_", "LOKY_", "PYTHON", "LANG", "LC_", "TZ", "HOME", "XDG_")
 
@@ -115,7 +116,10 @@ def _serve(req_fd: int, rep_fd: int) -> dict:
             pid, status, usage = os.wait4(-1, os.WNOHANG)
             if pid == 0:
                 break
-            reply({"id": children.pop(pid), "returncode": os.waitstatus_to_exitcode(status),
+            rid = children.pop(pid, None)
+            if rid is None:
+                continue
+            reply({"id": rid, "returncode": os.waitstatus_to_exitcode(status),
                    "cpu_s": usage.ru_utime + usage.ru_stime})
         if not ready:
             continue
@@ -124,40 +128,68 @@ def _serve(req_fd: int, rep_fd: int) -> dict:
             os._exit(0)
         for line in lines:
             req = json.loads(line)
+            out: list[int] = []
             try:
                 # Opened before the fork, so the tests' side never sees an end of file before
-                # the child has its copy.
-                out = [os.open(p, os.O_WRONLY) if p else os.open(os.devnull, os.O_WRONLY)
-                       for p in (req["stdout"], req["stderr"])]
+                # the child has its copy; without waiting, so a reader that has gone (the
+                # tests' side gave up) is an error, not a server blocked for ever.
+                for p in (req["stdout"], req["stderr"]):
+                    fd = os.open(p, os.O_WRONLY | os.O_NONBLOCK) if p else os.open(os.devnull, os.O_WRONLY)
+                    os.set_blocking(fd, True)
+                    out.append(fd)
+                ready_r, ready_w = os.pipe()
             except OSError as exc:
+                for fd in out:
+                    os.close(fd)
                 reply({"id": req["id"], "error": f"cannot open the child's output: {exc}"})
                 continue
             sys.stdout.flush()
             sys.stderr.flush()
-            pid = os.fork()
+            try:
+                pid = os.fork()
+            except OSError as exc:
+                for fd in (*out, ready_r, ready_w):
+                    os.close(fd)
+                reply({"id": req["id"], "error": f"fork failed: {exc}"})
+                continue
             if pid == 0:
                 os.close(req_fd)
                 os.close(rep_fd)
-                req["fds"] = out
+                os.close(ready_r)
+                req["fds"], req["ready_fd"] = out, ready_w
                 return req
-            for fd in out:
+            for fd in (*out, ready_w):
                 os.close(fd)
+            # The pid is given once the child is what Popen would have returned (its session,
+            # its folder, its output): it closes its end of this pipe then, or writes why not.
+            failed = b""
+            while chunk := os.read(ready_r, 4096):
+                failed += chunk
+            os.close(ready_r)
             children[pid] = req["id"]
-            reply({"id": req["id"], "pid": pid})
+            if failed:
+                reply({"id": req["id"], "error": failed.decode(errors="replace")})
+            else:
+                reply({"id": req["id"], "pid": pid})
 
 
 def _become(req: dict, base_path: list[str]) -> None:
     """Turn the forked child into the process ``exec`` of ``req['argv']`` would have made."""
-    if req["new_session"]:
-        os.setsid()
-    null = os.open(os.devnull, os.O_RDONLY)
-    os.dup2(null, 0)
-    os.close(null)
-    for fd, target in zip(req["fds"], (1, 2)):
-        os.dup2(fd, target)
-        os.close(fd)
-    os.chdir(req["cwd"])
-    os.umask(req["umask"])
+    try:  # what Popen does before it returns; a failure is reported to the caller, as Popen raises
+        if req["new_session"]:
+            os.setsid()
+        null = os.open(os.devnull, os.O_RDONLY)
+        os.dup2(null, 0)
+        os.close(null)
+        for fd, target in zip(req["fds"], (1, 2)):
+            os.dup2(fd, target)
+            os.close(fd)
+        os.chdir(req["cwd"])
+        os.umask(req["umask"])
+    except OSError as exc:
+        os.write(req["ready_fd"], f"the child could not start: {exc}".encode())
+        os._exit(127)
+    os.close(req["ready_fd"])
     os.environ.clear()
     os.environ.update(req["env"])
     argv = req["argv"]
@@ -182,6 +214,9 @@ def _run_as_main(req: dict) -> None:
     import types
 
     if req["module"]:
+        # A module of its own, as a fresh interpreter's: runpy runs the code in the current
+        # __main__'s namespace, which is still this file's.
+        sys.modules["__main__"] = types.ModuleType("__main__")
         runpy._run_module_as_main(req["argv"][2], alter_argv=True)  # what ``python -m`` calls
         return
     path = os.path.abspath(req["argv"][0])
@@ -277,16 +312,23 @@ class _Server:
         return self.log.read().decode(errors="replace")[-4000:]
 
     def _read_replies(self) -> None:
-        while True:
-            lines = self.replies.read()
-            with self.changed:
+        why = None
+        try:
+            while True:
+                lines = self.replies.read()
                 if lines is None:
-                    self.dead = f"the preloaded server ended (exit {self.proc.wait()}):\n{self._log()}"
-                    self.changed.notify_all()
+                    why = f"the preloaded server ended (exit {self.proc.wait()}):\n{self._log()}"
                     return
-                for line in lines:
-                    obj = json.loads(line)
-                    self.answers.setdefault(obj["id"], []).append(obj)
+                with self.changed:
+                    for line in lines:
+                        obj = json.loads(line)
+                        self.answers.setdefault(obj["id"], []).append(obj)
+                    self.changed.notify_all()
+        except BaseException as exc:  # noqa: BLE001 - whatever stops this thread ends the server for its callers
+            why = f"the preloaded server's replies could not be read: {exc!r}"
+        finally:
+            with self.changed:
+                self.dead = why or "the preloaded server's reply reader stopped"
                 self.changed.notify_all()
 
     def answer(self, rid: int, key: str, timeout: float | None) -> dict:
@@ -378,6 +420,8 @@ class Process:
         global children_cpu_s
         self.returncode, self.cpu_s = reply["returncode"], reply["cpu_s"]
         children_cpu_s += self.cpu_s
+        with self._server.changed:
+            self._server.answers.pop(self._id, None)
 
 
     def send_signal(self, sig: int) -> None:
@@ -393,19 +437,23 @@ class Process:
         :meth:`subprocess.Popen.communicate` with ``text=True``."""
         deadline = None if timeout is None else time.monotonic() + timeout
         open_fds = {fd: buf for fd, buf in self._readers if fd >= 0}
-        while open_fds:
-            left = None if deadline is None else deadline - time.monotonic()
-            if left is not None and left <= 0:
-                raise subprocess.TimeoutExpired(self.args, timeout, *self._texts())
-            for fd in select.select(list(open_fds), [], [], left)[0]:
-                try:
-                    data = os.read(fd, 65536)
-                except BlockingIOError:
-                    continue
-                if data:
-                    open_fds[fd] += data
-                else:  # every holder has closed it (the server opened it before the pid reply)
-                    del open_fds[fd]
+        with selectors.DefaultSelector() as sel:  # not select.select: descriptors may pass 1024
+            for fd in open_fds:
+                sel.register(fd, selectors.EVENT_READ)
+            while open_fds:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    raise subprocess.TimeoutExpired(self.args, timeout, *self._texts())
+                for key, _ in sel.select(left):
+                    try:
+                        data = os.read(key.fd, 65536)
+                    except BlockingIOError:
+                        continue
+                    if data:
+                        open_fds[key.fd] += data
+                    else:  # every holder has closed it (the server opened it before the pid reply)
+                        sel.unregister(key.fd)
+                        del open_fds[key.fd]
         self.wait(None if deadline is None else max(0.0, deadline - time.monotonic()))
         texts = self._texts()
         self._cleanup()
@@ -425,8 +473,9 @@ class Process:
     __del__ = _cleanup
 
 
-_server: _Server | None = None
-_server_lock = threading.Lock()
+#: One server per distinct value of the import-time variables (usually one per worker).
+_servers: dict[tuple, _Server] = {}
+_servers_lock = threading.Lock()
 
 #: CPU seconds used by the forked children so far (and their waited-for descendants).
 children_cpu_s = 0.0
@@ -441,34 +490,30 @@ def _preloadable(argv: list[str]) -> bool:
 
 
 def _the_server(env: dict) -> _Server:
-    global _server
-    with _server_lock:
-        if _server is not None and _server.dead:
-            _server = None  # ended: the next start gets a new one, this one's error was raised
-        if _server is None:
-            _server = _Server({k: v for k, v in env.items() if k != "PYTHONPATH"})
-            atexit.register(_server.close)
-        return _server
+    """The server whose import-time environment is ``env``'s, started on first use (and again
+    after one has ended: its callers got its error)."""
+    key = tuple(sorted(_import_time_env(env).items()))
+    with _servers_lock:
+        server = _servers.get(key)
+        if server is None or server.dead:
+            server = _servers[key] = _Server({k: v for k, v in env.items() if k != "PYTHONPATH"})
+            atexit.register(server.close)
+        return server
 
 
 def start(argv: list[str], *, cwd, env: dict, capture: bool = True, start_new_session: bool = False,
           umask: int | None = None, fresh: bool = False):
     """``subprocess.Popen(argv, cwd=cwd, env=env, ...)``: a :class:`Process` forked from the
-    preloaded server, or, when ``fresh`` or the module docstring's cases say exec, a real
-    ``Popen``. ``capture``: stdout and stderr as text for ``communicate`` (else /dev/null)."""
+    preloaded server of ``env``'s import-time variables, or, when ``fresh`` or the module
+    docstring's cases say exec, a real ``Popen``. ``capture``: stdout and stderr as text for
+    ``communicate`` (else /dev/null)."""
     if fresh or os.environ.get(FRESH_ENV) == "1" or not _preloadable(argv):
-        server = None
-    else:
-        server = _the_server(env)
-        if _import_time_env(env) != _import_time_env(server.env):
-            server = None
-    if server is None:
         out = subprocess.PIPE if capture else subprocess.DEVNULL
         return subprocess.Popen(argv, cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=out, stderr=out,
                                 text=True, start_new_session=start_new_session,
                                 preexec_fn=None if umask is None else (lambda: os.umask(umask)))
-    return Process(server, argv, cwd=cwd, env=env, capture=capture, start_new_session=start_new_session,
-                   umask=umask)
+    return Process(_the_server(env), argv, cwd=cwd, env=env, capture=capture,
+                   start_new_session=start_new_session, umask=umask)
 
 
 def run(argv: list[str], *, cwd, env: dict, timeout: float | None = None, fresh: bool = False,
@@ -480,7 +525,7 @@ def run(argv: list[str], *, cwd, env: dict, timeout: float | None = None, fresh:
         stdout, stderr = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
         proc.kill()  # and wait for it alone, not for its output's other holders (as subprocess.run)
-        proc.wait()
+        proc.wait(timeout=60)
         raise
     finally:
         if isinstance(proc, Process):

@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
@@ -24,7 +23,8 @@ PROBE = textwrap.dedent('''
     print(json.dumps({"cwd": os.getcwd(), "argv0": sys.argv[0], "args": sys.argv[1:], "path0": sys.path[0],
                       "path1": sys.path[1], "marker": os.environ.get("PROBE_MARKER"), "umask": os.umask(0),
                       "draw": float(np.random.random()), "sid_is_pid": os.getsid(0) == os.getpid(),
-                      "main_file": getattr(sys.modules["__main__"], "__file__", None)}))
+                      "main_file": getattr(sys.modules["__main__"], "__file__", None),
+                      "foreign_globals": sorted(k for k in ("PRELOAD", "Process", "start", "Path") if k in globals())}))
     print("to stderr", file=sys.stderr, end="")  # unflushed at exit
     if mode == "exit3":
         sys.exit(3)
@@ -65,7 +65,8 @@ def test_a_forked_start_gives_what_a_fresh_one_gives(probe, mode, code, monkeypa
     assert forked.stderr.startswith("to stderr") and fresh.stderr.startswith("to stderr")
     if mode == "raise":
         assert forked.stderr.rstrip().endswith("ValueError: told to raise")
-    for key in ("cwd", "argv0", "args", "path0", "path1", "marker", "umask", "sid_is_pid", "main_file"):
+    for key in ("cwd", "argv0", "args", "path0", "path1", "marker", "umask", "sid_is_pid", "main_file",
+                "foreign_globals"):
         assert forked_info[key] == fresh_info[key], key
     assert forked_info["argv0"].endswith("probe_mod.py") and forked_info["umask"] == 0o027
 
@@ -90,9 +91,9 @@ def test_timeout_kill_and_concurrent_children(tmp_path, probe, monkeypatch):
     cmd = [sys.executable, "-m", "probe_mod", "sleep"]
     procs = [preloaded.start(cmd, cwd=tmp_path, env=env, start_new_session=True) for _ in range(2)]
     assert all(isinstance(p, preloaded.Process) for p in procs) and procs[0].pid != procs[1].pid
-    time.sleep(0.3)
-    assert [p.poll() for p in procs] == [None, None]
-    os.killpg(procs[0].pid, signal.SIGKILL)  # its own session: its pid is its group
+    # Its own session (its pid is its group) as soon as start() returns, as with Popen.
+    os.killpg(procs[0].pid, signal.SIGKILL)
+    assert procs[1].poll() is None
     procs[1].kill()
     assert [p.wait(timeout=10) for p in procs] == [-signal.SIGKILL] * 2
     # The server goes on after a timeout and a kill.
@@ -100,10 +101,21 @@ def test_timeout_kill_and_concurrent_children(tmp_path, probe, monkeypatch):
     assert out.returncode == 0 and info["marker"] == "m1"
 
 
-def test_an_import_time_variable_that_differs_starts_a_fresh_process(tmp_path, probe, monkeypatch):
+def test_an_import_time_variable_that_differs_gets_a_server_of_its_own(tmp_path, probe, monkeypatch):
     monkeypatch.delenv(preloaded.FRESH_ENV, raising=False)
-    probe("ok", fresh=False)  # the server exists
+    probe("ok", fresh=False)  # a server exists
     env = dict(os.environ, PYTHONPATH=str(tmp_path / "mods"), OMP_NUM_THREADS="7")
+    before = set(map(id, preloaded._servers.values()))
     proc = preloaded.start([sys.executable, "-m", "probe_mod", "ok"], cwd=tmp_path, env=env)
-    assert isinstance(proc, subprocess.Popen)
+    assert isinstance(proc, preloaded.Process) and id(proc._server) not in before
+    assert proc._server.env["OMP_NUM_THREADS"] == "7"  # what the libraries were imported with
     proc.communicate(timeout=60)
+    assert proc.returncode == 0
+
+
+def test_a_start_that_cannot_happen_is_an_error_and_the_server_goes_on(tmp_path, probe, monkeypatch):
+    monkeypatch.delenv(preloaded.FRESH_ENV, raising=False)
+    with pytest.raises(preloaded.ServerError, match="could not start"):
+        preloaded.start([sys.executable, "-m", "probe_mod", "ok"], cwd=tmp_path / "no_such_folder", env=dict(os.environ))
+    out, info = probe("ok", fresh=False)
+    assert out.returncode == 0 and info["marker"] == "m1"
