@@ -201,10 +201,6 @@ class Tracker:
                 break
             _retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
 
-    def log_metric_series(self, run_id: str, key: str, values: Mapping[int, float]) -> None:
-        """One metric at several steps (see :meth:`log`)."""
-        self.log(run_id, series={key: values})
-
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
         path = Path(path)
         if path.is_dir():

@@ -199,14 +199,14 @@ class RunTracking:
             finally:
                 self.tracker.end_run(run_id, status, end_time=rec.get("finished_at"))
         if self.owns_parent:
-            self._log_parent(result, cfg)
+            self._log_parent(result, cfg, params)
 
-    def _log_parent(self, result, cfg: DictConfig) -> None:
+    def _log_parent(self, result, cfg: DictConfig, params: dict) -> None:
         t = self.tracker
-        t.log(self.parent_id, params=run_params(cfg),
-              metrics={"wall_time_s": result.wall_time_s, **headline_metrics(result.records)},
+        head = headline_metrics(result.records)
+        t.log(self.parent_id, params=params, metrics={"wall_time_s": result.wall_time_s, **head},
               tags={**{f"version.{k}": v for k, v in package_versions().items()},
-                    NOTE_TAG: run_note(result, cfg),
+                    NOTE_TAG: run_note(result, cfg, head),
                     "data_checksums": " ".join(sorted({f"{r['episode']}={r.get('data_checksum', '-')}"
                                                        for r in result.records})),
                     **unverified_tag(*result.records)})
@@ -251,10 +251,9 @@ def experiment_description(cfg: DictConfig) -> str:
             "figures under Artifacts > episode).")
 
 
-def run_note(result, cfg: DictConfig) -> str:
-    """A parent run's description (Markdown, shown on its page): the headline and the Fig. 13
-    table of this run's report."""
-    head = headline_metrics(result.records)
+def run_note(result, cfg: DictConfig, head: dict) -> str:
+    """A parent run's description (Markdown, shown on its page): the headline (``head``, from
+    :func:`headline_metrics`) and the Fig. 13 table of this run's report."""
     lines = [f"**{cfg.experiment.name}**: {head['n_success']} of {head['n_episodes']} episode(s) segmented, "
              f"{head['n_failed']} failed, {head['n_labels_only']} labels only."]
     if "mean.similarity" in head:
