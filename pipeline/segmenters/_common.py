@@ -27,6 +27,11 @@ def check_positive(owner, name: str, value) -> None:
         raise ValueError(f"{type(owner).__name__}: {name} must be a finite number > 0, got {value!r}")
 
 
+def check_bool(owner, name: str, value) -> None:
+    if not isinstance(value, bool):
+        raise ValueError(f"{type(owner).__name__}: {name} must be true or false, got {value!r}")
+
+
 def check_pca_components(owner, name: str, value) -> None:
     """``None`` (keep every dimension), an int >= 1 (that many), or a float in (0, 1) (variance ratio)."""
     if value is None:

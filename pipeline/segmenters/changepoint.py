@@ -56,6 +56,7 @@ import ruptures as rpt
 from ruptures.exceptions import BadSegmentationParameters
 
 from pipeline.segmenters._common import (
+    check_bool,
     check_choice,
     check_int,
     check_pca_components,
@@ -104,8 +105,7 @@ class _PenalisedCPD(Segmenter):
         check_positive(self, "pen_scale", self.pen_scale)
         if self.pen is not None:
             check_positive(self, "pen", self.pen)
-        if not isinstance(self.standardize, bool):
-            raise ValueError(f"{type(self).__name__}: standardize must be true or false, got {self.standardize!r}")
+        check_bool(self, "standardize", self.standardize)
 
     def _fit(self, X, fps, *, reference=None):
         self.check_params()

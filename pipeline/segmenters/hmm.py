@@ -46,6 +46,7 @@ import pandas as pd
 
 from pipeline.segmenters._common import (
     change_points,
+    check_bool,
     check_choice,
     check_int,
     check_pca_components,
@@ -153,8 +154,7 @@ class GaussianHmmSegmenter(Segmenter):
         check_int(self, "random_state", self.random_state, 0)
         if isinstance(self.tol, bool) or not (isinstance(self.tol, (int, float)) and np.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"GaussianHmmSegmenter: tol must be a finite number > 0, got {self.tol!r}")
-        if not isinstance(self.standardize, bool):
-            raise ValueError(f"GaussianHmmSegmenter: standardize must be true or false, got {self.standardize!r}")
+        check_bool(self, "standardize", self.standardize)
         self._candidates()  # n_states: its own checks
 
     def _fit(self, X, fps, *, reference=None):
