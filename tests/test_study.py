@@ -92,8 +92,11 @@ def test_explain_differences_with_and_without_a_study(tmp_path, monkeypatch):
     text = "\n".join(study.explain_differences([dict(toy, segmenter="toy")], None, tmp_path / "s.csv", paper))
     assert "Ours (toy): 30 basis skills" in text and "cap" not in text
     rows = study.study_rows([record("default", k=30), record("init:kmeans", k=50, sim=0.3)])
-    text = "\n".join(study.explain_differences(recs, rows, tmp_path / "reproduction_study" / "study.csv", paper))
+    text = "\n".join(study.explain_differences(recs, rows, tmp_path / "reproduction_study" / "study.csv", paper,
+                                               copy=tmp_path / "run" / "reproduction_study.csv"))
     assert "| 0-0 | init | 1 | 50-50 | 20 | 20.0 |" in text
+    assert ("(latest study: `reproduction_study/study.csv`, copied beside this report as "
+            "[reproduction_study.csv](reproduction_study.csv); 2 settings)") in text
     assert "No reproduction study results" not in text and "did not give this run's" not in text
 
 
@@ -142,6 +145,10 @@ def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mir
     text = (fig13 / "index.md").read_text()
     assert "## Why the numbers differ from the paper's (generated from the measurements)" in text
     assert "| 0-0 | reg_covar | 1 |" in text and "No reproduction study results" not in text
+    # The table it was generated from is beside it and linked by its name, so the link resolves in
+    # the run folder and in reports/fig13/ alike.
+    assert (fig13 / "reproduction_study.csv").read_bytes() == (rep / "study.csv").read_bytes()
+    assert "copied beside this report as [reproduction_study.csv](reproduction_study.csv)" in text
     assert not math.isnan(rows.loc["default", f"chance_{READINGS[0]}"])
 
 

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from evaluation.matching import READINGS
 from evaluation.tables import (TableSettings, build_fig13_table, fig13_row_from_record, format_table_csv,
                                format_table_markdown, markdown_table)
-from pipeline.atomic import atomic_write_text
+from pipeline.atomic import atomic_write_bytes, atomic_write_text
 from pipeline.records import curve_frame, results_frame, write_records
 from pipeline.stages.report_html import write_report_html
 
@@ -216,6 +216,10 @@ def _rel(path: Path, root: Path) -> str:
     return str(Path(path).relative_to(root))
 
 
+#: The reproduction study a Fig. 13 report's explanation was generated from, copied beside it.
+STUDY_COPY = "reproduction_study.csv"
+
+
 def _why_numbers_differ(result, cfg) -> list[str]:
     """The generated explanation of the differences from the paper (Fig. 13 runs of the paper's
     method only): this run's chance levels and the latest reproduction study's measurements."""
@@ -225,7 +229,14 @@ def _why_numbers_differ(result, cfg) -> list[str]:
     from pipeline.stages.study import explain_differences, latest_study
 
     study, path = latest_study(Path(str(cfg.report.study_results)))
-    return explain_differences(result.records, study, path, load_paper_fig13(), _reading(cfg))
+    copy = None
+    if study is not None:
+        # The explanation is generated from this table: a copy beside the report keeps it with
+        # the report, and a link to the original would resolve from only one of the report's
+        # two homes (its run folder, and reports/fig13/ once published).
+        copy = result.report_dir / STUDY_COPY
+        atomic_write_bytes(copy, path.read_bytes())
+    return explain_differences(result.records, study, path, load_paper_fig13(), _reading(cfg), copy=copy)
 
 
 def render_index(result, cfg, table, settings, results, curves, figures) -> str:

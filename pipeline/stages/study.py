@@ -312,10 +312,12 @@ def latest_study(path: Path) -> tuple[pd.DataFrame | None, Path]:
 
 
 def explain_differences(records: list[dict], study: pd.DataFrame | None, study_path: Path,
-                        paper: pd.DataFrame, reading: str = READINGS[0]) -> list[str]:
+                        paper: pd.DataFrame, reading: str = READINGS[0], *, copy: Path | None = None) -> list[str]:
     """Markdown lines of "Why the numbers differ from the paper's", generated from this run's
     records (ours, the chance level of every reading, the cap-bound count) and the study table
-    (which unstated choices move which number by how much). Says so when the study is absent."""
+    read from ``study_path`` (which unstated choices move which number by how much). Says so
+    when the study is absent. ``copy``: the copy of the study table beside the report, linked
+    by its name (the report's folder holds it)."""
     lines = ["## Why the numbers differ from the paper's (generated from the measurements)", ""]
     for r in records:
         if r.get("status") != "success":
@@ -348,8 +350,10 @@ def explain_differences(records: list[dict], study: pd.DataFrame | None, study_p
                   "`tumbench experiment=reproduction_study` to measure how each unstated choice moves these "
                   "numbers; this section then reads them.", ""]
         return lines
-    lines += [f"Each unstated choice, varied one at a time from the default (latest study: "
-              f"[{study_path.parent.name}/study.csv]({_relative_link(study_path)}); "
+    source = f"`{_shown_path(study_path)}`"
+    if copy is not None:
+        source += f", copied beside this report as [{copy.name}]({copy.name})"
+    lines += [f"Each unstated choice, varied one at a time from the default (latest study: {source}; "
               f"{study['setting'].nunique()} settings):", ""]
     effects = factor_effects(study, reading)
     if not effects.empty:
@@ -379,6 +383,3 @@ def _shown_path(path: Path) -> str:
     except ValueError:
         return str(path)
 
-
-def _relative_link(study_path: Path) -> str:
-    return f"../{study_path.parent.name}/{study_path.name}"
