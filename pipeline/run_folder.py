@@ -88,6 +88,19 @@ def manifest_name(manifest) -> str:
         return text  # the dataset itself reports an unreadable manifest, with its path
 
 
+def run_identity(cfg, dataset_name: str) -> dict:
+    """What a run is, for its run.json: what publishing checks before it copies a report."""
+    from pipeline import __version__
+    from pipeline.hydra_context import in_multirun, task_overrides
+
+    exp = cfg.experiment
+    return {"experiment": str(exp.name), "dataset": dataset_name,
+            "experiment_datasets": sorted((exp.get("episodes") or {}).keys()),
+            "sweep_experiment": bool(exp.get("aggregate")), "variant": exp.get("variant"),
+            "in_sweep": in_multirun(), "overrides": task_overrides(), "strict": bool(cfg.get("strict", False)),
+            "tumbench_version": __version__}
+
+
 def write_status(folder: Path, **fields) -> dict:
     """Write (or update) ``folder/run.json`` atomically; returns the record."""
     from pipeline.atomic import atomic_write_text

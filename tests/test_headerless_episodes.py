@@ -253,6 +253,10 @@ def test_data_stage_shows_file_rows_and_skeleton_of_every_episode(synthetic, ser
     out = _cli(tmp_path, ["stage=data", "dataset.episodes=[0-0,0-1]", f"dataset.manifest={bad}"], check=False)
     assert out.returncode != 0
     assert "first differ at frame 499" in out.stdout and "ERROR" in out.stdout
+    # Its folder says so too: run.json failed with the exit code, the table with the error's row.
+    (failed,) = [json.loads(p.read_text()) for p in (tmp_path / "outputs").rglob("run.json")
+                 if json.loads(p.read_text())["status"] == "failed"]
+    assert (failed["stage"], failed["exit_code"], failed["episodes"]["data_error"]) == ("data", 1, 1)
 
 
 @pytest.mark.slow

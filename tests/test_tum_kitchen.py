@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -162,6 +163,14 @@ def test_data_stage_cli_lists_all_19_episodes(data_mirror, tmp_path):
     assert lines["0-2"][1:6] == ["957", "957", "labels", "only", "(poses_test.bvh[0:957])"]
     assert lines["0-11"][1:3] == ["1810", "1811"]
     assert "poses_test.bvh is not in the data mirror" in out.stdout
+    # Its folder records it as every run's does: the table as printed and as CSV, and run.json.
+    run = tmp_path / "run"
+    status = json.loads((run / "run.json").read_text())
+    assert (status["stage"], status["status"], status["exit_code"]) == ("data", "complete", 0)
+    assert status["episodes"] == {"data_error": 0, "loaded": 19} and status["git_commit"]
+    assert (run / "data.md").read_text().strip() in out.stdout
+    table = pd.read_csv(run / "data.csv", dtype={"episode": str})
+    assert len(table) == 19 and table.set_index("episode").loc["0-0", "frames"] == 1241
 
 
 def test_stride_keeps_every_nth_frame_and_says_so(data_mirror, tmp_path):

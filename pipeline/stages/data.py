@@ -85,10 +85,21 @@ def summarise(episode: Episode, *, streams: str, min_length: int) -> dict:
 def run_data_stage(cfg) -> pd.DataFrame:
     """Load every selected episode and print one line per episode. Returns the table.
 
-    An episode whose data is wrong gets a row saying so (the error is its note); after the
-    table, the first such error is raised, so the command exits non-zero.
+    The run's folder (``report.dir``) gets the table (``data.md`` as printed, ``data.csv``) and
+    ``run.json``, as every run's folder does: ``stage`` "data", ``status`` "complete", or "failed"
+    with exit code 1 when an episode's data is wrong. Such an episode gets a row saying so (the
+    error is its note); after the table, the first such error is raised, so the command exits
+    non-zero.
     """
+    from pathlib import Path
+
+    from pipeline.atomic import atomic_write_text
+    from pipeline.run_folder import git_commit, run_identity, utc_now, write_status
+
     dataset = build_dataset(cfg.dataset)
+    out = Path(str(cfg.report.dir)).expanduser().resolve()
+    write_status(out, **run_identity(cfg, dataset.name), stage="data", git_commit=git_commit(), status="running",
+                 started_utc=utc_now())
     rows, errors = [], []
     for name in dataset.episode_names():
         try:
@@ -101,7 +112,12 @@ def run_data_stage(cfg) -> pd.DataFrame:
         rows.append(summarise(episode, streams=dataset.reference_streams,
                               min_length=cfg.matching.min_reference_length))
     table = pd.DataFrame(rows)
-    print(format_data_table(table, dataset.name, dataset.reference_streams, cfg.matching.min_reference_length))
+    text = format_data_table(table, dataset.name, dataset.reference_streams, cfg.matching.min_reference_length)
+    print(text)
+    atomic_write_text(out / "data.md", text + "\n")
+    atomic_write_text(out / "data.csv", table.to_csv(index=False))
+    write_status(out, status="failed" if errors else "complete", exit_code=1 if errors else 0,
+                 episodes={"data_error": len(errors), "loaded": len(rows) - len(errors)}, finished_utc=utc_now())
     if errors:
         raise errors[0]
     return table

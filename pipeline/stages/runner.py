@@ -17,8 +17,8 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache
-from pipeline.hydra_context import config_choices, in_multirun, task_overrides
-from pipeline.run_folder import exit_code, git_commit, status_counts, utc_now, write_status
+from pipeline.hydra_context import config_choices, task_overrides
+from pipeline.run_folder import exit_code, git_commit, run_identity, status_counts, utc_now, write_status
 from pipeline.stages import STAGES
 from pipeline.stages.data import build_dataset
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
@@ -205,22 +205,6 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
                          wall_time_s=round(result.wall_time_s, 3))
     _print_summary(result, cfg)
     return result
-
-
-def run_identity(cfg: DictConfig, dataset_name: str) -> dict:
-    """What a run is, for its run.json: what publishing checks before it copies a report."""
-    exp = cfg.experiment
-    return {"experiment": str(exp.name), "dataset": dataset_name,
-            "experiment_datasets": sorted((exp.get("episodes") or {}).keys()),
-            "sweep_experiment": bool(exp.get("aggregate")), "variant": exp.get("variant"),
-            "in_sweep": in_multirun(), "overrides": task_overrides(), "strict": bool(cfg.get("strict", False)),
-            "tumbench_version": _version()}
-
-
-def _version() -> str:
-    from pipeline import __version__
-
-    return __version__
 
 
 def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list[str]:
