@@ -1,4 +1,5 @@
-"""No process of a run outlives it: not after ``segment_timeout_s``, not after ``kill -9``.
+"""No process of a run outlives it: not after ``segment_timeout_s``, not after ``kill -9`` or
+``pkill -f``.
 
 Each test runs the real CLI with a segmenter (defined only here) that starts joblib's loky workers
 and sleeps in them. Every process of the run inherits a marker in its environment; after the run
@@ -129,8 +130,11 @@ def test_timeout_kills_the_fitter_its_loky_workers_and_its_programs(project, dat
         kill_leftovers(marker)
 
 
-@pytest.mark.parametrize("timeout", ["null", "600"])
-def test_kill_9_of_tumbench_leaves_no_process_behind(project, data_mirror, timeout):
+@pytest.mark.parametrize("timeout, how", [("null", "kill -9"), ("600", "kill -9"), ("null", "pkill -f")])
+def test_killing_tumbench_leaves_no_process_behind(project, data_mirror, timeout, how):
+    """``kill -9`` of tumbench alone; or SIGTERM to every process with tumbench's command line, as
+    ``pkill -f`` sends it: tumbench and the fork that fits (loky's workers and a segmenter's own
+    programs have command lines of their own, so they get no signal from us)."""
     marker = uuid.uuid4().hex
     pids_file = project / "pids.json"
     proc = start_tumbench(project, ["segmenter=loky_sleeper", f"segment_timeout_s={timeout}", "tracking=none",
@@ -142,10 +146,14 @@ def test_kill_9_of_tumbench_leaves_no_process_behind(project, data_mirror, timeo
         assert pids_file.exists(), "the fit never started"
         time.sleep(0.3)  # the workers are now sleeping in their tasks
         assert len(marked_processes(marker)) >= 4  # tumbench, the fitter, a worker, the helper
-        os.kill(proc.pid, signal.SIGKILL)  # tumbench alone: its children get no signal from us
+        if how == "kill -9":
+            os.kill(proc.pid, signal.SIGKILL)  # tumbench alone: its children get no signal from us
+        else:
+            for pid in (proc.pid, json.loads(pids_file.read_text())["fitter"]):
+                os.kill(pid, signal.SIGTERM)
         proc.wait()
         alive = wait_until_gone(marker, 10)
-        assert alive == [], f"still running after kill -9 of tumbench: {alive}"
+        assert alive == [], f"still running after {how} of tumbench: {alive}"
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -150,6 +150,15 @@ def _kill_group_when_parent_dies(parent_alive_fd: int) -> None:
     threading.Thread(target=watch, name="tumbench-parent-watch", daemon=True).start()
 
 
+def _kill_group_on_sigterm() -> None:
+    """In the child: SIGTERM kills the whole process group, not this process alone. ``pkill -f``
+    signals every process with tumbench's command line, and this fork has it; by default this
+    process would end and leave its workers running, since the parent, signalled at the same
+    moment, is gone before it could kill the group. (Loky's workers start by ``exec``, which
+    restores the default action, so they keep theirs.)"""
+    signal.signal(signal.SIGTERM, lambda signum, frame: os.killpg(0, signal.SIGKILL))
+
+
 def _fit_in_child(conn, parent_end, parent_alive, segmenter, X, fps, reference):
     # Close the parent's ends inherited through fork: with them open here the parent's death
     # would go unnoticed (a pipe with a reader left never reports a dead one, and vice versa).
@@ -157,6 +166,7 @@ def _fit_in_child(conn, parent_end, parent_alive, segmenter, X, fps, reference):
     os.close(parent_alive[1])
     with contextlib.suppress(OSError):
         os.setpgid(0, 0)  # lead a group of our own (the parent does the same, whichever runs first)
+    _kill_group_on_sigterm()
     _kill_group_when_parent_dies(parent_alive[0])
     try:
         conn.send(("ok", _fit(segmenter, X, fps, reference)))
