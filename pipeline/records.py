@@ -7,6 +7,8 @@ aggregate, the reproduction study and tracking read them, each through these nam
 from __future__ import annotations
 
 import json
+import types
+import typing
 from pathlib import Path
 
 from typing import TypedDict
@@ -129,12 +131,20 @@ def read_records(path: Path) -> list[dict]:
     return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
 
 
+def _integer_fields() -> set[str]:
+    """The fields :class:`RunRecord` declares as integers (``int`` or ``int | None``)."""
+    return {name for name, hint in typing.get_type_hints(RunRecord).items()
+            if hint is int or (isinstance(hint, types.UnionType) and int in hint.__args__)}
+
+
 def results_frame(records: list[dict]) -> pd.DataFrame:
-    """One row per record with the scalar fields (missing ones blank; counts as integers)."""
+    """One row per record with the scalar fields (missing ones blank; counts and the other
+    integer fields as integers, also where some rows lack them: ``0``, not ``0.0``)."""
     columns = result_columns()
     frame = pd.DataFrame([{c: DERIVED_COLUMNS[c](r) if c in DERIVED_COLUMNS else r.get(c) for c in columns}
                           for r in records], columns=list(columns))
-    return counts_as_integers(frame, [c for c in columns if is_count(c)])
+    integers = _integer_fields()
+    return counts_as_integers(frame, [c for c in columns if is_count(c) or c in integers])
 
 
 def curve_frame(records: list[dict]) -> pd.DataFrame:

@@ -40,6 +40,10 @@ def test_records_round_trip_and_results_columns(tmp_path):
     assert list(frame.columns) == list(result_columns())
     assert "count_difference" in frame and frame["count_difference"].tolist()[0] == -4
     assert str(frame["n_segments"].dtype) == "Int64"  # a count, blank where missing
+    # An integer field of the record (not a metric) too: the labels-only row lacks it, and the
+    # CSV still says 0, not 0.0.
+    recs[0]["chance_seed"] = 0
+    assert results_frame(recs).to_csv(index=False).splitlines()[1].split(",")[list(frame.columns).index("chance_seed")] == "0"
 
 
 def test_leaderboard_means_over_successes_and_ranks_failures_last():
