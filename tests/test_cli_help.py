@@ -45,7 +45,7 @@ def test_final_summary_puts_each_headline_beside_chance_and_the_paper():
     lines = headline_lines(records, cfg)
     assert "tau=4" in lines[0] and "both_ends" in lines[0]
     assert lines[1].strip() == ("tum_kitchen/0-0 pca_bic_gmm: 5.75% vs chance 6.51% (lift -0.76 points, "
-                                "p=0.665); paper 90.54%")
+                                "p=0.665); the paper's method 90.54%")
     assert "paper" not in lines[2] and "chance" not in lines[2]   # 1-0 is not in Fig. 13; no control
     assert len(lines) == 3                                        # labels-only episodes have no line
     many = headline_lines([dict(records[1], episode=str(i)) for i in range(10)], cfg, limit=3)

@@ -17,6 +17,13 @@ def test_invocation_name_says_what_differs_and_hides_plumbing():
                                            "cache_dir=/tmp/c", "dataset.mirror=/m", "+segmenter.tol=1e-4"])
     assert name == "fig13 matching.tolerance=3 +segmenter.tol=1e-4"
     assert track.invocation_name("fig13", []) == "fig13"
+    # The experiment is named once; what a sweeper goes through, and the variant, are what differ.
+    assert track.invocation_name("ablation_tolerance", ["experiment=ablation_tolerance"]) == "ablation_tolerance"
+    sweep = ["experiment=compare_segmenters", "hydra.sweeper.params.segmenter='pca_bic_gmm,uniform'",
+             "hydra.launcher.n_jobs=2", "experiment.variant=default,init:kmeans", "progress_log=x"]
+    assert track.invocation_name("compare_segmenters", sweep) == (
+        "compare_segmenters hydra.sweeper.params.segmenter='pca_bic_gmm,uniform' experiment.variant=default,init:kmeans "
+        "progress_log=x")
     assert len(track.invocation_name("fig13", [f"segmenter.x{i}={'9' * 40}" for i in range(20)])) <= 250
 
 

@@ -226,7 +226,7 @@ def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list
                      f"(lift {100 * r['similarity_lift']:+.2f} points, p={r['similarity_p_value']:.3f})")
         theirs = paper_similarity_percent(paper, r["dataset"], r["episode"])
         if theirs is not None:
-            text += f"; paper {theirs:.2f}%"
+            text += f"; the paper's method {theirs:.2f}%"  # whatever segmenter ran here
         lines.append(text)
     if len(done) > limit:
         mean = sum(r["similarity"] for r in done) / len(done)

@@ -66,14 +66,22 @@ def source_tags(experiment: str) -> dict[str, str]:
 def invocation_name(experiment: str, overrides) -> str:
     """A run name that says what differs: the experiment and the command line's overrides
     (infrastructure overrides such as paths and progress bars left out)."""
-    shown = [o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith(_UNSHOWN_OVERRIDES)]
+    shown = [o for o in overrides if _shown_in_name(o.split("=", 1)[0].lstrip("+~"))]
     name = " ".join([experiment, *shown])
     return name if len(name) <= 250 else name[:247] + "..."
 
 
-#: Override keys that change where or how a run works, not what it computes.
-_UNSHOWN_OVERRIDES = ("hydra.", "progress", "dataset.progress", "cache_dir", "dataset.download_dir", "dataset.cache_dir", "dataset.mirror",
-                      "tracking.", "report.", "experiment=")
+#: Overrides that change where or how a run works, not what it computes (``key=`` one key,
+#: ``prefix.`` a group of them), and ``experiment=``, which the name starts with anyway.
+_UNSHOWN_OVERRIDES = ("hydra.", "progress=", "dataset.progress=", "cache_dir=", "dataset.download_dir=",
+                      "dataset.cache_dir=", "dataset.mirror=", "tracking.", "report.", "experiment=")
+#: Hydra keys that do say what a sweep computes: the values its sweeper goes through.
+_SHOWN_HYDRA = ("hydra.sweeper.params.",)
+
+
+def _shown_in_name(key: str) -> bool:
+    probe = key + "="
+    return probe.startswith(_SHOWN_HYDRA) or not probe.startswith(_UNSHOWN_OVERRIDES)
 
 
 def swept_overrides(overrides) -> list[str]:
@@ -88,8 +96,8 @@ def child_name(rec: dict, overrides=()) -> str:
     """``<episode> · <segmenter>``, then the setting (the variant or the job's overrides) and,
     for anything but a success, what happened."""
     parts = [f"{rec['episode']} · {rec['segmenter']}"]
-    setting = rec.get("variant") or " ".join(
-        o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith(_UNSHOWN_OVERRIDES + ("segmenter=",)))
+    keys = [(o, o.split("=", 1)[0].lstrip("+~")) for o in overrides]
+    setting = rec.get("variant") or " ".join(o for o, key in keys if _shown_in_name(key) and key != "segmenter")
     if setting:
         parts.append(str(setting))
     marker = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))[1]
