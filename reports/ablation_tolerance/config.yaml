@@ -1,15 +1,18 @@
 stage: all
 seed: 0
-progress: false
+progress: true
 segment_timeout_s: null
+imports: []
 cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
-  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  _target_: pipeline.datasets.load_dataset
   manifest: tum_kitchen
   mirror: /work/shared/data
-  cache_dir: null
+  download_dir: null
+  cache_dir: renamed
   progress: true
+  download_deadline_s: 1800
   episodes:
   - 0-0
   - 0-2
@@ -44,6 +47,8 @@ segmenter:
   random_state: 0
   selection: most_gaussians
   sweep_cache: /work/pub/.cache/tumbench/pca_bic_gmm_sweep
+  fit_store: /work/pub/.cache/tumbench/gmm_fits
+  fit_store_max_mb: 2048
   n_jobs: 2
 matching:
   min_reference_length: 3
@@ -80,7 +85,7 @@ tracking:
   uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/ablation_tolerance
 report:
-  dir: /work/pub/outputs/ablation_tolerance/20261216-130323-18737-defaults
+  dir: /work/pub/outputs/ablation_tolerance/20261216-201533-27135-defaults
   figures: true
   dpi: 120
   study_results: /work/pub/reports/reproduction_study/study.csv

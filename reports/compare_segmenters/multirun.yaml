@@ -119,7 +119,6 @@ hydra:
     hydra: []
     task:
     - experiment=compare_segmenters
-    - progress=false
     - report.figures=false
   job:
     name: app
@@ -141,6 +140,8 @@ hydra:
         - progress
         - dataset.progress
         - dataset.mirror
+        - dataset.download_dir
+        - dataset.cache_dir
         - tracking.uri
   runtime:
     version: 1.3.8
@@ -176,16 +177,19 @@ hydra:
   verbose: false
 stage: all
 seed: 0
-progress: false
+progress: true
 segment_timeout_s: 900
+imports: []
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
 strict: false
 dataset:
-  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  _target_: pipeline.datasets.load_dataset
   manifest: tum_kitchen
   mirror: ${oc.env:TUMBENCH_DATA_MIRROR,null}
-  cache_dir: null
+  download_dir: null
+  cache_dir: renamed
   progress: true
+  download_deadline_s: 1800
   episodes: ${oc.select:experiment.episodes.${tumbench_manifest_name:${dataset.manifest}},null}
   reference_streams: union
   max_length_mismatch: 1
@@ -216,6 +220,8 @@ segmenter:
   random_state: ${seed}
   selection: most_gaussians
   sweep_cache: ${cache_dir}/pca_bic_gmm_sweep
+  fit_store: ${cache_dir}/gmm_fits
+  fit_store_max_mb: 2048
   n_jobs: 2
 matching:
   min_reference_length: 3

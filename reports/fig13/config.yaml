@@ -1,16 +1,18 @@
 stage: all
 seed: 0
-progress: false
+progress: true
 segment_timeout_s: null
 imports: []
 cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
-  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  _target_: pipeline.datasets.load_dataset
   manifest: tum_kitchen
   mirror: /work/shared/data
-  cache_dir: null
+  download_dir: null
+  cache_dir: renamed
   progress: true
+  download_deadline_s: 1800
   episodes:
   - 0-0
   - 0-2
@@ -78,7 +80,7 @@ tracking:
   uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/fig13
 report:
-  dir: /work/pub/outputs/fig13/20261216-140153-27325-defaults
+  dir: /work/pub/outputs/fig13/20261216-201523-27017-defaults
   figures: true
   dpi: 120
   study_results: /work/pub/reports/reproduction_study/study.csv

@@ -1,15 +1,18 @@
 stage: all
 seed: 0
-progress: false
+progress: true
 segment_timeout_s: 900
+imports: []
 cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
-  _target_: pipeline.datasets.mocap6.Mocap6
+  _target_: pipeline.datasets.load_dataset
   manifest: mocap6
   mirror: /work/shared/data
-  cache_dir: null
+  download_dir: null
+  cache_dir: renamed
   progress: true
+  download_deadline_s: 1800
   episodes: null
   reference_streams: action
   stride: 1
@@ -30,7 +33,8 @@ segmenter:
   - 30
   n_states_range: false
   covariance_type: full
-  n_components: 0.9
+  pca_components: 0.9
+  n_components: renamed
   standardize: true
   n_iter: 100
   tol: 0.01
@@ -66,7 +70,7 @@ tracking:
   uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/compare_segmenters
 report:
-  dir: /work/pub/multirun/compare_segmenters/20261216-134540-25279/runs/16
+  dir: /work/pub/multirun/compare_segmenters/20261216-201543-27223/runs/16
   figures: false
   dpi: 120
   study_results: /work/pub/reports/reproduction_study/study.csv

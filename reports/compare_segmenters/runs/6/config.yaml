@@ -1,15 +1,18 @@
 stage: all
 seed: 0
-progress: false
+progress: true
 segment_timeout_s: 900
+imports: []
 cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
-  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  _target_: pipeline.datasets.load_dataset
   manifest: tum_kitchen
   mirror: /work/shared/data
-  cache_dir: null
+  download_dir: null
+  cache_dir: renamed
   progress: true
+  download_deadline_s: 1800
   episodes:
   - 0-0
   reference_streams: union
@@ -26,7 +29,8 @@ segmenter:
   pen: null
   pen_scale: 1.0
   standardize: true
-  n_components: null
+  pca_components: null
+  n_components: renamed
 matching:
   min_reference_length: 3
   tolerance: 4
@@ -57,7 +61,7 @@ tracking:
   uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/compare_segmenters
 report:
-  dir: /work/pub/multirun/compare_segmenters/20261216-134540-25279/runs/6
+  dir: /work/pub/multirun/compare_segmenters/20261216-201543-27223/runs/6
   figures: false
   dpi: 120
   study_results: /work/pub/reports/reproduction_study/study.csv

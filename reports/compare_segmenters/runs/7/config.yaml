@@ -1,15 +1,18 @@
 stage: all
 seed: 0
-progress: false
+progress: true
 segment_timeout_s: 900
+imports: []
 cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
-  _target_: pipeline.datasets.tum_kitchen.TumKitchen
+  _target_: pipeline.datasets.load_dataset
   manifest: tum_kitchen
   mirror: /work/shared/data
-  cache_dir: null
+  download_dir: null
+  cache_dir: renamed
   progress: true
+  download_deadline_s: 1800
   episodes:
   - 0-0
   reference_streams: union
@@ -36,7 +39,8 @@ segmenter:
   - 30
   n_states_range: false
   covariance_type: full
-  n_components: 0.9
+  pca_components: 0.9
+  n_components: renamed
   standardize: true
   n_iter: 100
   tol: 0.01
@@ -72,7 +76,7 @@ tracking:
   uri: sqlite:////work/pub/mlflow.db
   experiment_name: tumbench/compare_segmenters
 report:
-  dir: /work/pub/multirun/compare_segmenters/20261216-134540-25279/runs/7
+  dir: /work/pub/multirun/compare_segmenters/20261216-201543-27223/runs/7
   figures: false
   dpi: 120
   study_results: /work/pub/reports/reproduction_study/study.csv
