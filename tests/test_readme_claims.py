@@ -27,8 +27,8 @@ def test_each_report_is_said_to_be_published_at_the_commit_its_run_json_names():
     text = _section("Publishing")
     start = text.index(":", text.index("What is published now")) + 1
     said = text[start:text.index(".", start)]  # "reproduction_study at 68e0943; fig13 and ... at ..."
-    claims = dict(re.findall(r"([a-z0-9_]+(?: and [a-z0-9_]+)?) at ([0-9a-f]{7,40})", said.replace("\n", " ")))
-    named = {exp: commit for names, commit in claims.items() for exp in names.split(" and ")}
+    claims = re.findall(r"((?:[a-z0-9_]+, )*[a-z0-9_]+(?: and [a-z0-9_]+)?) at ([0-9a-f]{7,40})", said.replace("\n", " "))
+    named = {exp: commit for names, commit in claims for exp in re.split(r", | and ", names)}
     published = sorted(p.name for p in REPORTS.iterdir() if (p / "run.json").exists())
     assert sorted(named) == published
     for exp, commit in named.items():
