@@ -73,4 +73,5 @@ hydra:
         # The experiment (already in the path), and paths and switches that do not change the
         # numbers stay out of the folder name.
         exclude_keys: [experiment, hydra.searchpath, cache_dir, progress, dataset.progress, dataset.mirror,
-                       dataset.download_dir, dataset.cache_dir, tracking.uri]
+                       dataset.download_dir, dataset.cache_dir, tracking.uri, report.dir, report.figures,
+                       report.dpi]

@@ -3,8 +3,8 @@
 # its upper bound (0.99..1.0), and a fixed D' instead of a range. One job per variant:
 #   tumbench experiment=ablation_pca_range                      (sequential)
 #   tumbench experiment=ablation_pca_range hydra/launcher=joblib (2 jobs at a time)
-# Run a single variant with `hydra.mode=RUN experiment.variant=fixed_d8` (its report goes to
-# reports/ablation_pca_range/single/fixed_d8/).
+# Run a single variant with `hydra.mode=RUN experiment.variant=fixed_d8` (a plain run: its report
+# goes to outputs/ablation_pca_range/<run>/).
 experiment:
   name: ablation_pca_range
   # Episodes per dataset manifest (datasets without an entry run the episodes of their config).

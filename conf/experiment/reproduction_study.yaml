@@ -3,7 +3,8 @@
 # defaults, plus the reference choices (label streams, short-segment threshold), on every episode
 # with motion of the Fig. 13 set. One job per setting (experiment.variant); the aggregate
 # (pipeline/stages/study.py) writes a table, a lift-against-setting figure and one generated
-# paragraph per factor to reports/reproduction_study/, which the fig13 report reads.
+# paragraph per factor to the sweep's folder, multirun/reproduction_study/<sweep>/; published to
+# reports/reproduction_study/ (tumbench-publish), it is what the fig13 report reads.
 #   tumbench experiment=reproduction_study
 # Fits are shared: a setting whose fit equals another's (selection rule, streams, threshold) comes
 # from the stage cache, and every (data, D', settings) sweep is stored once (segmenter.sweep_cache),
