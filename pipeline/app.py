@@ -6,7 +6,7 @@ any work: by Hydra (a key or option the config does not have), by :mod:`pipeline
 (nothing is written then: the run folder Hydra made for the run is removed again), or, for a
 basic sweep, by validating every job before the first (:mod:`pipeline.hydra_callbacks`). With
 another sweeper a bad job is found when it starts: its folder keeps a run.json that says why,
-and the other jobs go on.
+and the other jobs go on. 130 after Ctrl-C (the run.json says ``interrupted``).
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ def main():
     """The console script: Hydra's command line, then the run's exit code."""
     from hydra.errors import HydraException
 
-    EXIT.update(code=0, started=False)
+    EXIT.update(code=0, started=False, interrupted=False)
     try:
         _hydra_main()
     except SystemExit as exc:
@@ -127,6 +127,14 @@ def main():
             print(_HYDRA_REFUSED, file=sys.stderr)
             sys.exit(EXIT_BAD_CONFIG)
         raise
+    except KeyboardInterrupt:
+        # Ctrl-C: the run's folder already says "interrupted" (run.json, exit code 130) and its
+        # fit's processes are gone; a traceback would only hide that.
+        from pipeline.run_folder import EXIT_INTERRUPTED
+
+        print("\ntumbench: interrupted; the run's run.json says so (status interrupted, exit code "
+              f"{EXIT_INTERRUPTED}), and a rerun reuses every finished fit", file=sys.stderr)
+        sys.exit(EXIT_INTERRUPTED)
     except HydraException:
         # The same under HYDRA_FULL_ERROR=1, where Hydra raises instead of exiting.
         if EXIT["started"]:

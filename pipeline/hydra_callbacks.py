@@ -240,18 +240,22 @@ class SweepCallback(Callback):
         PROCESS_EXIT["code"] = max(PROCESS_EXIT["code"], code)
 
     def _mark_failed_if_open(self) -> None:
-        # A job that raised (Hydra re-raises before on_multirun_end): the sweep did not finish.
+        # A job that raised (Hydra re-raises before on_multirun_end): the sweep did not finish;
+        # after Ctrl-C it says so, with the shell's exit code.
         if getattr(self, "sweep_dir", None) is not None:
-            from pipeline.run_folder import utc_now, write_status
+            from pipeline.run_folder import EXIT_INTERRUPTED, PROCESS_EXIT, utc_now, write_status
 
-            write_status(self.sweep_dir, status="failed", finished_utc=utc_now(), exit_code=1)
+            interrupted = PROCESS_EXIT.get("interrupted", False)
+            write_status(self.sweep_dir, status="interrupted" if interrupted else "failed", finished_utc=utc_now(),
+                         exit_code=EXIT_INTERRUPTED if interrupted else 1)
             self.sweep_dir = None
 
-
     def _end_if_open(self, status: str) -> None:
+        from pipeline.run_folder import PROCESS_EXIT
+
         if self.tracker and self.parent_id:
             parent, self.parent_id = self.parent_id, None
-            self.tracker.end_run(parent, status)
+            self.tracker.end_run(parent, "KILLED" if status == "FAILED" and PROCESS_EXIT.get("interrupted") else status)
 
 
 def _enable_hydra_resolver(config: DictConfig) -> None:

@@ -35,6 +35,9 @@ BAD_STATUSES = ("failed", "timeout", "data_error")
 #: and returned by the console script (:func:`pipeline.app.main`); ``started``: whether tumbench's
 #: own code got control (a run's task, or a sweep's callback), i.e. Hydra composed the config.
 PROCESS_EXIT = {"code": 0, "started": False}
+#: Exit code of a run stopped by Ctrl-C (SIGINT): 128 + 2, as a shell reports it. Its run.json
+#: says ``interrupted``; a run killed outright (``kill -9``) keeps ``running``.
+EXIT_INTERRUPTED = 130
 
 _RUN_ID: str | None = None
 _SLUG_MAX = 80
@@ -110,6 +113,19 @@ def write_status(folder: Path, **fields) -> dict:
     record.update(fields)
     atomic_write_text(path, json.dumps(record, indent=2, sort_keys=True, default=str) + "\n")
     return record
+
+
+def open_run_folder(folder: Path, **fields) -> dict:
+    """Write a run's first ``run.json``: the run's first write into its folder. A folder that
+    cannot be made or written is a bad ``report.dir`` (exit code 2, before any work), also where
+    validation could not tell in advance (a pseudo file system such as /proc)."""
+    from pipeline.errors import ConfigError
+
+    try:
+        return write_status(folder, **fields)
+    except OSError as exc:
+        raise ConfigError("report.dir", f"cannot write the run's folder {folder}: {exc.strerror or exc}. "
+                          "Give a folder the run can create and write") from None
 
 
 def read_status(folder: Path) -> dict | None:

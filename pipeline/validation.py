@@ -16,6 +16,7 @@ from __future__ import annotations
 import difflib
 import logging
 import math
+import os
 import re
 import warnings
 from pathlib import Path
@@ -129,6 +130,23 @@ def _check_report(cfg) -> None:
     if out == committed or committed in out.parents:
         raise ConfigError("report.dir", f"{out} is inside the committed reports/ ({committed}). Runs write to "
                           "their own folder; copy a finished run there with `tumbench-publish <run folder>`")
+    _check_folder_can_be_made("report.dir", out)
+
+
+def _check_folder_can_be_made(key: str, folder: Path) -> None:
+    """``folder`` is a folder, or can be made: the nearest existing path above it is a folder
+    that this user may write in, on a file system mounted read-write. (What this cannot see, a
+    pseudo file system such as /proc, is reported by the run's first write, also as a bad
+    ``key``.)"""
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(key, f"{folder} cannot be a folder: {probe} is a file. Give a folder for the run's files")
+    read_only = hasattr(os, "statvfs") and bool(os.statvfs(probe).f_flag & getattr(os, "ST_RDONLY", 1))
+    if read_only or not os.access(probe, os.W_OK | os.X_OK):
+        why = "is on a read-only file system" if read_only else "is not writable by this user"
+        raise ConfigError(key, f"{folder} cannot be written: {probe} {why}. Give a folder the run can write")
 
 
 def _check_tracking(cfg) -> None:

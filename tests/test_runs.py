@@ -39,6 +39,9 @@ def project(tmp_path):
     ("matching.tolerance=1.5", "matching.tolerance"),
     ("+segmenter.no_such_parameter=3", "segmenter"),
     ("dataset.episodes=[9-9]", "dataset.episodes"),
+    # A folder that cannot be made: below a file (validation), in /proc (the run's first write).
+    ("report.dir=/etc/passwd/run", "report.dir"),
+    ("report.dir=/proc/tumbench-no-such-run", "report.dir"),
 ])
 def test_bad_setting_fails_before_any_work_naming_the_key(project, data_mirror, override, key):
     fits = project / "fits.log"
@@ -82,6 +85,40 @@ def test_unknown_appended_key_is_warned_about(project, data_mirror):
 
 
 # -- exit codes ----------------------------------------------------------------------------------
+def test_ctrl_c_is_recorded_as_an_interruption(project, data_mirror):
+    """SIGINT mid-fit: exit code 130 and one line (no traceback); run.json and the MLflow parent
+    say interrupted / KILLED, not failed."""
+    import signal
+    import time
+
+    from harness_utils import command, quiet_base
+
+    log = project / "fits.log"
+    args = ["segmenter=toy", "segmenter.sleep_s=60", "dataset.episodes=[0-0]"]
+    env = dict(os.environ, PYTHONPATH=str(project), TUMBENCH_DATA_MIRROR=str(data_mirror), TOY_FIT_LOG=str(log))
+    proc = preloaded.start(command(quiet_base(project, args, mlflow=True), args), cwd=project, env=env)
+    deadline = time.time() + 120
+    while not log.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.1)
+    assert log.exists(), "the fit never started"
+    os.kill(proc.pid, signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr[-3000:]
+    assert "tumbench: interrupted" in stderr and "Traceback" not in stderr
+    status = json.loads((run_folder_of(project) / "run.json").read_text())
+    assert (status["status"], status["exit_code"]) == ("interrupted", 130)
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{project / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("tumbench/fig13").experiment_id])
+    assert [r.info.status for r in runs if r.data.tags.get("tumbench.kind") == "parent"] == ["KILLED"]
+
+
+def run_folder_of(project: Path) -> Path:
+    (folder,) = [p.parent for p in (project / "outputs").rglob("run.json")]
+    return folder
+
+
 def test_every_episode_failed_exits_nonzero_and_strict_makes_any_failure_fatal(project, data_mirror):
     failing = ["segmenter=toy", "segmenter.fail=true"]
     out = run_tumbench(project, [*failing, "dataset.episodes=[0-0]"], mirror=data_mirror, check=False)

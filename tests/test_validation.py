@@ -21,6 +21,7 @@ BAD_SETTINGS = [
     ("matching.rule=bogus", "matching.rule"),
     ("matching.min_reference_length=true", "matching.min_reference_length"),
     ("dataset.mirror=/nonexistent/mirror", "dataset.mirror"),
+    ("report.dir=/etc/passwd/run", "report.dir"),  # below a file: it cannot be made
     ("segmenter._target_=no_such_module.Segmenter", "segmenter._target_"),
     ("+segmenter.no_such_parameter=3", "segmenter"),
     ("dataset.episodes=[0-0,0-0]", "dataset.episodes"),

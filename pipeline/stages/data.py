@@ -94,12 +94,12 @@ def run_data_stage(cfg) -> pd.DataFrame:
     from pathlib import Path
 
     from pipeline.atomic import atomic_write_text
-    from pipeline.run_folder import git_commit, run_identity, utc_now, write_status
+    from pipeline.run_folder import git_commit, open_run_folder, run_identity, utc_now, write_status
 
     dataset = build_dataset(cfg.dataset)
     out = Path(str(cfg.report.dir)).expanduser().resolve()
-    write_status(out, **run_identity(cfg, dataset.name), stage="data", git_commit=git_commit(), status="running",
-                 started_utc=utc_now())
+    open_run_folder(out, **run_identity(cfg, dataset.name), stage="data", git_commit=git_commit(), status="running",
+                    started_utc=utc_now())
     rows, errors = [], []
     for name in dataset.episode_names():
         try:

@@ -18,7 +18,8 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache
 from pipeline.hydra_context import config_choices, task_overrides
-from pipeline.run_folder import exit_code, git_commit, run_identity, status_counts, utc_now, write_status
+from pipeline.run_folder import (EXIT_INTERRUPTED, PROCESS_EXIT, exit_code, git_commit, open_run_folder, run_identity,
+                                 status_counts, utc_now, write_status)
 from pipeline.stages import STAGES
 from pipeline.stages.data import build_dataset
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
@@ -157,11 +158,12 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     cfg = apply_variant(cfg)
     check_matching_config(cfg.matching)  # a bad matching value must fail before any fit
     dataset = build_dataset(cfg.dataset)
-    cache = StageCache(Path(cfg.cache_dir), "segment")
     result = RunResult(report_dir=Path(cfg.report.dir).expanduser().resolve())
     strict = bool(cfg.get("strict", False))
-    write_status(result.report_dir, **run_identity(cfg, dataset.name), git_commit=git_commit(),
-                 status="running", started_utc=utc_now())
+    # The run's first write (a folder that cannot be written is a bad report.dir), then the cache.
+    open_run_folder(result.report_dir, **run_identity(cfg, dataset.name), git_commit=git_commit(),
+                    status="running", started_utc=utc_now())
+    cache = StageCache(Path(cfg.cache_dir), "segment")
 
     tracking = RunTracking.open(cfg)
     result.tracking_uri, result.parent_run_id = tracking.uri, tracking.parent_id
@@ -193,16 +195,20 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
             write_report(result, cfg)
         tracking.log_outcomes(result, cfg)
         ok = True
+    except KeyboardInterrupt:  # Ctrl-C: recorded as such (exit 130, as the shell reports it), then re-raised
+        PROCESS_EXIT["interrupted"] = True
+        raise
     finally:
         result.wall_time_s = time.perf_counter() - t0
         counts = status_counts(result.records)
-        result.exit_code = exit_code(counts, strict) if ok else 1
+        interrupted = PROCESS_EXIT.get("interrupted", False)
+        result.exit_code = exit_code(counts, strict) if ok else (EXIT_INTERRUPTED if interrupted else 1)
+        status = "complete" if ok else ("interrupted" if interrupted else "failed")
         try:
-            tracking.close(ok, result)
+            tracking.close(ok, result, interrupted=interrupted)
         finally:
-            write_status(result.report_dir, status="complete" if ok else "failed", stage=until,
-                         finished_utc=utc_now(), exit_code=result.exit_code, episodes=counts,
-                         wall_time_s=round(result.wall_time_s, 3))
+            write_status(result.report_dir, status=status, stage=until, finished_utc=utc_now(),
+                         exit_code=result.exit_code, episodes=counts, wall_time_s=round(result.wall_time_s, 3))
     _print_summary(result, cfg)
     return result
 
