@@ -190,7 +190,7 @@ class SweepCallback(Callback):
             os.environ[PARENT_ENV] = self.parent_id
             # A job that raises makes Hydra re-raise before on_multirun_end: end the sweep's run
             # FAILED at exit then, rather than leave it RUNNING.
-            atexit.register(self._end_if_open, "FAILED")
+            atexit.register(self._end_if_open)
         log.info("sweep %s: aggregate in %s, job reports under %s", sweep_id, sweep_dir, sweep_dir / "runs")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
@@ -215,7 +215,7 @@ class SweepCallback(Callback):
                 try:
                     self.tracker.log(self.parent_id, metrics={"wall_time_s": time.perf_counter() - self.t0})
                 finally:
-                    self._end_if_open("FINISHED" if ok else "FAILED")
+                    self._end_if_open("FINISHED" if ok else None)
             self._finish(root, ok, bool(config.get("strict", False)))
             os.environ.pop(PARENT_ENV, None)
             os.environ.pop(SWEEP_ENV, None)
@@ -243,19 +243,20 @@ class SweepCallback(Callback):
         # A job that raised (Hydra re-raises before on_multirun_end): the sweep did not finish;
         # after Ctrl-C it says so, with the shell's exit code.
         if getattr(self, "sweep_dir", None) is not None:
-            from pipeline.run_folder import EXIT_INTERRUPTED, PROCESS_EXIT, utc_now, write_status
+            from pipeline.run_folder import unfinished_ending, utc_now, write_status
 
-            interrupted = PROCESS_EXIT.get("interrupted", False)
-            write_status(self.sweep_dir, status="interrupted" if interrupted else "failed", finished_utc=utc_now(),
-                         exit_code=EXIT_INTERRUPTED if interrupted else 1)
+            status, code, _ = unfinished_ending()
+            write_status(self.sweep_dir, status=status, finished_utc=utc_now(), exit_code=code)
             self.sweep_dir = None
 
-    def _end_if_open(self, status: str) -> None:
-        from pipeline.run_folder import PROCESS_EXIT
+    def _end_if_open(self, status: str | None = None) -> None:
+        """End the sweep's parent run with MLflow's ``status``; None: as an unfinished sweep is
+        recorded (:func:`~pipeline.run_folder.unfinished_ending`)."""
+        from pipeline.run_folder import unfinished_ending
 
         if self.tracker and self.parent_id:
             parent, self.parent_id = self.parent_id, None
-            self.tracker.end_run(parent, "KILLED" if status == "FAILED" and PROCESS_EXIT.get("interrupted") else status)
+            self.tracker.end_run(parent, status or unfinished_ending()[2])
 
 
 def _enable_hydra_resolver(config: DictConfig) -> None:

@@ -91,6 +91,14 @@ def manifest_name(manifest) -> str:
         return text  # the dataset itself reports an unreadable manifest, with its path
 
 
+def unfinished_ending() -> tuple[str, int, str]:
+    """How a run or sweep that did not finish is recorded: ``(run.json status, exit code, MLflow
+    status)``, ``("interrupted", 130, "KILLED")`` after Ctrl-C, else ``("failed", 1, "FAILED")``."""
+    if PROCESS_EXIT.get("interrupted"):
+        return "interrupted", EXIT_INTERRUPTED, "KILLED"
+    return "failed", 1, "FAILED"
+
+
 def run_identity(cfg, dataset_name: str) -> dict:
     """What a run is, for its run.json: what publishing checks before it copies a report."""
     from pipeline import __version__

@@ -18,8 +18,8 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache
 from pipeline.hydra_context import config_choices, task_overrides
-from pipeline.run_folder import (EXIT_INTERRUPTED, PROCESS_EXIT, exit_code, git_commit, open_run_folder, run_identity,
-                                 status_counts, utc_now, write_status)
+from pipeline.run_folder import (PROCESS_EXIT, exit_code, git_commit, open_run_folder, run_identity, status_counts,
+                                 unfinished_ending, utc_now, write_status)
 from pipeline.stages import STAGES
 from pipeline.stages.data import build_dataset
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
@@ -201,11 +201,10 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     finally:
         result.wall_time_s = time.perf_counter() - t0
         counts = status_counts(result.records)
-        interrupted = PROCESS_EXIT.get("interrupted", False)
-        result.exit_code = exit_code(counts, strict) if ok else (EXIT_INTERRUPTED if interrupted else 1)
-        status = "complete" if ok else ("interrupted" if interrupted else "failed")
+        status, result.exit_code, tracked = (("complete", exit_code(counts, strict), "FINISHED") if ok
+                                              else unfinished_ending())
         try:
-            tracking.close(ok, result, interrupted=interrupted)
+            tracking.close(result, tracked)
         finally:
             write_status(result.report_dir, status=status, stage=until, finished_utc=utc_now(),
                          exit_code=result.exit_code, episodes=counts, wall_time_s=round(result.wall_time_s, 3))

@@ -223,12 +223,13 @@ class RunTracking:
                 if not path.name.startswith("."):  # not Hydra's .hydra/ (its config is in config.yaml)
                     t.log_artifact(self.parent_id, path, "report" if path.is_file() else f"report/{path.name}")
 
-    def close(self, ok: bool, result, *, interrupted: bool = False) -> None:
+    def close(self, result, status: str) -> None:
+        """End the parent run (when this run owns it) with MLflow's ``status``: FINISHED, FAILED or KILLED."""
         if self.tracker and self.owns_parent:
             try:
                 self.tracker.log(self.parent_id, metrics={"wall_time_s": result.wall_time_s})
             finally:
-                self.tracker.end_run(self.parent_id, "FINISHED" if ok else "KILLED" if interrupted else "FAILED")
+                self.tracker.end_run(self.parent_id, status)
 
 
 def unverified_tag(*records: dict) -> dict:
