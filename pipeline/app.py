@@ -128,12 +128,14 @@ def main():
             sys.exit(EXIT_BAD_CONFIG)
         raise
     except KeyboardInterrupt:
-        # Ctrl-C: the run's folder already says "interrupted" (run.json, exit code 130) and its
-        # fit's processes are gone; a traceback would only hide that.
+        # Ctrl-C: a run's folder already says "interrupted" (run.json, exit code 130) and its
+        # fit's processes are gone; a traceback would only hide that. The flag is set here too,
+        # for a sweep stopped between two jobs: its callback records the sweep at exit.
         from pipeline.run_folder import EXIT_INTERRUPTED
 
-        print("\ntumbench: interrupted; the run's run.json says so (status interrupted, exit code "
-              f"{EXIT_INTERRUPTED}), and a rerun reuses every finished fit", file=sys.stderr)
+        EXIT["interrupted"] = True
+        print(f"\ntumbench: interrupted (exit code {EXIT_INTERRUPTED}); a run or sweep it had started says so in "
+              "its run.json (status interrupted), and a rerun reuses every finished fit", file=sys.stderr)
         sys.exit(EXIT_INTERRUPTED)
     except HydraException:
         # The same under HYDRA_FULL_ERROR=1, where Hydra raises instead of exiting.
