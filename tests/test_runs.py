@@ -91,7 +91,7 @@ def test_ctrl_c_is_recorded_as_an_interruption(project, data_mirror):
     import signal
     import time
 
-    from harness_utils import command, quiet_base
+    from harness_utils import command, only_run_folder, quiet_base
 
     log = project / "fits.log"
     args = ["segmenter=toy", "segmenter.sleep_s=60", "dataset.episodes=[0-0]"]
@@ -105,18 +105,13 @@ def test_ctrl_c_is_recorded_as_an_interruption(project, data_mirror):
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr[-3000:]
     assert "tumbench: interrupted" in stderr and "Traceback" not in stderr
-    status = json.loads((run_folder_of(project) / "run.json").read_text())
+    status = json.loads((only_run_folder(project) / "run.json").read_text())
     assert (status["status"], status["exit_code"]) == ("interrupted", 130)
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(f"sqlite:///{project / 'mlflow.db'}")
     runs = client.search_runs([client.get_experiment_by_name("tumbench/fig13").experiment_id])
     assert [r.info.status for r in runs if r.data.tags.get("tumbench.kind") == "parent"] == ["KILLED"]
-
-
-def run_folder_of(project: Path) -> Path:
-    (folder,) = [p.parent for p in (project / "outputs").rglob("run.json")]
-    return folder
 
 
 def test_every_episode_failed_exits_nonzero_and_strict_makes_any_failure_fatal(project, data_mirror):
