@@ -162,7 +162,9 @@ def write_report(result, cfg) -> Path:
             figures["tolerance"] = [plot_similarity_vs_tolerance(
                 by_ep, out / "similarity_vs_tolerance.png", chosen=int(cfg.matching.tolerance), fps=fps, paper=paper,
                 title=f"{cfg.experiment.name}: similarity against tolerance ({rules})", dpi=dpi)]
-    atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures))
+    explanation = _why_numbers_differ(result, cfg)  # writes the study's copy it links
+    atomic_write_text(out / "index.md", render_index(result, cfg, table, settings, results, curves, figures,
+                                                     explanation))
     # The same report as one self-contained page: MLflow's artifact viewer renders HTML, not Markdown.
     write_report_html(out / "index.md", f"tumbench {cfg.experiment.name}")
     return out
@@ -228,18 +230,19 @@ def _why_numbers_differ(result, cfg) -> list[str]:
     from evaluation.tables import load_paper_fig13
     from pipeline.stages.study import explain_differences, latest_study
 
-    study, path = latest_study(Path(str(cfg.report.study_results)))
+    study, path, raw = latest_study(Path(str(cfg.report.study_results)))
     copy = None
     if study is not None:
-        # The explanation is generated from this table: a copy beside the report keeps it with
-        # the report, and a link to the original would resolve from only one of the report's
-        # two homes (its run folder, and reports/fig13/ once published).
+        # The explanation is generated from this table: a copy beside the report (the bytes that
+        # were parsed, not a second read) keeps it with the report, and a link to the original
+        # would resolve from only one of the report's two homes (its run folder, and
+        # reports/fig13/ once published).
         copy = result.report_dir / STUDY_COPY
-        atomic_write_bytes(copy, path.read_bytes())
+        atomic_write_bytes(copy, raw)
     return explain_differences(result.records, study, path, load_paper_fig13(), _reading(cfg), copy=copy)
 
 
-def render_index(result, cfg, table, settings, results, curves, figures) -> str:
+def render_index(result, cfg, table, settings, results, curves, figures, explanation=()) -> str:
     from pipeline.run_folder import git_commit
 
     from pipeline.stages.data import describe_provenance
@@ -276,7 +279,7 @@ def render_index(result, cfg, table, settings, results, curves, figures) -> str:
         lines += ["", "CSV: [tolerance_curve.csv](tolerance_curve.csv)", ""]
         for p in figures.get("tolerance", []):
             lines += [f"![similarity against tolerance]({_rel(p, out)})", ""]
-    lines += _why_numbers_differ(result, cfg)
+    lines += explanation
     lines += ["## Episodes", ""]
     for o in result.outcomes:
         r = o.record

@@ -299,16 +299,18 @@ def aggregate_study(root: Path, jobs_dir: Path, config, *, sweep_id: str = "", w
 
 
 # -- the Fig. 13 report's explanation ---------------------------------------------------------------
-def latest_study(path: Path) -> tuple[pd.DataFrame | None, Path]:
+def latest_study(path: Path) -> tuple[pd.DataFrame | None, Path, bytes | None]:
     """The study table at ``path`` (``report.study_results``: by default the published
-    reports/reproduction_study/study.csv; None when absent) and its path."""
+    reports/reproduction_study/study.csv; None when absent or unreadable), its path, and the
+    file's bytes that were parsed (read once)."""
+    import io
+
     path = Path(path)
-    if not path.exists():
-        return None, path
     try:
-        return pd.read_csv(path), path
+        raw = path.read_bytes()
+        return pd.read_csv(io.BytesIO(raw)), path, raw
     except (OSError, ValueError, pd.errors.ParserError):
-        return None, path
+        return None, path, None
 
 
 def explain_differences(records: list[dict], study: pd.DataFrame | None, study_path: Path,
