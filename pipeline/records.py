@@ -131,10 +131,9 @@ def read_records(path: Path) -> list[dict]:
     return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
 
 
-def _integer_fields() -> set[str]:
-    """The fields :class:`RunRecord` declares as integers (``int`` or ``int | None``)."""
-    return {name for name, hint in typing.get_type_hints(RunRecord).items()
-            if hint is int or (isinstance(hint, types.UnionType) and int in hint.__args__)}
+#: The fields :class:`RunRecord` declares as integers (``int`` or ``int | None``).
+INTEGER_FIELDS = frozenset(name for name, hint in typing.get_type_hints(RunRecord).items()
+                           if hint is int or (isinstance(hint, types.UnionType) and int in hint.__args__))
 
 
 def results_frame(records: list[dict]) -> pd.DataFrame:
@@ -143,8 +142,7 @@ def results_frame(records: list[dict]) -> pd.DataFrame:
     columns = result_columns()
     frame = pd.DataFrame([{c: DERIVED_COLUMNS[c](r) if c in DERIVED_COLUMNS else r.get(c) for c in columns}
                           for r in records], columns=list(columns))
-    integers = _integer_fields()
-    return counts_as_integers(frame, [c for c in columns if is_count(c) or c in integers])
+    return counts_as_integers(frame, [c for c in columns if is_count(c) or c in INTEGER_FIELDS])
 
 
 def curve_frame(records: list[dict]) -> pd.DataFrame:

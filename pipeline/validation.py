@@ -143,7 +143,7 @@ def _check_folder_can_be_made(key: str, folder: Path) -> None:
         probe = probe.parent
     if not probe.is_dir():
         raise ConfigError(key, f"{folder} cannot be a folder: {probe} is a file. Give a folder for the run's files")
-    read_only = hasattr(os, "statvfs") and bool(os.statvfs(probe).f_flag & getattr(os, "ST_RDONLY", 1))
+    read_only = hasattr(os, "ST_RDONLY") and bool(os.statvfs(probe).f_flag & os.ST_RDONLY)  # not on Windows
     if read_only or not os.access(probe, os.W_OK | os.X_OK):
         why = "is on a read-only file system" if read_only else "is not writable by this user"
         raise ConfigError(key, f"{folder} cannot be written: {probe} {why}. Give a folder the run can write")
