@@ -124,7 +124,7 @@ def test_concurrent_writers_of_one_key_in_real_processes_leave_a_whole_entry(tmp
         assert p.exitcode == 0
     assert results == [40] * 4  # every read, between and during the others' writes, was whole
     assert_same_fit(FitStore(tmp_path).get(key), fit)
-    leftovers = [n for _, _, names in os.walk(tmp_path) for n in names if n.startswith(".")]
+    leftovers = [n for _, _, names in os.walk(tmp_path) for n in names if n.startswith(".") and n != fit_store.MARKER]
     assert leftovers == []
 
 
@@ -186,8 +186,8 @@ def test_trim_keeps_the_bound_and_evicts_the_least_recently_used(tmp_path):
     assert kept == {1, 6, 7, 8}
     assert small.trim() == 0  # under the bound: nothing more goes
     # A temporary file of a writer killed long ago goes; a fresh one (a writer at work) stays.
-    sub = small.path(fit_key(digest, 8, em_settings(3, **SETTINGS))).parent
-    old, fresh = sub / ".x.npz.old.tmp", sub / ".y.npz.new.tmp"
+    entry = small.path(fit_key(digest, 8, em_settings(3, **SETTINGS)))
+    old, fresh = entry.parent / f".{entry.name}.old1234.tmp", entry.parent / f".{entry.name}.new5678.tmp"
     old.write_bytes(b"x")
     fresh.write_bytes(b"y")
     os.utime(old, (1e9, 1e9))

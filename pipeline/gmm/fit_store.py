@@ -24,10 +24,26 @@ parameters are kept (the sweep keeps those of the BIC-optimal K of each D'), the
 and packed upper triangles of the covariances; or the message of a
 :class:`~pipeline.gmm.em.CovarianceError` (a K that cannot be fitted stays unfittable). An entry
 without parameters is about 1 kB, so a store holds the scores of hundreds of sweeps; a sweep
-served from it refits at most the one fit per D' whose parameters it needs and finds missing. No pickle: loading a file another user wrote to a shared
-folder runs no code. The key is stored inside and checked, and an entry that cannot be read
-or does not hold a whole fit (a disk fault, a foreign file) is a miss: the fit is recomputed and
-the entry rewritten.
+served from it refits at most the one fit per D' whose parameters it needs and finds missing.
+
+Reading. Every value read is checked before it is used (:func:`read_entry`): the key stored
+inside equals the file's name; the arrays are exactly those of an entry, of numeric types, no
+object arrays (``np.load(allow_pickle=False)``: loading a file another user wrote runs no code);
+the log-likelihood is finite and below the largest any mixture with these regularisers can
+reach (:func:`~pipeline.gmm.bic.loglik_upper_bound`); ``1 <= n_iter <= max_iter``, and an
+unconverged fit ran all ``max_iter``; the parameters have the key's K and D' shapes, are finite,
+the weights positive and summing to 1, every covariance positive definite with a diagonal of at
+least ``reg_covar``; and the log-likelihood of an entry with parameters is recomputed from them on
+the data (one E-step) and must equal the stored one. An entry that fails any check is a miss
+with a warning naming the file and why: the fit is recomputed and the entry rewritten.
+
+What a shared store protects against, and what not. It stops code execution (no pickle), the
+deletion of files that are not its entries (below), and non-finite, out-of-range or inconsistent
+values, and a forged log-likelihood beside the parameters of its fit. It cannot detect a writer
+who stores a forged but consistent fit of the same data: parameters of a worse (or differently
+started) EM run with their own true log-likelihood, or, in an entry without parameters, any
+log-likelihood within the bound. Everyone who can write the folder can change which K a BIC
+selects; share a store only among people whose fits you would accept.
 
 Concurrency. An entry is written to a temporary name in its folder and renamed into place, so
 a reader sees a whole entry or none. Several processes writing the same key write the same
@@ -36,13 +52,21 @@ This holds on a local disk and on network file systems whose rename is atomic (N
 GPFS, BeeGFS), so the store can be a shared folder that sweep jobs on several hosts use at once;
 it must not be a folder synchronised by a tool that copies files (rename is not atomic there).
 
+What is the store's own. A store is a folder holding the marker file :data:`MARKER` (written
+with the first entry). Its entries are ``<hh>/<key>.npz`` with ``key`` 32 lowercase hex digits
+and ``hh`` their first two, each a regular file whose stored key is its name; its temporary
+files are ``<hh>/.<key>.npz.<random>.tmp`` (:func:`~pipeline.atomic.make_temp_file`). Trimming
+and clearing delete those files only, and only in a folder with the marker: anything else in
+the folder (other files, dotfiles, folders, links) is never touched.
+
 Size. :meth:`FitStore.trim` deletes the least recently used entries (a hit refreshes an entry's
 modification time) until the store is under its bound; the segmenter calls it once after each
-sweep, so one sweep may exceed the bound until it ends. Left-over temporary files of killed
-writers older than an hour go too.
+sweep, so one sweep may exceed the bound until it ends. The store's temporary files older than
+an hour (left by killed writers) go too.
 
-Clearing. ``python -m pipeline.gmm.fit_store --clear [DIR]`` (or deleting the folder) empties it;
-``python -m pipeline.gmm.fit_store [DIR]`` prints its entries and size.
+Clearing. ``python -m pipeline.gmm.fit_store --clear [DIR]`` deletes every entry, and refuses
+(exit 2, nothing deleted) a folder without the marker; ``python -m pipeline.gmm.fit_store [DIR]``
+prints the entries and their size.
 """
 
 from __future__ import annotations
@@ -51,10 +75,13 @@ import argparse
 import hashlib
 import io
 import json
+import logging
 import math
 import os
+import re
 import sys
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,7 +89,10 @@ import numpy as np
 
 from pipeline.cache import atomic_write_bytes, library_versions, source_hash, stable_hash
 from pipeline.gmm import em
+from pipeline.gmm.bic import loglik_upper_bound
 from pipeline.gmm.em import CovarianceError, MixtureFit, PackedData, fit_mixture
+
+log = logging.getLogger(__name__)
 
 #: Default bound on the store's size (MiB). A default sweep of one TUM episode (83 D') writes
 #: about 1400 entries of 1.2 kB (scores) and 83 with parameters (up to ~0.2 MB each at high D').
@@ -72,6 +102,21 @@ FIT_LIBRARIES = ("numpy", "scipy", "scikit-learn")
 #: Temporary files older than this (seconds) belong to killed writers and are removed by trim.
 STALE_TEMP_S = 3600.0
 _SUFFIX = ".npz"
+#: The file that makes a folder a fit store; trim and clear act only where it is.
+MARKER = ".tumbench-fit-store"
+_MARKER_TEXT = '{"tumbench": "fit store", "format": 1}\n'
+#: The store's own names: a sub-folder of two hex digits, entries named by their 32-hex key
+#: (beginning with the sub-folder's two), temporary files of make_temp_file beside them.
+_SUBDIR = re.compile(r"[0-9a-f]{2}")
+_ENTRY = re.compile(r"([0-9a-f]{32})\.npz")
+_TEMP = re.compile(r"\.([0-9a-f]{32})\.npz\.[a-z0-9_]+\.tmp")
+#: The arrays of an entry: a stored CovarianceError, the scores of a fit, a fit with its parameters.
+_ERROR_FILES = frozenset({"key", "error"})
+_SCORE_FILES = frozenset({"key", "log_likelihood", "n_iter", "converged"})
+_PARAMETER_FILES = _SCORE_FILES | {"weights", "means", "covariances_packed"}
+#: Relative tolerance of a recomputed log-likelihood against the stored one (the same E-step on
+#: the same data, with the means shifted back and forth by the data's mean: rounding only).
+LOGLIK_RTOL = 1e-9
 
 
 _CODE_VERSION: str | None = None
@@ -144,39 +189,27 @@ class FitStore:
         return self.root / key[:2] / f"{key}{_SUFFIX}"
 
     # -- entries ------------------------------------------------------------------------------
-    def get(self, key: str):
+    def get(self, key: str, expected: "FitExpectation | None" = None):
         """The stored fit (a :class:`MixtureFit` without responsibilities; ``weights``, ``means``
         and ``covariances`` are ``None`` in an entry stored without parameters), the stored
-        :class:`CovarianceError` message (a ``str``), or ``None`` (absent or unreadable)."""
+        :class:`CovarianceError` message (a ``str``), or ``None``: absent, or rejected by
+        :func:`read_entry` (a warning names the file and why). With ``expected`` the entry is
+        checked against the fit asked for too (its K, D', ``max_iter``, regulariser, and the
+        log-likelihood recomputed on its data)."""
         path = self.path(key)
         try:
-            with np.load(path, allow_pickle=False) as z:
-                if str(z["key"]) != key:
-                    return None
-                if "error" in z.files:
-                    return str(z["error"])
-                fit = MixtureFit(weights=None, means=None, covariances=None,
-                                 log_likelihood=float(z["log_likelihood"]), n_iter=int(z["n_iter"]),
-                                 converged=bool(z["converged"]), responsibilities=None)
-                if "means" in z.files:
-                    weights, means, packed = z["weights"], z["means"], z["covariances_packed"]
-                    k, d = means.shape
-                    rows, cols = np.triu_indices(d)
-                    if weights.shape != (k,) or packed.shape != (k, len(rows)):
-                        return None
-                    cov = np.empty((k, d, d))
-                    cov[:, rows, cols] = packed
-                    cov[:, cols, rows] = packed
-                    fit.weights, fit.means, fit.covariances = weights, means, cov
+            value = read_entry(path, key, expected)
         except FileNotFoundError:
             return None
-        except Exception:  # a damaged or foreign file is a miss; the refit rewrites it
+        except (OSError, EntryRejected) as exc:
+            log.warning("fit store entry %s is not used (%s); the fit is computed again and the entry rewritten",
+                        path, exc)
             return None
         try:
             os.utime(path)  # least recently used is evicted first
         except OSError:
             pass  # a read-only shared store still serves
-        return fit
+        return value
 
     def put(self, key: str, value, *, parameters: bool = True) -> bool:
         """Store a :class:`MixtureFit` (with its parameters, or only its log-likelihood,
@@ -197,10 +230,25 @@ class FitStore:
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         try:
+            self._mark()
             atomic_write_bytes(self.path(key), buffer.getvalue())
         except OSError:
             return False
         return True
+
+    def _mark(self) -> None:
+        """Write :data:`MARKER` at the root unless it is there: what makes the folder a store."""
+        marker = self.root / MARKER
+        if not marker.is_file():
+            self.root.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(marker, _MARKER_TEXT.encode())
+
+    def is_store(self) -> bool:
+        """True if the folder holds the store's marker file (and so may be trimmed or cleared)."""
+        try:
+            return (self.root / MARKER).read_text(encoding="utf-8") == _MARKER_TEXT
+        except (OSError, UnicodeDecodeError):
+            return False
 
     def key(self, data: PackedData, n_components: int, *, digest: str, **settings) -> str | None:
         """The key of a fit of ``data`` (``None`` when a setting has no value to key on)."""
@@ -223,7 +271,7 @@ class FitStore:
         key = self.key(data, n_components, digest=digest, **settings)
         if key is None:
             return fit_mixture(data, n_components, **settings), False
-        hit = self.get(key)
+        hit = self.get(key, FitExpectation.of(data, n_components, **settings))
         if isinstance(hit, str):
             error = CovarianceError(hit)
             error.from_store = True
@@ -239,24 +287,31 @@ class FitStore:
         return fit, False
 
     # -- size ---------------------------------------------------------------------------------
-    def _files(self):
+    def _own_files(self):
+        """``(kind, os.DirEntry)`` of every file with a name of the store's own, ``kind`` being
+        ``"entry"`` or ``"temp"``: regular files only (no link, no folder), in sub-folders of
+        two hex digits, whose key begins with them. Nothing when the folder is not a store."""
+        if not self.is_store():
+            return
         try:
-            subdirs = list(os.scandir(self.root))
+            subdirs = [d for d in os.scandir(self.root) if _SUBDIR.fullmatch(d.name) and d.is_dir(follow_symlinks=False)]
         except FileNotFoundError:
             return
         for sub in subdirs:
-            if not sub.is_dir(follow_symlinks=False):
-                continue
             try:
-                for entry in os.scandir(sub.path):
-                    yield entry
-            except FileNotFoundError:
+                files = list(os.scandir(sub.path))
+            except (FileNotFoundError, NotADirectoryError):
                 continue
+            for entry in files:
+                for kind, pattern in (("entry", _ENTRY), ("temp", _TEMP)):
+                    m = pattern.fullmatch(entry.name)
+                    if m and m.group(1).startswith(sub.name) and entry.is_file(follow_symlinks=False):
+                        yield kind, entry
 
     def counts(self) -> StoreCounts:
         n = size = 0
-        for entry in self._files():
-            if entry.name.endswith(_SUFFIX) and not entry.name.startswith("."):
+        for kind, entry in self._own_files():
+            if kind == "entry":
                 try:
                     size += entry.stat(follow_symlinks=False).st_size
                     n += 1
@@ -266,46 +321,216 @@ class FitStore:
 
     def trim(self) -> int:
         """Delete the least recently used entries until the store holds at most its bound, and
-        temporary files of killed writers; returns the number of entries deleted. Safe while
+        its temporary files older than :data:`STALE_TEMP_S`; returns the number of entries
+        deleted. Only the store's own files (see the module docstring) are looked at. Safe while
         other processes read and write (a deleted entry is a miss for them)."""
         now = time.time()
         entries, total = [], 0
-        for entry in self._files():
+        for kind, entry in self._own_files():
             try:
                 st = entry.stat(follow_symlinks=False)
             except FileNotFoundError:
                 continue
-            if entry.name.startswith("."):  # a temporary file of atomic_write_bytes
+            if kind == "temp":
                 if now - st.st_mtime > STALE_TEMP_S:
                     _unlink(entry.path)
                 continue
-            if entry.name.endswith(_SUFFIX):
-                entries.append((st.st_mtime, entry.path, st.st_size))
-                total += st.st_size
+            entries.append((st.st_mtime, entry.path, st.st_size))
+            total += st.st_size
         removed = 0
         if total > self.max_bytes:
             for _, path, size in sorted(entries):
                 if total <= self.max_bytes:
                     break
-                if _unlink(path):
+                if _holds_its_key(path) and _unlink(path):
                     removed += 1
-                total -= size
+                    total -= size
         return removed
 
     def clear(self) -> int:
-        """Delete every entry (and temporary file); returns the number of entries deleted."""
+        """Delete every entry and temporary file of the store; returns the number of entries
+        deleted. A folder that does not exist holds none (0); one without :data:`MARKER` is not a
+        store and raises :class:`NotAStoreError`, deleting nothing."""
+        if not self.root.exists():
+            return 0
+        if not self.is_store():
+            raise NotAStoreError(
+                f"{self.root} is not a fit store (it has no {MARKER} file, which a store gets with its first "
+                "entry): nothing deleted; give the store's folder, <cache_dir>/gmm_fits by default")
         removed = 0
-        for entry in list(self._files()):
-            if _unlink(entry.path) and entry.name.endswith(_SUFFIX) and not entry.name.startswith("."):
+        for kind, entry in list(self._own_files()):
+            if kind == "temp":
+                _unlink(entry.path)
+            elif _holds_its_key(entry.path) and _unlink(entry.path):
                 removed += 1
         return removed
+
+
+class NotAStoreError(ValueError):
+    """A folder asked to be cleared that is not a fit store (no :data:`MARKER`)."""
+
+
+class EntryRejected(ValueError):
+    """An entry that is not a whole, consistent fit; the message says why."""
+
+
+@dataclass(frozen=True)
+class FitExpectation:
+    """What an entry must agree with: the data fitted (a :class:`PackedData`), K, and the EM
+    settings that bound its numbers (``max_iter``, the regulariser of every variable)."""
+
+    data: PackedData
+    n_components: int
+    max_iter: int
+    reg_covar: np.ndarray
+
+    @classmethod
+    def of(cls, data: PackedData, n_components: int, *, reg_covar=1e-6, max_iter=100, **_) -> "FitExpectation":
+        reg = np.broadcast_to(np.asarray(reg_covar, dtype=np.float64), (data.n_features,))
+        return cls(data, int(n_components), int(max_iter), reg)
+
+
+def _scalar(z, name: str, kinds: str):
+    a = z[name]
+    if a.shape != () or a.dtype.kind not in kinds:
+        raise EntryRejected(f"{name} is {a.dtype} of shape {a.shape}, not a single value")
+    return a[()]
+
+
+def _array(z, name: str, shape: tuple) -> np.ndarray:
+    a = z[name]
+    if a.dtype.kind != "f" or a.shape != shape:
+        raise EntryRejected(f"{name} is {a.dtype} of shape {a.shape}, expected float of shape {shape}")
+    if not np.all(np.isfinite(a)):
+        raise EntryRejected(f"{name} holds NaN or inf")
+    return a.astype(np.float64)
+
+
+def read_entry(path, key: str, expected: FitExpectation | None = None):
+    """Read and check one entry (every check of the module docstring's "Reading"): a
+    :class:`MixtureFit` (without responsibilities, parameters ``None`` in a scores-only entry)
+    or a stored :class:`CovarianceError` message. Raises :class:`EntryRejected` saying what is
+    wrong, ``FileNotFoundError`` when absent, ``OSError`` when unreadable."""
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (ValueError, EOFError, zipfile.BadZipFile) as exc:  # not an npz, truncated, or a pickle
+        raise EntryRejected(f"not an .npz archive of arrays: {exc}") from None
+    if not hasattr(z, "files"):
+        raise EntryRejected("a single array, not an .npz archive")
+    try:
+        with z:
+            files = frozenset(z.files)
+            if files not in (_ERROR_FILES, _SCORE_FILES, _PARAMETER_FILES):
+                raise EntryRejected(f"its arrays {sorted(files)} are not those of an entry")
+            stored = str(_scalar(z, "key", "U"))
+            if stored != key:
+                raise EntryRejected(f"it holds the entry of key {stored[:40]!r}, not of its name")
+            if files == _ERROR_FILES:
+                return str(_scalar(z, "error", "U"))
+            fit = _read_fit(z, files, expected)
+    except EntryRejected:
+        raise
+    except (ValueError, KeyError, EOFError, OSError, zipfile.BadZipFile) as exc:  # a damaged member
+        raise EntryRejected(f"damaged: {type(exc).__name__}: {exc}") from None
+    return fit
+
+
+def _read_fit(z, files, expected: FitExpectation | None) -> MixtureFit:
+    fit = MixtureFit(weights=None, means=None, covariances=None,
+                     log_likelihood=float(_scalar(z, "log_likelihood", "f")), n_iter=int(_scalar(z, "n_iter", "iu")),
+                     converged=bool(_scalar(z, "converged", "b")), responsibilities=None)
+    if files == _PARAMETER_FILES:
+        k = z["weights"].shape[0] if z["weights"].ndim == 1 else 0
+        d = z["means"].shape[1] if z["means"].ndim == 2 else 0
+        if expected is not None:
+            k, d = expected.n_components, expected.data.n_features
+        rows, cols = np.triu_indices(d)
+        fit.weights, fit.means = _array(z, "weights", (k,)), _array(z, "means", (k, d))
+        packed = _array(z, "covariances_packed", (k, len(rows)))
+        fit.covariances = np.empty((k, d, d))
+        fit.covariances[:, rows, cols] = packed
+        fit.covariances[:, cols, rows] = packed
+    check_fit(fit, expected)
+    return fit
+
+
+def check_scores(log_likelihood: float, n_iter: int, converged: bool, expected: FitExpectation | None = None) -> None:
+    """Raise :class:`EntryRejected` unless a fit's scores can be those of an EM run: a finite
+    log-likelihood, ``n_iter >= 1``; with ``expected``, ``n_iter <= max_iter`` (all of them when
+    not converged) and a log-likelihood at most :func:`~pipeline.gmm.bic.loglik_upper_bound`."""
+    if not math.isfinite(log_likelihood):
+        raise EntryRejected(f"log_likelihood is {log_likelihood}")
+    if n_iter < 1:
+        raise EntryRejected(f"n_iter is {n_iter}, not >= 1")
+    if expected is not None:
+        data, max_iter = expected.data, expected.max_iter
+        if n_iter > max_iter or (not converged and n_iter != max_iter):
+            raise EntryRejected(f"n_iter {n_iter} with converged={converged} is impossible with max_iter={max_iter}")
+        bound = loglik_upper_bound(data.n_samples, data.n_features, expected.reg_covar)
+        if log_likelihood > bound + 1e-9 * abs(bound):
+            raise EntryRejected(f"log_likelihood {log_likelihood:.6g} exceeds {bound:.6g}, the most any mixture "
+                                "with these regularisers reaches on this data")
+
+
+def check_fit(fit: MixtureFit, expected: FitExpectation | None = None) -> None:
+    """Raise :class:`EntryRejected` unless ``fit`` is a whole, consistent fit: its scores as
+    :func:`check_scores` checks them and, where it has parameters, finite ones of consistent
+    shapes (those of ``expected``'s K and D' when given), weights positive summing to 1,
+    covariances positive definite; with ``expected``, every covariance diagonal at least
+    ``reg_covar`` and the log-likelihood that of the parameters on ``expected.data``."""
+    check_scores(fit.log_likelihood, fit.n_iter, fit.converged, expected)
+    if fit.means is None:
+        return
+    weights, means, cov = (np.asarray(a) for a in (fit.weights, fit.means, fit.covariances))
+    if expected is not None:
+        k, d = expected.n_components, expected.data.n_features
+    elif means.ndim == 2:
+        k, d = means.shape
+    else:
+        raise EntryRejected(f"means of shape {means.shape}")
+    for name, a, shape in (("weights", weights, (k,)), ("means", means, (k, d)), ("covariances", cov, (k, d, d))):
+        if a.shape != shape or a.dtype.kind != "f" or not np.all(np.isfinite(a)):
+            raise EntryRejected(f"{name} are {a.dtype} of shape {a.shape}, not finite floats of shape {shape}")
+    if k < 1 or d < 1:
+        raise EntryRejected(f"a fit of {k} components over {d} variables")
+    if np.any(weights <= 0) or abs(weights.sum() - 1.0) > 1e-9:
+        raise EntryRejected(f"the weights are not positive summing to 1 (sum {weights.sum():.12g})")
+    if not np.array_equal(cov, np.swapaxes(cov, 1, 2)):
+        raise EntryRejected("a covariance is not symmetric")
+    try:
+        np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        raise EntryRejected("a covariance is not positive definite") from None
+    if expected is None:
+        return
+    data = expected.data
+    # Every fit adds reg_covar to a variance >= 0 (up to the rounding of E[x^2] - E[x]^2).
+    rounding = 64 * np.finfo(float).eps * np.max(data.X ** 2, axis=0)
+    if np.any(cov[:, np.arange(d), np.arange(d)] < expected.reg_covar * (1 - 1e-6) - rounding):
+        raise EntryRejected("a covariance diagonal is below reg_covar, which every fit adds")
+    log_norm, _, _ = em._e_step(data, weights, means - data.offset, cov)
+    recomputed = float(log_norm.mean()) * data.n_samples
+    if not abs(recomputed - fit.log_likelihood) <= LOGLIK_RTOL * max(abs(fit.log_likelihood), data.n_samples):
+        raise EntryRejected(f"log_likelihood {fit.log_likelihood:.12g} is not that of its parameters on this data "
+                            f"({recomputed:.12g})")
+
+
+def _holds_its_key(path) -> bool:
+    """True if the file at ``path`` is an archive whose stored key is its name: an entry of the
+    store, which trim and clear may delete. A damaged file is left (a refit rewrites it)."""
+    key = Path(path).name[: -len(_SUFFIX)]
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return str(z["key"][()]) == key
+    except Exception:  # unreadable, foreign, or gone: not provably an entry
+        return False
 
 
 def _unlink(path) -> bool:
     try:
         os.unlink(path)
         return True
-    except FileNotFoundError:
+    except OSError:  # gone meanwhile, or not ours to delete (permissions of a shared store)
         return False
 
 
@@ -326,7 +551,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     store = FitStore(args.dir)
     if args.clear:
-        print(f"{store.root}: deleted {store.clear()} fits")
+        try:
+            print(f"{store.root}: deleted {store.clear()} fits")
+        except NotAStoreError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
         return 0
     c = store.counts()
     print(f"{store.root}: {c.entries} fits, {c.bytes / 2**20:.1f} MiB")
