@@ -190,11 +190,11 @@ def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     proc = preloaded.start(command(base, args), cwd=project, env=env, capture=False, start_new_session=True)
     cache = project / ".cache" / "segment"
     deadline = time.time() + 240
-    while time.time() < deadline and len(list(cache.glob("*.pkl"))) < 2:
+    while time.time() < deadline and len(list(cache.glob("*.npz"))) < 2:
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done_before = len(list(cache.glob("*.pkl")))
+    done_before = len(list(cache.glob("*.npz")))
     assert 2 <= done_before < 4, "the sweep was not killed mid-way"
     fitted_before = log.read_text().split()
     run_tumbench(project, args, mirror=data_mirror, extra_env={"TOY_FIT_LOG": str(log)}, mlflow=True)

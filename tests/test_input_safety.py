@@ -170,7 +170,7 @@ def test_stage_cache_put_failure_is_a_warning_not_an_exception(tmp_path, monkeyp
     monkeypatch.setattr(cache_module, "atomic_write_bytes", full)
     cache = StageCache(tmp_path, "segment")
     assert cache.put("k", {"x": 1}) is False
-    assert str(tmp_path / "segment" / "k.pkl") in caplog.text and "No space left" in caplog.text
+    assert str(tmp_path / "segment" / "k.npz") in caplog.text and "No space left" in caplog.text
 
 
 def test_cache_and_report_files_get_the_umask_mode(tmp_path):
@@ -180,7 +180,7 @@ def test_cache_and_report_files_get_the_umask_mode(tmp_path):
         atomic_write_text(tmp_path / "index.md", "# report\n")
     finally:
         os.umask(old)
-    assert (tmp_path / "segment" / "k.pkl").stat().st_mode & 0o777 == 0o640
+    assert (tmp_path / "segment" / "k.npz").stat().st_mode & 0o777 == 0o640
     assert (tmp_path / "index.md").stat().st_mode & 0o777 == 0o640
 
 

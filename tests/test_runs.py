@@ -252,7 +252,7 @@ def test_readme_runs_leave_a_clean_clone_clean_and_record_its_commit(clone, data
     for rel in ("index.md", "records.jsonl", "run.json", "similarity_vs_tolerance.png",
                 "episodes/tum_kitchen_0-0/segments.csv"):
         assert (folder / rel).stat().st_mode & 0o777 == 0o644, rel
-    cached = list((repo / ".cache" / "tumbench" / "segment").glob("*.pkl"))
+    cached = list((repo / ".cache" / "tumbench" / "segment").glob("*.npz"))
     sidecars = [p for p in (repo / "datasets" / "cache").rglob("*") if p.is_file()]
     assert cached and sidecars
     for path in cached + sidecars:  # stage cache entries; the fetcher's records of verified mirror files

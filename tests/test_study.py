@@ -122,7 +122,7 @@ def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mir
     assert rows.loc["min_reference_length:2", "cached"]  # same fit as the default: the stage cache's
     # Each (data, D', settings) sweep was fitted once: 2 D' x {default, reg_covar 1e-6}; the
     # selection rule re-used the default's.
-    assert len(list((tmp_path / ".cache" / "pca_bic_gmm_sweep" / "per_dims").glob("*.pkl"))) == 4
+    assert len(list((tmp_path / ".cache" / "pca_bic_gmm_sweep" / "per_dims").glob("*.npz"))) == 4
     index = (rep / "index.md").read_text()
     assert "## Per factor (generated from the table)" in index and "**reg_covar.**" in index
     assert "## Where the paper's numbers fall" in index and (rep / "lift.png").stat().st_size > 10_000

@@ -15,7 +15,7 @@ import pandas as pd
 
 from pipeline.gmm.bic import (STRATEGIES, bic, loglik_upper_bound, loglik_upper_bound_timed, max_components,
                               n_parameters, search_k)
-from pipeline.gmm.em import INITS, CovarianceError, PackedData
+from pipeline.gmm.em import INITS, CovarianceError, MixtureFit, PackedData
 from pipeline.gmm.fit_store import DEFAULT_MAX_MB, FitStore, data_digest, fit_through
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
@@ -124,10 +124,14 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
         key = stable_hash({"psi": hashlib.sha256(np.ascontiguousarray(psi).tobytes()).hexdigest(),
                            "shape": list(psi.shape), "k_range": list(k_range), "settings": fit_settings,
                            "code": code_version})
-        hit = cache.get(key)
+    data = PackedData(psi)
+    em_settings = dict(init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
+                       max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"])
+    if cache is not None:
+        hit = cache.get(key, check=lambda value: check_sweep_result(value, data, n_dims, k_range, em_settings),
+                        classes=(MixtureFit,))
         if hit is not None:
             return hit, 0, True
-    data = PackedData(psi)
     digest = data_digest(psi) if fit_store is not None else None
     from_store = [0]
     n, d = psi.shape
@@ -136,9 +140,6 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
     stats: dict[int, tuple[float, bool, int]] = {}
     errors: dict[int, str] = {}
     best: dict = {"key": None, "fit": None}
-
-    em_settings = dict(init=settings["init"], reg_covar=np.asarray(settings["reg_covar"]), tol=settings["tol"],
-                       max_iter=settings["max_iter"], n_init=settings["n_init"], random_state=settings["random_state"])
 
     def bic_of(k):
         try:
@@ -183,11 +184,53 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
         })
     result = (rows, best["fit"], len(tried), tuple(k_range))
     if cache is not None:
-        try:
-            cache.put(key, result)
-        except OSError:  # a full disk costs the re-use, never the fit
-            pass
+        cache.put(key, result, classes=(MixtureFit,))  # a failed write is a warning: the re-use is lost, not the fit
     return result, from_store[0], False
+
+
+#: The columns of a row of one D''s sweep table, with their types.
+SWEEP_ROW = {"n_dims": int, "K": int, "bic": float, "log_likelihood": float, "n_params": int, "converged": bool,
+             "n_iter": int, "error": str}
+
+
+def check_sweep_result(value, data: PackedData, n_dims: int, k_range, em_settings: dict) -> None:
+    """Raise ``ValueError`` saying why ``value`` (a decoded per-D' sweep cache entry) is not
+    this D''s sweep of ``data``: the row schema, every K inside ``k_range`` once, each BIC that of
+    its row's log-likelihood, each fitted row's numbers in range (as the fit store checks them),
+    and the kept fit a whole fit of the best K, its log-likelihood recomputed on ``data``."""
+    from pipeline.gmm.fit_store import FitExpectation, check_scores, check_fit
+
+    if not (isinstance(value, tuple) and len(value) == 4 and isinstance(value[0], list)):
+        raise ValueError("not a sweep result (rows, best fit, fits tried, K range)")
+    rows, best_fit, n_tried, k_top = value
+    if k_top != tuple(k_range) or n_tried != len(rows) or not rows:
+        raise ValueError(f"a sweep of K range {k_top} with {n_tried} fits and {len(rows)} rows, not of {tuple(k_range)}")
+    n, d = data.n_samples, data.n_features
+    ks = []
+    for row in rows:
+        if not isinstance(row, dict) or set(row) != set(SWEEP_ROW) or not all(
+                isinstance(row[c], t) and (t is bool or not isinstance(row[c], bool)) for c, t in SWEEP_ROW.items()):
+            raise ValueError(f"a row that is not {list(SWEEP_ROW)} of types {[t.__name__ for t in SWEEP_ROW.values()]}")
+        k = row["K"]
+        if row["n_dims"] != n_dims or not k_range[0] <= k <= k_range[1] or row["n_params"] != n_parameters(k, d):
+            raise ValueError(f"a row of D'={row['n_dims']}, K={k} outside this sweep")
+        if row["error"]:
+            if row["bic"] != math.inf:
+                raise ValueError(f"K={k} failed but has a BIC")
+        else:
+            check_scores(row["log_likelihood"], row["n_iter"], row["converged"], FitExpectation.of(data, k, **em_settings))
+            if not math.isclose(row["bic"], bic(row["log_likelihood"], k, d, n), rel_tol=1e-12):
+                raise ValueError(f"the BIC of K={k} is not that of its log-likelihood")
+        ks.append(k)
+    if len(set(ks)) != len(ks):
+        raise ValueError("a K tried twice")
+    if best_fit is not None:
+        if not isinstance(best_fit, MixtureFit) or best_fit.responsibilities is not None:
+            raise ValueError("the kept fit is not a fit without responsibilities")
+        k_best = min((r["bic"], r["K"]) for r in rows)[1]
+        check_fit(best_fit, FitExpectation.of(data, k_best, **em_settings))
+        if best_fit.log_likelihood != next(r["log_likelihood"] for r in rows if r["K"] == k_best):
+            raise ValueError(f"the kept fit is not that of the best K={k_best}")
 
 
 class _single_threaded_blas:

@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import importlib
 import logging
+import math
 import multiprocessing as mp
 import os
 import signal
@@ -239,11 +240,10 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     if not oracle:
         reference = None
     key = segmentation_key(episode, segmenter_cfg, reference)
-    hit = cache.get(key)
+    hit = cache.get(key, check=lambda value: check_cached_record(value, key, episode.n_frames),
+                    classes=fitted_classes())
     if hit is not None:
-        hit.cached = True
-        hit.oracle = oracle
-        return hit
+        return record_from_cache(hit, segmenter, oracle)
     name = getattr(segmenter, "name", type(segmenter).__name__)
     t0 = time.perf_counter()
     try:
@@ -261,5 +261,78 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     rec = SegmentationRecord(key, name, params, "success", boundaries=np.asarray(fitted.boundaries_),
                              n_frames=episode.n_frames, runtime_s=time.perf_counter() - t0,
                              segmenter=fitted, summary=_summary(fitted), oracle=oracle)
-    cache.put(key, rec)  # a failed write is a warning (path named); the fit is kept either way
+    cache.put(key, cached_record(rec), classes=fitted_classes())  # a failed write is a warning; the fit is kept
     return rec
+
+
+# -- the stage cache's entries --------------------------------------------------------------------
+#: The fields of a cached record (a successful one: failures are not cached), beside ``fitted``.
+CACHED_FIELDS = {"key": str, "segmenter_name": str, "params": dict, "status": str, "boundaries": np.ndarray,
+                 "n_frames": int, "runtime_s": float, "summary": dict, "oracle": bool}
+
+
+def fitted_classes() -> tuple[type, ...]:
+    """The classes whose objects a fitted segmenter of the project holds and the stage cache
+    stores by their attributes: scikit-learn's PCA and the selected GMM (:class:`~pipeline.gmm.gmr.TimeGMM`)."""
+    from sklearn.decomposition import PCA
+
+    from pipeline.gmm.gmr import TimeGMM
+
+    return (PCA, TimeGMM)
+
+
+def cached_record(rec: SegmentationRecord) -> dict:
+    """What the stage cache stores of a successful record: its fields, and the fitted segmenter's
+    learned attributes (those ending in ``_``) as data, or ``None`` when one of them is of a type
+    the cache does not store (see :mod:`pipeline.cache`; a run that reads such a record has no
+    fitted segmenter, so no figures or notes of the segmenter's own)."""
+    from pipeline.cache import CacheEntryError, encode
+
+    fitted = {k: v for k, v in vars(rec.segmenter).items() if k.endswith("_") and not k.startswith("_")}
+    try:
+        encode(fitted, fitted_classes())
+    except CacheEntryError as exc:
+        log.info("the stage cache keeps the numbers of %s but not the fitted segmenter (%s): a run that reads "
+                 "them from the cache draws none of its own figures", rec.segmenter_name, exc)
+        fitted = None
+    value = {name: getattr(rec, name) for name in CACHED_FIELDS}
+    value["boundaries"] = np.asarray(rec.boundaries, dtype=np.int64)
+    return {**value, "fitted": fitted}
+
+
+def check_cached_record(value, key: str, n_frames: int) -> None:
+    """Raise ``ValueError`` saying why ``value`` (a decoded stage cache entry) is not the cached
+    record of ``key`` for an episode of ``n_frames`` frames."""
+    if not isinstance(value, dict) or set(value) != {*CACHED_FIELDS, "fitted"}:
+        raise ValueError(f"fields {sorted(value) if isinstance(value, dict) else type(value).__name__}, "
+                         f"not those of a record")
+    for name, kind in CACHED_FIELDS.items():
+        if not isinstance(value[name], kind) or (kind is int and isinstance(value[name], bool)):
+            raise ValueError(f"{name} is {type(value[name]).__name__}, not {kind.__name__}")
+    if value["key"] != key or value["status"] != "success" or value["n_frames"] != n_frames:
+        raise ValueError(f"a record of key {value['key']!r}, status {value['status']!r}, {value['n_frames']} frames")
+    b = value["boundaries"]
+    if b.ndim != 1 or b.dtype.kind != "i" or np.any(np.diff(b) <= 0) or (len(b) and (b[0] <= 0 or b[-1] >= n_frames)):
+        raise ValueError(f"boundaries are not increasing frame numbers inside (0, {n_frames})")
+    if not (math.isfinite(value["runtime_s"]) and value["runtime_s"] >= 0):
+        raise ValueError(f"runtime_s is {value['runtime_s']}")
+    if not all(isinstance(k, str) and (v is None or isinstance(v, (bool, int, float, str, np.generic)))
+               for k, v in value["summary"].items()):
+        raise ValueError("summary holds values other than scalars")
+    fitted = value["fitted"]
+    if fitted is not None:
+        if not (isinstance(fitted, dict) and all(k.endswith("_") and not k.startswith("_") for k in fitted)):
+            raise ValueError("fitted holds names that are not learned attributes")
+        if not np.array_equal(np.asarray(fitted.get("boundaries_", b)), b):
+            raise ValueError("the fitted segmenter's boundaries differ from the record's")
+
+
+def record_from_cache(value: dict, segmenter, oracle: bool) -> SegmentationRecord:
+    """The record of a checked cache entry: ``segmenter`` (a new instance from the run's own
+    config) gets the stored learned attributes, or is ``None`` when they were not stored."""
+    fields = {name: value[name] for name in CACHED_FIELDS}
+    if value["fitted"] is None:
+        segmenter = None
+    else:
+        vars(segmenter).update(value["fitted"])
+    return SegmentationRecord(**{**fields, "oracle": oracle}, segmenter=segmenter, cached=True)
