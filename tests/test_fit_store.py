@@ -339,3 +339,132 @@ def test_the_sweep_bar_shows_only_on_a_terminal_or_when_asked(monkeypatch, capsy
     progress.configure(True)
     monkeypatch.setenv("TUMBENCH_PROGRESS", "0")
     assert not progress.enabled()
+
+
+# --- the store touches only its own files ---------------------------------------------------------------
+
+
+def _project_folder(root):
+    """A folder of a user's (what `--clear` or a store setting may be pointed at by mistake), with
+    things that look like a store's: a dotfile, an .npz, a two-hex-digit folder, a .git folder."""
+    files = {".env": "SECRET=1", "r.npz": "results", "src/main.py": "print(1)", "ab/.notes": "mine",
+             "ab/r.npz": "mine too", ".git/objects/cd/0123": "blob",
+             f"ab/{'ab' * 16}.npz": "an entry's name, not an entry's contents"}
+    for rel, text in files.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+        os.utime(root / rel, (1e9, 1e9))  # older than any stale-temporary age
+    (root / "cd").mkdir()
+    (root / "cd" / f"{'cd' * 16}.npz").symlink_to(root / "r.npz")  # a link with an entry's name
+    return {rel: text for rel, text in files.items()}
+
+
+def _unchanged(root, files):
+    return all((root / rel).read_text() == text for rel, text in files.items()) and (root / "cd").iterdir()
+
+
+def test_clear_refuses_a_folder_that_is_not_a_store_and_deletes_nothing(tmp_path):
+    import subprocess
+    import sys
+
+    files = _project_folder(tmp_path)
+    out = subprocess.run([sys.executable, "-m", "pipeline.gmm.fit_store", "--clear", str(tmp_path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert f"{tmp_path} is not a fit store" in out.stderr and "nothing deleted" in out.stderr
+    assert _unchanged(tmp_path, files) and (tmp_path / "cd" / f"{'cd' * 16}.npz").is_symlink()
+
+
+def test_trim_and_clear_of_a_store_delete_only_its_own_entries(tmp_path):
+    files = _project_folder(tmp_path)
+    X = timed_data()
+    data, digest = PackedData(X), data_digest(X)
+    store = FitStore(tmp_path, max_mb=1e-9)  # every entry is over the bound
+    for k in (1, 2, 3):
+        store.fit(data, k, digest=digest, **SETTINGS)
+    entry = store.path(store.key(data, 1, digest=digest, **SETTINGS))
+    stale = entry.parent / f".{entry.name}.abc123.tmp"
+    stale.write_bytes(b"half")
+    os.utime(stale, (1e9, 1e9))
+    assert store.counts().entries == 4  # counted by name: the user's file with an entry's name too
+    assert store.trim() == 3  # deleted only if it holds its key; .git, links, the user's files not looked at
+    assert not stale.exists() and _unchanged(tmp_path, files)
+    for k in (1, 2):
+        store.fit(data, k, digest=digest, **SETTINGS)
+    assert fit_store.main(["--clear", str(tmp_path)]) == 0
+    assert store.counts().entries == 1 and _unchanged(tmp_path, files)
+    assert (tmp_path / fit_store.MARKER).is_file()
+
+
+# --- every value read from an entry is checked -------------------------------------------------------------
+
+
+def _rewrite(path, **changes):
+    with np.load(path) as z:
+        arrays = {name: z[name] for name in z.files}
+    arrays.update({name: np.asarray(v) for name, v in changes.items()})
+    import io
+
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    path.write_bytes(buffer.getvalue())
+
+
+FORGED = {
+    "log_likelihood 1e12": (dict(log_likelihood=1e12), "exceeds"),
+    "log_likelihood NaN": (dict(log_likelihood=np.nan), "log_likelihood is nan"),
+    "n_iter -5": (dict(n_iter=-5), "n_iter is -5"),
+    "n_iter over max_iter": (dict(n_iter=101), "impossible with max_iter=100"),
+    "unconverged early": (dict(converged=False), "impossible with max_iter=100"),
+    "a log-likelihood beside its parameters": ("shift", "not that of its parameters"),
+    "weights not summing to 1": ("weights", "summing to 1"),
+    "a covariance not positive definite": ("covariance", "not positive definite"),
+    "a covariance below reg_covar": ("shrink", "below reg_covar"),
+    "parameters of another K": ("other K", "shape"),
+    "a pickle": ("pickle", "not an .npz"),
+}
+
+
+@pytest.mark.parametrize("forgery", list(FORGED))
+def test_a_forged_entry_is_a_miss_with_a_warning_naming_it(tmp_path, caplog, forgery):
+    X = timed_data()
+    data, store, digest = PackedData(X), FitStore(tmp_path), data_digest(X)
+    truth, _ = store.fit(data, 3, digest=digest, **SETTINGS)
+    path = store.path(store.key(data, 3, digest=digest, **SETTINGS))
+    change, reason = FORGED[forgery]
+    with np.load(path) as z:
+        weights, packed = z["weights"], z["covariances_packed"]
+    if change == "shift":
+        change = dict(log_likelihood=truth.log_likelihood + 1.0)
+    elif change == "weights":
+        change = dict(weights=weights * 1.5)
+    elif change == "covariance":
+        change = dict(covariances_packed=-packed)
+    elif change == "shrink":
+        change = dict(covariances_packed=packed * 1e-3)
+    elif change == "other K":
+        other = fit_mixture(X, 4, **SETTINGS)
+        rows, cols = np.triu_indices(3)
+        change = dict(weights=other.weights, means=other.means, covariances_packed=other.covariances[:, rows, cols])
+    if change == "pickle":
+        import pickle
+
+        path.write_bytes(pickle.dumps({"key": "k"}))
+    else:
+        _rewrite(path, **change)
+    again, from_store = store.fit(data, 3, digest=digest, **SETTINGS)
+    assert not from_store, "a forged entry was used"
+    assert_same_fit(again, truth)
+    assert str(path) in caplog.text and reason in caplog.text
+    assert store.fit(data, 3, digest=digest, **SETTINGS)[1]  # rewritten whole
+
+
+def test_a_forged_score_cannot_change_the_selected_k(tmp_path, caplog):
+    X = piecewise_linear()
+    kw = dict(n_dims=[2], k_max=10, k_search="exhaustive", sweep_cache=None, fit_store=str(tmp_path))
+    first = PcaBicGmmSegmenter(**kw).fit(X, 25.0)
+    for path in tmp_path.rglob("*.npz"):
+        _rewrite(path, log_likelihood=1e12)  # every K scores the same: K=1 would win
+    again = PcaBicGmmSegmenter(**kw).fit(X, 25.0)
+    assert again.n_components_ == first.n_components_ and again.n_fits_from_store_ == 0
+    assert "exceeds" in caplog.text

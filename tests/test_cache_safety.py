@@ -1,0 +1,209 @@
+"""The stage cache and the per-D' sweep cache hold data, never code: what another user put in a
+shared cache_dir (a pickle, a foreign or damaged file, a well-formed entry of the wrong schema) is
+a miss with a warning, never a crash and never code that runs."""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import pickle
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+from pipeline.cache import ENTRY_FORMAT, CacheEntryError, StageCache, decode, encode
+from pipeline.gmm.em import MixtureFit, fit_mixture
+from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, _sweep_dims
+from pipeline.stages.segment import cached_record, fitted_classes, record_from_cache, run_segment_stage
+
+from harness_utils import make_toy_project, run_folder, run_tumbench
+from test_segment_stage import CFG, _episode
+
+
+class _Payload:
+    """Unpickling this runs ``open(marker, "w")``: what a hostile entry in a shared cache does."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _npz(**arrays) -> bytes:
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    return buffer.getvalue()
+
+
+def _entry(key: str, value_tree, fmt: str = ENTRY_FORMAT) -> bytes:
+    return _npz(**{"tree.json": np.array(json.dumps({"format": fmt, "key": key, "value": value_tree}))})
+
+
+def _hostile(kind: str, key: str, marker) -> bytes:
+    if kind == "code-running pickle":
+        return pickle.dumps(_Payload(marker))
+    if kind == "foreign pickle":
+        return pickle.dumps({"status": "success", "boundaries": [1, 2]})
+    if kind == "garbage":
+        return b"\x00not an archive"
+    if kind == "object array":  # np.savez pickles it; reading it needs allow_pickle
+        return _npz(**{"tree.json": np.array(json.dumps({})), "a0": np.array([_Payload(marker)], dtype=object)})
+    if kind == "another format":
+        return _entry(key, None, fmt="tumbench-stage-cache/0")
+    if kind == "another key":
+        return _entry("0" * 20, None)
+    if kind == "wrong schema":  # a well-formed entry, not a record
+        return _entry(key, {"$": "dict", "v": {"cached": 1}})
+    if kind == "unknown class":
+        return _entry(key, {"$": "object", "class": "os._wrap_close", "state": {"$": "dict", "v": {}}})
+    raise AssertionError(kind)
+
+
+HOSTILE = ["code-running pickle", "foreign pickle", "garbage", "object array", "another format", "another key",
+           "wrong schema", "unknown class"]
+
+
+@pytest.mark.parametrize("kind", HOSTILE)
+def test_a_hostile_or_foreign_segment_entry_is_a_miss_that_runs_no_code(tmp_path, caplog, kind):
+    X = np.random.default_rng(1).normal(size=(60, 2))
+    cache = StageCache(tmp_path / "shared", "segment")
+    first = run_segment_stage(_episode(X), CFG, cache)
+    marker = tmp_path / "ran"
+    planted = _hostile(kind, first.key, marker)
+    # The entry's own name and an old-style pickle beside it: neither runs or breaks anything.
+    cache.path(first.key).write_bytes(planted)
+    (cache.dir / f"{first.key}.pkl").write_bytes(planted)
+    again = run_segment_stage(_episode(X), CFG, cache)
+    assert not marker.exists(), "a cache entry ran code"
+    assert again.status == "success" and not again.cached and list(again.boundaries) == [20, 40]
+    assert str(cache.path(first.key)) in caplog.text and "is not used" in caplog.text
+    assert run_segment_stage(_episode(X), CFG, cache).cached  # rewritten whole
+    assert (cache.dir / f"{first.key}.pkl").read_bytes() == planted  # never read, never deleted
+
+
+@pytest.mark.slow
+def test_a_run_with_a_shared_cache_holding_a_hostile_pickle_runs_no_code(tmp_path, data_mirror):
+    project = tmp_path / "p"
+    make_toy_project(project)
+    args = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
+    run_tumbench(project, args, mirror=data_mirror)
+    cache = project / ".cache" / "segment"
+    entries = [p for p in cache.iterdir() if not p.name.startswith(".")]
+    assert len(entries) == 1
+    marker = tmp_path / "ran"
+    for path in (entries[0], entries[0].with_suffix(".pkl")):  # the entry, and one of the pickle format
+        path.write_bytes(pickle.dumps(_Payload(marker)))
+    out = run_tumbench(project, args, mirror=data_mirror)
+    assert not marker.exists(), "a pickle in the shared cache ran its code"
+    rec = json.loads((run_folder(out) / "records.jsonl").read_text().splitlines()[0])
+    assert rec["status"] == "success" and not rec["cached"]
+    assert str(entries[0]) in out.stdout + out.stderr
+
+
+def test_the_vocabulary_round_trips_and_anything_else_is_refused():
+    frame = pd.DataFrame({"K": np.arange(3), "bic": [1.0, math.inf, math.nan], "error": ["", "x", ""],
+                          "ok": [True, False, True]})
+    value = {"none": None, "t": (1, "a", 2.5), "l": [True, -math.inf], "arr": np.arange(6).reshape(2, 3),
+             "names": np.array(["a", "b"], dtype=object), "n": np.int64(7), "frame": frame,
+             "fit": MixtureFit(np.ones(1), np.zeros((1, 2)), np.eye(2)[None], -3.0, 2, True, None)}
+    tree, arrays = encode(value, (MixtureFit,))
+    json.dumps(tree, allow_nan=False)  # the tree is plain JSON
+    back = decode(tree, arrays, (MixtureFit,))
+    assert back["none"] is None and back["t"] == (1, "a", 2.5) and back["l"][0] is True and back["l"][1] == -math.inf
+    np.testing.assert_array_equal(back["arr"], value["arr"])
+    assert list(back["names"]) == ["a", "b"] and back["n"] == 7 and isinstance(back["n"], np.integer)
+    pd.testing.assert_frame_equal(back["frame"], frame)
+    assert isinstance(back["fit"], MixtureFit) and back["fit"].log_likelihood == -3.0
+    with pytest.raises(CacheEntryError, match="MixtureFit"):
+        decode(tree, arrays)  # a class the reader does not list
+    for bad, where in [({"f": lambda: 0}, "the value['f']"), ({1: 2}, "keys other than strings"),
+                       ({"o": np.array([object()])}, "an array of object")]:
+        with pytest.raises(CacheEntryError, match=where.replace("[", r"\[").replace("]", r"\]")):
+            encode(bad)
+
+
+def test_a_cached_record_gives_back_the_fitted_segmenter(tmp_path):
+    X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
+    seg = PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
+    from pipeline.stages.segment import SegmentationRecord
+
+    rec = SegmentationRecord("k", seg.name, {}, "success", boundaries=seg.boundaries_, n_frames=240,
+                             segmenter=seg, summary=seg.run_summary())
+    cache = StageCache(tmp_path, "segment")
+    assert cache.put("k", cached_record(rec), classes=fitted_classes())
+    hit = record_from_cache(cache.get("k", classes=fitted_classes()), PcaBicGmmSegmenter(n_dims=[2], k_max=6), False)
+    again = hit.segmenter
+    assert hit.cached and again.run_summary() == seg.run_summary() and again.report_notes() == seg.report_notes()
+    pd.testing.assert_frame_equal(again.sweep_, seg.sweep_)
+    np.testing.assert_array_equal(again.gmm_.covariances, seg.gmm_.covariances)
+    np.testing.assert_array_equal(again.inverse_transform(seg.psi_[:4, 1:]), seg.inverse_transform(seg.psi_[:4, 1:]))
+
+
+def _sweep_args(tmp_path):
+    X = np.cumsum(np.random.default_rng(2).normal(size=(150, 3)), axis=0)
+    t = np.arange(150, dtype=float)
+    settings = dict(init="time", reg_covar=[1 / 12, 0.5, 0.5], tol=1e-3, max_iter=100, n_init=1, random_state=0,
+                    n_jobs=1, k_search="exhaustive", coarse_points=5)
+    return (X - X.mean(0), t, 2, (1, 6), settings, str(tmp_path / "shared"), "code")
+
+
+def _forge(result, how, marker):
+    rows, best, n_tried, k_range = result
+    if how == "code-running pickle":
+        return None
+    rows = [dict(r) for r in rows]
+    if how == "a lower BIC":
+        worst = max(rows, key=lambda r: r["bic"])
+        worst["bic"] -= 1e6
+    elif how == "a higher log-likelihood":
+        for r in rows:
+            r["log_likelihood"] = 1e12
+    elif how == "n_iter -5":
+        rows[0]["n_iter"] = -5
+    elif how == "a kept fit's log-likelihood":
+        best = replace(best, log_likelihood=best.log_likelihood + 1.0)
+        for r in rows:
+            if r["K"] == best.n_components:
+                r["log_likelihood"] += 1.0
+                r["bic"] -= 2.0
+    elif how == "a row of another D'":
+        rows[0]["n_dims"] = 3
+    return rows, best, n_tried, k_range
+
+
+@pytest.mark.parametrize("how", ["code-running pickle", "a lower BIC", "a higher log-likelihood", "n_iter -5",
+                                 "a kept fit's log-likelihood", "a row of another D'"])
+def test_a_forged_or_hostile_sweep_entry_is_a_miss(tmp_path, caplog, how):
+    args = _sweep_args(tmp_path)
+    (truth, _, from_cache) = _sweep_dims(*args)
+    assert not from_cache and _sweep_dims(*args)[2]  # stored, then read
+    cache = StageCache(args[5], "per_dims")
+    [entry] = list(cache.dir.glob("*.npz"))
+    key = entry.stem
+    marker = tmp_path / "ran"
+    if how == "code-running pickle":
+        for path in (entry, entry.with_suffix(".pkl")):
+            path.write_bytes(pickle.dumps(_Payload(marker)))
+    else:
+        assert cache.put(key, _forge(truth, how, marker), classes=(MixtureFit,))
+    result, _, from_cache = _sweep_dims(*args)
+    assert not marker.exists() and not from_cache
+    assert str(entry) in caplog.text and "is not used" in caplog.text
+    assert result[0] == truth[0] and result[1].log_likelihood == truth[1].log_likelihood
+
+
+def test_the_kept_fit_of_a_sweep_entry_is_checked_like_a_fit_store_entry(tmp_path):
+    args = _sweep_args(tmp_path)
+    truth = _sweep_dims(*args)[0]
+    psi = np.column_stack([args[1], args[0][:, :2]])
+    other = fit_mixture(psi, truth[1].n_components + 1, reg_covar=[1 / 12, 0.5, 0.5])  # another K's fit
+    cache = StageCache(args[5], "per_dims")
+    [entry] = list(cache.dir.glob("*.npz"))
+    assert cache.put(entry.stem, (truth[0], replace(other, responsibilities=None), truth[2], truth[3]),
+                     classes=(MixtureFit,))
+    assert not _sweep_dims(*args)[2]
