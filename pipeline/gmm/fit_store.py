@@ -309,6 +309,8 @@ class FitStore:
                         yield kind, entry
 
     def counts(self) -> StoreCounts:
+        """Entries and their bytes, counted by name (a file with an entry's name that is not one
+        counts, but is never deleted: see :meth:`trim`)."""
         n = size = 0
         for kind, entry in self._own_files():
             if kind == "entry":
@@ -557,6 +559,9 @@ def main(argv=None) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         return 0
+    if store.root.exists() and not store.is_store():
+        print(f"error: {store.root} is not a fit store (it has no {MARKER} file)", file=sys.stderr)
+        return 2
     c = store.counts()
     print(f"{store.root}: {c.entries} fits, {c.bytes / 2**20:.1f} MiB")
     return 0
