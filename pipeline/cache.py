@@ -111,7 +111,7 @@ def encode(value, classes: Iterable[type] = ()) -> tuple[Any, dict[str, np.ndarr
             return enc(np.asarray(v), where) | {"$": "scalar"}
         if isinstance(v, np.ndarray):
             if v.dtype.kind in _ARRAY_KINDS:
-                return array(np.ascontiguousarray(v))
+                return array(np.asarray(v, order="C"))
             if v.dtype.kind == "O" and all(isinstance(x, str) for x in v.flat):
                 return {"$": "strings", "v": [str(x) for x in v.flat], "shape": list(v.shape)}
             raise CacheEntryError(f"{where}: an array of {v.dtype} is not stored (numbers, booleans or strings only)")
@@ -259,7 +259,7 @@ class StageCache:
                 check(value)
         except FileNotFoundError:
             return None
-        except (OSError, ValueError, TypeError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        except (OSError, ValueError, TypeError, KeyError, EOFError, RecursionError, zipfile.BadZipFile) as exc:
             log.warning("stage cache entry %s is not used (%s); the result is computed again and the entry "
                         "rewritten", p, _reason(exc))
             return None
@@ -274,9 +274,9 @@ class StageCache:
                 raise CacheEntryError("no tree in the archive")
             arrays = {}
             for name in z.files:
-                a = z[name]
-                if a.dtype.kind not in _ARRAY_KINDS:
-                    raise CacheEntryError(f"array {name} is {a.dtype}")
+                a = z[name]  # a member that is not an .npy file comes back as its bytes
+                if not isinstance(a, np.ndarray) or a.dtype.kind not in _ARRAY_KINDS:
+                    raise CacheEntryError(f"member {name} is not an array of numbers, booleans or strings")
                 arrays[name] = a
         text = arrays.pop(_TREE)
         if text.shape != () or text.dtype.kind != "U":

@@ -8,6 +8,7 @@ import io
 import json
 import math
 import pickle
+import zipfile
 from dataclasses import replace
 
 import numpy as np
@@ -53,6 +54,13 @@ def _hostile(kind: str, key: str, marker) -> bytes:
         return b"\x00not an archive"
     if kind == "object array":  # np.savez pickles it; reading it needs allow_pickle
         return _npz(**{"tree.json": np.array(json.dumps({})), "a0": np.array([_Payload(marker)], dtype=object)})
+    if kind == "raw members":  # a zip whose members are not .npy files: np.load gives their bytes
+        buffer = io.BytesIO()
+        with zipfile.ZipFile(buffer, "w") as zf:
+            zf.writestr("tree.json", b"{}")
+        return buffer.getvalue()
+    if kind == "deep nesting":
+        return _npz(**{"tree.json": np.array("[" * 100_000 + "]" * 100_000)})
     if kind == "another format":
         return _entry(key, None, fmt="tumbench-stage-cache/0")
     if kind == "another key":
@@ -64,8 +72,8 @@ def _hostile(kind: str, key: str, marker) -> bytes:
     raise AssertionError(kind)
 
 
-HOSTILE = ["code-running pickle", "foreign pickle", "garbage", "object array", "another format", "another key",
-           "wrong schema", "unknown class"]
+HOSTILE = ["code-running pickle", "foreign pickle", "garbage", "object array", "raw members", "deep nesting",
+           "another format", "another key", "wrong schema", "unknown class"]
 
 
 @pytest.mark.parametrize("kind", HOSTILE)

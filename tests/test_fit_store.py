@@ -422,6 +422,7 @@ FORGED = {
     "a covariance below reg_covar": ("shrink", "below reg_covar"),
     "parameters of another K": ("other K", "shape"),
     "a pickle": ("pickle", "not an .npz"),
+    "raw members": ("raw", "is not an array"),
 }
 
 
@@ -450,6 +451,12 @@ def test_a_forged_entry_is_a_miss_with_a_warning_naming_it(tmp_path, caplog, for
         import pickle
 
         path.write_bytes(pickle.dumps({"key": "k"}))
+    elif change == "raw":  # a zip of an entry's member names whose members are not .npy files
+        import zipfile
+
+        with zipfile.ZipFile(path, "w") as zf:
+            for name in ("key", "log_likelihood", "n_iter", "converged"):
+                zf.writestr(name, b"x")
     else:
         _rewrite(path, **change)
     again, from_store = store.fit(data, 3, digest=digest, **SETTINGS)

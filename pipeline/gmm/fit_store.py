@@ -392,15 +392,22 @@ class FitExpectation:
         return cls(data, int(n_components), int(max_iter), reg)
 
 
+def _member(z, name: str) -> np.ndarray:
+    a = z[name]  # a member that is not an .npy file comes back as its bytes
+    if not isinstance(a, np.ndarray):
+        raise EntryRejected(f"{name} is not an array")
+    return a
+
+
 def _scalar(z, name: str, kinds: str):
-    a = z[name]
+    a = _member(z, name)
     if a.shape != () or a.dtype.kind not in kinds:
         raise EntryRejected(f"{name} is {a.dtype} of shape {a.shape}, not a single value")
     return a[()]
 
 
 def _array(z, name: str, shape: tuple) -> np.ndarray:
-    a = z[name]
+    a = _member(z, name)
     if a.dtype.kind != "f" or a.shape != shape:
         raise EntryRejected(f"{name} is {a.dtype} of shape {a.shape}, expected float of shape {shape}")
     if not np.all(np.isfinite(a)):
@@ -442,8 +449,9 @@ def _read_fit(z, files, expected: FitExpectation | None) -> MixtureFit:
                      log_likelihood=float(_scalar(z, "log_likelihood", "f")), n_iter=int(_scalar(z, "n_iter", "iu")),
                      converged=bool(_scalar(z, "converged", "b")), responsibilities=None)
     if files == _PARAMETER_FILES:
-        k = z["weights"].shape[0] if z["weights"].ndim == 1 else 0
-        d = z["means"].shape[1] if z["means"].ndim == 2 else 0
+        weights, means = _member(z, "weights"), _member(z, "means")
+        k = weights.shape[0] if weights.ndim == 1 else 0
+        d = means.shape[1] if means.ndim == 2 else 0
         if expected is not None:
             k, d = expected.n_components, expected.data.n_features
         rows, cols = np.triu_indices(d)
