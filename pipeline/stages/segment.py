@@ -296,7 +296,8 @@ def cached_record(rec: SegmentationRecord) -> dict:
                  "them from the cache draws none of its own figures", rec.segmenter_name, exc)
         fitted = None
     value = {name: getattr(rec, name) for name in CACHED_FIELDS}
-    value["boundaries"] = np.asarray(rec.boundaries, dtype=np.int64)
+    value.update(boundaries=np.asarray(rec.boundaries, dtype=np.int64), n_frames=int(rec.n_frames),
+                 runtime_s=float(rec.runtime_s))
     return {**value, "fitted": fitted}
 
 
