@@ -1,7 +1,19 @@
-"""The one type every dataset is parsed into."""
+"""The one type every dataset is parsed into, and the metadata an episode carries to a segmenter.
+
+Episode metadata
+----------------
+A dataset may attach named values to each episode (:attr:`Episode.metadata`, e.g. TSSB's
+window-size hint ``window_size``) and declares their keys in its manifest (top-level
+``episode_metadata: {key: what it is}``). A segmenter reads one when its configuration asks for it:
+a parameter whose value is the string ``episode:<key>`` (:data:`METADATA_PREFIX`), e.g.
+``segmenter.window_size=episode:window_size``, is given that episode's value before the segmenter
+is built (:func:`resolve_metadata`), so every episode gets its own and the stage cache keys on the
+value used. A segmenter needs no code for it; nothing else in a configuration is rewritten.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +44,10 @@ class Episode:
     provenance : dict
         Checksums of every input file read (``{"files": {name: sha256}}``), the row ranges
         taken, and every rule applied to the data (e.g. a length mismatch trimmed).
+    metadata : dict
+        Named values the dataset attaches to this episode (JSON scalars, e.g. TSSB's
+        ``window_size``), which a segmenter parameter may read (see the module docstring); the
+        dataset's manifest declares their keys (``episode_metadata``). Empty by default.
     """
 
     dataset: str
@@ -41,6 +57,7 @@ class Episode:
     motion: pd.DataFrame | None = None
     motion_unavailable: str | None = None
     provenance: dict = field(default_factory=dict)
+    metadata: dict = field(default_factory=dict)
 
     @property
     def n_frames(self) -> int:
@@ -75,3 +92,54 @@ class Episode:
         blob += json.dumps(self.provenance.get("rows", {}), sort_keys=True)
         blob += json.dumps(self.provenance.get("rules", []))
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+#: A configuration value ``episode:<key>`` stands for the episode's ``metadata[<key>]``.
+METADATA_PREFIX = "episode:"
+
+
+def metadata_references(params: Mapping) -> dict[str, str]:
+    """The parameters of ``params`` that name episode metadata: parameter -> metadata key.
+
+    A value refers to metadata when it is a string ``episode:<key>`` (:data:`METADATA_PREFIX`);
+    only top-level values are looked at.
+    """
+    return {name: value[len(METADATA_PREFIX):] for name, value in params.items()
+            if isinstance(value, str) and value.startswith(METADATA_PREFIX)}
+
+
+class MetadataError(ValueError):
+    """A parameter names episode metadata that the episode (or its dataset) does not have."""
+
+
+def resolve_metadata(params: Mapping, episode: Episode, *, key_prefix: str = "segmenter.") -> dict:
+    """``params`` with every ``episode:<key>`` value replaced by ``episode.metadata[<key>]``.
+
+    Parameters
+    ----------
+    params : mapping
+        A segmenter's parameters (its resolved configuration).
+    episode : Episode
+        The episode the segmenter is about to run on.
+    key_prefix : str
+        Prefix of the parameters' configuration keys, for messages.
+
+    Returns
+    -------
+    dict
+        A new mapping; ``params`` itself is left as it was.
+
+    Raises
+    ------
+    MetadataError
+        A key the episode has no value for, naming the parameter, the episode and the keys it has.
+    """
+    out = dict(params)
+    for name, key in metadata_references(params).items():
+        if key not in episode.metadata:
+            have = ", ".join(sorted(episode.metadata)) or "none"
+            raise MetadataError(
+                f"{key_prefix}{name}={METADATA_PREFIX}{key}: episode {episode.dataset}/{episode.name} has no "
+                f"metadata {key!r} (it has: {have}); name one of those, or give the parameter a value")
+        out[name] = episode.metadata[key]
+    return out

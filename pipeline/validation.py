@@ -238,7 +238,7 @@ def _check_dataset(cfg):
     return dataset
 
 
-def _check_segmenter(cfg):
+def _check_segmenter(cfg, dataset=None):
     """Build the segmenter: its class must import and take every configured parameter."""
     from hydra.utils import instantiate
 
@@ -249,6 +249,17 @@ def _check_segmenter(cfg):
         seg_cfg = OmegaConf.to_container(cfg.segmenter, resolve=True)
     except Exception as exc:
         raise ConfigError("segmenter", f"cannot be resolved: {exc}") from None
+    # Episode metadata (episode:<key>, pipeline.episode): the dataset must declare the key; the
+    # value comes per episode, so the parameter is left to its default for the checks here.
+    from pipeline.episode import METADATA_PREFIX, metadata_references
+
+    declared = dict((dataset.manifest.meta.get("episode_metadata") or {}) if dataset is not None else {})
+    for name, key in metadata_references(seg_cfg).items():
+        if key not in declared:
+            raise ConfigError(f"segmenter.{name}", f"{METADATA_PREFIX}{key} names episode metadata that dataset "
+                              f"{dataset.name if dataset is not None else '?'} does not provide (it provides: "
+                              f"{', '.join(declared) or 'none'}); name one of those, or give a value")
+        del seg_cfg[name]
     try:
         segmenter = instantiate(seg_cfg, _convert_="all")
     except Exception as exc:
@@ -362,9 +373,9 @@ def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, grou
     _check_report(cfg)
     _check_tracking(cfg)
     _check_matching(cfg)
-    _check_dataset(cfg)
+    dataset = _check_dataset(cfg)
     if _value(cfg, "stage") != "data":
-        _check_segmenter(cfg)
+        _check_segmenter(cfg, dataset)
     for message in appended_key_warnings(cfg, overrides or [], groups):
         log.warning(message)
     return cfg

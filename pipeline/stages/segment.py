@@ -29,7 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pipeline import PROJECT_ROOT
 from pipeline.cache import StageCache, library_versions, source_hash, stable_hash
-from pipeline.episode import Episode
+from pipeline.episode import Episode, metadata_references, resolve_metadata
 
 log = logging.getLogger(__name__)
 
@@ -226,13 +226,29 @@ def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
     return payload
 
 
+def with_episode_metadata(segmenter_cfg: DictConfig, episode: Episode) -> DictConfig:
+    """``segmenter_cfg`` with each ``episode:<key>`` value replaced by the episode's metadata
+    (the config itself when it names none)."""
+    params = OmegaConf.to_container(segmenter_cfg, resolve=True)
+    refs = metadata_references(params)
+    if not refs:
+        return segmenter_cfg
+    resolved = resolve_metadata(params, episode)
+    return OmegaConf.merge(segmenter_cfg, {name: resolved[name] for name in refs})
+
+
 def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageCache, *,
                       reference=None, timeout_s: float | None = None) -> SegmentationRecord:
     """Fit (or fetch from the cache) the segmentation of one episode.
 
     Failures and timeouts are recorded in the returned record, not raised: one bad episode must
     not stop a benchmark. Failures are not cached (a rerun tries again); successes are.
+
+    A parameter whose value is ``episode:<key>`` is given the episode's metadata value first
+    (:func:`pipeline.episode.resolve_metadata`): the segmenter, its record and the cache key see
+    the value used. A key the episode lacks raises :class:`~pipeline.episode.MetadataError`.
     """
+    segmenter_cfg = with_episode_metadata(segmenter_cfg, episode)
     params = {k: v for k, v in OmegaConf.to_container(segmenter_cfg, resolve=True).items()}
     segmenter = instantiate(segmenter_cfg, _convert_="all")
     oracle = bool(getattr(segmenter, "uses_reference", False))
