@@ -122,6 +122,14 @@ def _count_difference(reference, predicted) -> int:
     return count_difference(len(reference.all), len(predicted))
 
 
+def _f1_tcpdbench(reference, predicted) -> float:
+    from evaluation.metrics.tcpdbench import TCPDBENCH_MARGIN, tcpdbench_f1
+
+    # One annotator: the full reference partition's change points, as boundary F1 and covering.
+    return tcpdbench_f1([reference.all.boundaries], predicted.boundaries, predicted.n_frames,
+                        TCPDBENCH_MARGIN).f1
+
+
 #: Every metric, in the order of ``results.csv``.
 METRICS: dict[str, Metric] = {m.name: m for m in [
     Metric("frames", "frames", "count", 0, source="run"),
@@ -149,6 +157,10 @@ METRICS: dict[str, Metric] = {m.name: m for m in [
     Metric("mean_end_offset", "mean end offset (frames)", "frames", 2, False, results=False),
     Metric("boundary_f1", "boundary F1", "fraction", 3, True, controlled=True, report=True,
            leaderboard=("ours", "lift")),
+    # TCPDBench's F1 (van den Burg & Williams 2020): 0 added to both sets, greedy matching, margin 5
+    # samples whatever matching.boundary_margin says (evaluation/metrics/tcpdbench.py).
+    Metric("f1_tcpdbench", "F1 as TCPDBench (margin 5, change point 0 counted)", "fraction", 3, True,
+           leaderboard=("ours",), compute=_f1_tcpdbench),
     Metric("boundary_precision", "boundary precision", "fraction", 3, True),
     Metric("boundary_recall", "boundary recall", "fraction", 3, True),
     Metric("covering", "covering", "fraction", 3, True, controlled=True, report=True, leaderboard=("ours", "lift")),
