@@ -120,6 +120,14 @@ def _check_experiment(cfg) -> None:
         from pipeline.stages.aggregate import aggregate_kind
 
         aggregate_kind(cfg)
+    if _value(cfg, "experiment.tssb") is not None:  # the TSSB report's methods and margin
+        from pipeline.stages.tssb_report import methods_from_config
+
+        methods_from_config(cfg)
+        margin = _value(cfg, "experiment.tssb.margin")
+        if margin is not None and (isinstance(margin, bool) or not isinstance(margin, (int, float))
+                                   or not 0 <= margin < 1):
+            raise ConfigError("experiment.tssb.margin", f"got {margin!r}; a covering difference in [0, 1), e.g. 0.02")
 
 
 def _check_report(cfg) -> None:

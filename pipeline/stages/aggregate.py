@@ -6,6 +6,8 @@ Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction stud
 ``ablation``
     Metrics against the swept setting (the job's ``experiment.variant``, or its overrides), one
     line per episode.
+``tssb``
+    The Time Series Segmentation Benchmark's published table beside ours (:mod:`pipeline.stages.tssb_report`).
 ``leaderboard``
     Per dataset and segmenter: mean similarity at the configured tolerance beside its chance
     level (the uniform control, the random control's mean, the lift = similarity - random mean,
@@ -221,12 +223,20 @@ def _study(root: Path, jobs_dir: Path, config: DictConfig, **kw) -> Path | None:
     return aggregate_study(root, jobs_dir, config, **kw)
 
 
+def _tssb_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[str]:
+    """The TSSB report: the published table beside ours (:func:`pipeline.stages.tssb_report.tssb_section`)."""
+    from pipeline.stages.tssb_report import tssb_section
+
+    return tssb_section(root, frame, config)
+
+
 #: The aggregate kinds an experiment can name (``experiment.aggregate.kind``): name -> function
 #: ``(root, jobs_dir, config, *, sweep_id, wall_time_s) -> folder written, or None``. A sweep
 #: without ``experiment.aggregate`` (``tumbench -m ...``) is an ablation of what it varies.
 AGGREGATE_KINDS = {"ablation": _sweep_table(_ablation_section),
                    "leaderboard": _sweep_table(_leaderboard_section),
-                   "study": _study}
+                   "study": _study,
+                   "tssb": _sweep_table(_tssb_section)}
 DEFAULT_KIND = "ablation"
 
 

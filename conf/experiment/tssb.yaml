@@ -1,0 +1,51 @@
+# @package _global_
+# The Time Series Segmentation Benchmark (Ermshaus, Schaefer & Leser, DAMI 2023) reproduced through
+# the harness: every series with ClaSP (number of segments learned, and given), BinSeg, PELT and the
+# zero baseline; the report puts the benchmark's published table beside ours.
+#   tumbench experiment=tssb
+#   tumbench experiment=tssb hydra/launcher=joblib hydra.launcher.n_jobs=2
+#   tumbench experiment=tssb 'dataset.episodes=[Chinatown,TwoLeadECG]'     # a few series
+experiment:
+  name: tssb
+  description: "TSSB: the 75 series with ClaSP (learned and given number of segments), BinSeg, PELT and zero, beside the published covering"
+  aggregate:
+    kind: tssb
+  # Episodes per dataset manifest (null = all 75 series).
+  episodes:
+    tssb: null
+  tssb:
+    # Our mean covering "reproduces" the published one when within this much of it.
+    margin: 0.02
+    # Which published column each segmenter stands beside (evaluation/tssb_published/):
+    # sheet unknown = the number of change points learned, known = given; null = not published.
+    methods:
+      clasp: {sheet: unknown, published: ClaSP}
+      clasp_known: {sheet: known, published: ClaSP}
+      binseg: {sheet: unknown, published: BinSeg}
+      pelt: {sheet: unknown, published: PELT}
+      zero: {sheet: null, published: null}
+# The benchmark's evaluation: every reference segment counts (a segment may be short; the paper's
+# 1-2-frame filter is TUM Kitchen's), and change points match within 5 samples (TCPDBench's
+# margin, for boundary_f1 as for f1_tcpdbench). Covering, TSSB's metric, has no parameter.
+matching:
+  min_reference_length: 1
+  tolerance: 5
+  # The chance controls are not part of the benchmark: a few draws keep them cheap on 20,000 samples.
+  chance:
+    draws: 20
+    max_standard_error: null
+# Per-episode figures would be 75 x 5 of them; the report's own table and scatter are drawn anyway.
+report:
+  figures: false
+# One segmenter on one series may take at most this long; beyond it the record says "timeout".
+segment_timeout_s: 900
+hydra:
+  mode: MULTIRUN
+  sweeper:
+    params:
+      dataset: tssb
+      # PELT as the project configures it (conf/segmenter/pelt.yaml: ruptures' l2 cost, the BIC
+      # penalty log(n) for one dimension, series standardised): the TSSB repository and the ClaSP
+      # paper's published sheets do not state the cost or penalty their PELT used, so no setting
+      # is taken from them, and none is tuned to their numbers.
+      segmenter: clasp,clasp_known,binseg,pelt,zero
