@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -34,25 +33,34 @@ def tssb_dir(data_mirror) -> Path:
 # --- the parser, directly ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("text, where, what", [
-    ("A,10,5\nB\n", "line 2, column 'window_size'", "series 'B' has no window size"),
-    ("A,10,5\nB,,7\n", "line 2, column 'window_size'", "series 'B' has no window size"),
-    ("A,ten,5\n", "line 1, column 'window_size'", "'ten' is not a whole number"),
-    ("A,10,5,x\n", "line 1, column 'cp2'", "'x' is not a whole number"),
-    ("A,10,5.5\n", "line 1, column 'cp1'", "'5.5' is not a whole number"),
-    ("A,10,50,40\n", "line 1, column 'cp2'", "change point 40 of series 'A' follows 50"),
-    ("A,10,50,50\n", "line 1, column 'cp2'", "follows 50: change points must be strictly increasing"),
-    ("A,10,0,40\n", "line 1, column 'cp1'", "outside the series"),
-    ("A,0,40\n", "line 1, column 'window_size'", "window size 0 of series 'A' must be >= 1"),
-    ("A,10,5\nA,10,6\n", "line 2", "series 'A' is described twice (first on line 1)"),
-    ("A,10,5\n\nB,10,5\n", "line 2", "the line has no series name"),
-    ("", "line 1", "the file is empty"),
+@pytest.mark.parametrize("parse, text, where, what", [
+    *((parse_description, text, where, what) for text, where, what in [
+        ("A,10,5\nB\n", "line 2, column 'window_size'", "series 'B' has no window size"),
+        ("A,10,5\nB,,7\n", "line 2, column 'window_size'", "series 'B' has no window size"),
+        ("A,ten,5\n", "line 1, column 'window_size'", "'ten' is not a whole number"),
+        ("A,10,5,x\n", "line 1, column 'cp2'", "'x' is not a whole number"),
+        ("A,10,5.5\n", "line 1, column 'cp1'", "'5.5' is not a whole number"),
+        ("A,10,50,40\n", "line 1, column 'cp2'", "change point 40 of series 'A' follows 50"),
+        ("A,10,50,50\n", "line 1, column 'cp2'", "follows 50: change points must be strictly increasing"),
+        ("A,10,0,40\n", "line 1, column 'cp1'", "outside the series"),
+        ("A,0,40\n", "line 1, column 'window_size'", "window size 0 of series 'A' must be >= 1"),
+        ("A,10,5\nA,10,6\n", "line 2", "series 'A' is described twice (first on line 1)"),
+        ("A,10,5\n\nB,10,5\n", "line 2", "the line has no series name"),
+        ("", "line 1", "the file is empty"),
+    ]),
+    *((parse_series, text, where, what) for text, where, what in [
+        ("1.0\n2.5\nabc\n4\n", "line 3, column 'value'", "'abc' is not a number"),
+        ("1.0\nnan\n", "line 2, column 'value'", "is not a finite number (NaN)"),
+        ("1.0\n-inf\n3\n", "line 2, column 'value'", "is not a finite number (infinity)"),
+        ("1.0\n2 3\n", "line 2", "expected 1 values, found 2"),
+        ("\n\n", "line 1", "the series is empty"),
+    ]),
 ])
-def test_bad_description_is_named_by_file_line_and_column(tmp_path, text, where, what):
-    path = tmp_path / "desc.txt"
+def test_bad_input_is_named_by_file_line_and_column(tmp_path, parse, text, where, what):
+    path = tmp_path / "input.txt"
     path.write_text(text)
     with pytest.raises(DataFormatError) as err:
-        parse_description(path)
+        parse(path)
     assert str(err.value).startswith(f"{path}, {where}: "), str(err.value)
     assert what in str(err.value)
 
@@ -64,22 +72,9 @@ def test_description_lines_and_trailing_newline(tmp_path):
     assert list(got) == ["A", "B"]
     assert (got["A"].window_size, got["A"].change_points, got["A"].line) == (10, (5, 9), 1)
     assert got["B"].change_points == () and got["B"].line == 2
-
-
-@pytest.mark.parametrize("text, where, what", [
-    ("1.0\n2.5\nabc\n4\n", "line 3, column 'value'", "'abc' is not a number"),
-    ("1.0\nnan\n", "line 2, column 'value'", "is not a finite number (NaN)"),
-    ("1.0\n-inf\n3\n", "line 2, column 'value'", "is not a finite number (infinity)"),
-    ("1.0\n2 3\n", "line 2", "expected 1 values, found 2"),
-    ("\n\n", "line 1", "the series is empty"),
-])
-def test_bad_series_value_is_named_by_file_and_line(tmp_path, text, where, what):
-    path = tmp_path / "S.txt"
-    path.write_text(text)
-    with pytest.raises(DataFormatError) as err:
-        parse_series(path)
-    assert str(err.value).startswith(f"{path}, {where}: "), str(err.value)
-    assert what in str(err.value)
+    series = tmp_path / "S.txt"
+    series.write_text("1.5\n-2e0\n\n")
+    assert parse_series(series).tolist() == [1.5, -2.0]
 
 
 def test_change_point_outside_the_series_names_the_description_line(tmp_path):

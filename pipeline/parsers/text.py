@@ -66,13 +66,22 @@ def read_csv(path, expected_header: str) -> tuple[list[str], list[str], int]:
     n_file_lines : int
         Number of lines of the file as read (for :func:`last_line_hint`).
     """
+    lines, n_file_lines = read_content_lines(path, f"the file is empty; expected a header such as {expected_header}")
+    return lines, split_csv_fields(lines[0]), n_file_lines
+
+
+def read_content_lines(path, empty_message: str) -> tuple[list[str], int]:
+    """The lines of a text file (:func:`read_lines`) without its trailing blank lines, and the
+    number of lines as read (for :func:`last_line_hint`). Blank lines elsewhere stay, so that
+    line numbers hold. A file with nothing else is a DataFormatError (line 1) saying
+    ``empty_message``."""
     lines = read_lines(path)
     n_file_lines = len(lines)
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:
-        raise DataFormatError(path, f"the file is empty; expected a header such as {expected_header}", line=1)
-    return lines, split_csv_fields(lines[0]), n_file_lines
+        raise DataFormatError(path, empty_message, line=1)
+    return lines, n_file_lines
 
 
 def split_csv_fields(line: str) -> list[str]:

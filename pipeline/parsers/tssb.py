@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers.text import REDOWNLOAD_HINT, last_line_hint, parse_float_table, read_lines, split_fields
+from pipeline.parsers.text import REDOWNLOAD_HINT, last_line_hint, parse_float_table, read_content_lines, split_fields
 
 #: The layout of a description line, for messages.
 DESC_LAYOUT = "<series name>,<window size>,<cp1>,<cp2>,..."
@@ -83,12 +83,8 @@ def parse_description(path) -> dict[str, SeriesDescription]:
         lines, or an empty file.
     """
     path = Path(path)
-    lines = read_lines(path)
-    while lines and not lines[-1].strip():  # trailing blank lines are harmless
-        lines.pop()
-    if not lines:
-        raise DataFormatError(path, f"the file is empty; expected one line per series, {DESC_LAYOUT}. "
-                              f"{REDOWNLOAD_HINT}", line=1)
+    lines, _ = read_content_lines(path, f"the file is empty; expected one line per series, {DESC_LAYOUT}. "
+                                  f"{REDOWNLOAD_HINT}")
     n_lines = len(lines)
     out: dict[str, SeriesDescription] = {}
     for line_no, text in enumerate(lines, start=1):
@@ -131,12 +127,8 @@ def parse_series(path) -> np.ndarray:
         (names the line).
     """
     path = Path(path)
-    lines = read_lines(path)
-    n_file_lines = len(lines)
-    while lines and not lines[-1].strip():
-        lines.pop()
-    if not lines:
-        raise DataFormatError(path, f"the series is empty; expected one number per line. {REDOWNLOAD_HINT}", line=1)
+    lines, n_file_lines = read_content_lines(path, f"the series is empty; expected one number per line. "
+                                             f"{REDOWNLOAD_HINT}")
     table = parse_float_table(path, lines, first_line=1, n_fields=1, delimiter=None, column_names=["value"],
                               n_file_lines=n_file_lines)
     return table[:, 0]
