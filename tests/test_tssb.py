@@ -134,6 +134,23 @@ def test_validation_refuses_metadata_the_dataset_does_not_declare(tmp_path, over
     validate_config(_config(tmp_path, "dataset=tssb", "segmenter=uniform", "segmenter.n_segments=episode:n_segments"))
 
 
+# --- the manifest and the dataset on the real files ------------------------------------------------------
+
+COMMIT = "e0c7a1f6cee6874e60cbacd3b8601f2de259606e"
+
+
+def test_the_manifest_pins_every_file_at_the_benchmarks_commit():
+    from pipeline.manifest import load_manifest
+
+    manifest = load_manifest("tssb")
+    base = f"https://raw.githubusercontent.com/ermshaua/time-series-segmentation-benchmark/{COMMIT}/tssb/"
+    assert all(f.url == base + name and f.sha256 and f.git_blob and f.size for name, f in manifest.files.items())
+    series = [e.extra["series"] for e in manifest.episodes.values()]
+    assert len(manifest.episodes) == 75 and series == [f"datasets/{n}.txt" for n in manifest.episodes]
+    assert sorted(manifest.files) == sorted([*series, manifest.meta["desc_file"]])
+    assert set(manifest.meta["episode_metadata"]) == {"window_size", "n_segments", "n_change_points"}
+
+
 # --- the dataset on the real files -----------------------------------------------------------------------
 
 

@@ -67,7 +67,8 @@ def _fixture():
     rows = [(s, "clasp", pub.at[s, "ClaSP"]) for s in SERIES]            # exactly the published ClaSP
     rows += [(s, "clasp_known", known.at[s, "ClaSP"] - 0.01) for s in SERIES]  # 0.01 below: within 0.02
     pelt = {"Adiac": 0.303, "ArrowHead": 0.5, "Beef": 0.9, "BeetleFly": "failed"}  # Beef +0.4 over 0.5
-    rows += [(s, "pelt", v) for s, v in pelt.items()]
+    rows += [(s, "pelt_tssb", v) for s, v in pelt.items()]
+    rows += [(s, "pelt", 0.1) for s in SERIES]  # named nowhere in experiment.tssb.methods
     rows += [(s, "zero", 0.25) for s in SERIES]
     return _records(rows), pub
 
@@ -80,7 +81,8 @@ def test_the_report_puts_the_published_table_beside_ours(tmp_path):
     sub = pub.loc[SERIES]
     ranks = sub.rank(axis=1, method="min", ascending=False)
     clasp = table.loc["ClaSP"]
-    assert clasp.segmenter == "clasp" and clasp.series == 4 and clasp.difference == pytest.approx(0)
+    assert clasp.segmenter == "clasp" and table.loc["PELT"].segmenter == "pelt_tssb"
+    assert clasp.series == 4 and clasp.difference == pytest.approx(0)
     assert clasp.published_covering == pytest.approx(sub["ClaSP"].mean()) and clasp.covering == clasp.published_covering
     assert clasp.published_mean_rank == pytest.approx(ranks["ClaSP"].mean())
     # PELT: ours in place of the published column; the failed series ranks last and is left out of the mean.
@@ -104,21 +106,22 @@ def test_the_report_puts_the_published_table_beside_ours(tmp_path):
     assert "a difference of +0.0000, which reproduces it within 0.02" in text
     assert "(clasp_known, number of change points given)" in text and "-0.0100, which reproduces it" in text
     assert pelt.difference == pytest.approx(0.4 / 3)  # paired, over the three that succeeded
-    assert "PELT (pelt, number of change points learned)" in text and "a difference of +0.1333, which does not " \
+    assert "PELT (pelt_tssb, number of change points learned)" in text and "a difference of +0.1333, which does not " \
         "reproduce it within 0.02 (ours failed on 1 series, left out of our mean and of the paired difference). " \
         "The series that move it most: Beef (0.900 against 0.500); together +0.1333 of the +0.1333." in text
     # zero scores 0.25 everywhere; no published method does on these four series
     assert "Published methods that score as zero does (within 0.0015, the sheets' precision), of 4 series: " \
         "ESPRESSO on 0, BOCD on 0" in text
     per_series = pd.read_csv(tmp_path / "tssb_per_series.csv")
-    assert len(per_series) == 3 * 4 and (tmp_path / "tssb_scatter.png").stat().st_size > 0
-    assert "| BeetleFly | pelt | failed | told to fail |" in text
+    assert len(per_series) == 3 * 4 and (tmp_path / "tssb_scatter.png").stat().st_size > 0  # 3 published methods
+    assert "| BeetleFly | pelt_tssb | failed | told to fail |" in text
+    assert table.loc["(pelt, not published)"].covering == pytest.approx(0.1)
 
 
 @pytest.mark.parametrize("override, key", [
-    ("experiment.tssb.methods.pelt.sheet=nope", "experiment.tssb.methods.pelt.sheet"),
-    ("experiment.tssb.methods.pelt.published=Pelt", "experiment.tssb.methods.pelt.published"),
-    ("experiment.tssb.methods.binseg.published=PELT", "experiment.tssb.methods.pelt.published"),
+    ("experiment.tssb.methods.pelt_tssb.sheet=nope", "experiment.tssb.methods.pelt_tssb.sheet"),
+    ("experiment.tssb.methods.pelt_tssb.published=Pelt", "experiment.tssb.methods.pelt_tssb.published"),
+    ("experiment.tssb.methods.binseg_tssb.published=PELT", "experiment.tssb.methods.pelt_tssb.published"),
     ("experiment.tssb.methods.zero.sheet=known", "experiment.tssb.methods.zero"),
 ])
 def test_bad_methods_are_refused_naming_the_key(override, key):
@@ -150,14 +153,18 @@ def test_experiment_tssb_end_to_end_on_three_short_series(tmp_path, data_mirror)
     conf = make_toy_project(project)
     if not (Path(__file__).parents[1] / "conf" / "segmenter" / "zero.yaml").exists():
         (conf / "segmenter" / "zero.yaml").write_text(ZERO_STANDIN)
+    # The harness's pelt stands beside the published PELT here (the experiment's own is pelt_tssb).
     out = run_tumbench(project, ["experiment=tssb", "dataset.episodes=[Chinatown,TwoLeadECG,ECGFiveDays]",
-                                 "segmenter=pelt,zero"], mirror=data_mirror)
+                                 "segmenter=pelt,zero", "experiment.tssb.methods.pelt_tssb.sheet=null",
+                                 "experiment.tssb.methods.pelt_tssb.published=null",
+                                 "+experiment.tssb.methods.pelt={sheet:unknown,published:PELT}"], mirror=data_mirror)
     root = sweep_folder(out)
     text = (root / "index.md").read_text()
     assert "## TSSB: the published table beside ours" in text and (root / "tssb_scatter.png").exists()
     table = pd.read_csv(root / "tssb_table_unknown.csv").set_index("method")
     assert not (root / "tssb_table_known.csv").exists()  # no method of the known sheet ran
-    assert table.loc["PELT"].series == 3 and table.loc["PELT"].failed == 0
+    assert table.loc["PELT"].segmenter == "pelt" and table.loc["PELT"].series == 3 and table.loc["PELT"].failed == 0
+    assert "PELT (pelt, number of change points learned): mean covering" in text
     records = [json.loads(line) for p in sorted((root / "runs").glob("*/records.jsonl"))
                for line in p.read_text().splitlines()]
     zero = {r["episode"]: r for r in records if r["segmenter"] == "zero"}

@@ -18,11 +18,13 @@ experiment:
     margin: 0.02
     # Which published column each segmenter stands beside (evaluation/tssb_published/):
     # sheet unknown = the number of change points learned, known = given; null = not published.
+    # A segmenter of the sweep named nowhere here is shown as not published (e.g. the harness's
+    # own pelt: segmenter=clasp,clasp_known,binseg_tssb,pelt_tssb,zero,pelt).
     methods:
       clasp: {sheet: unknown, published: ClaSP}
       clasp_known: {sheet: known, published: ClaSP}
-      binseg: {sheet: unknown, published: BinSeg}
-      pelt: {sheet: unknown, published: PELT}
+      binseg_tssb: {sheet: unknown, published: BinSeg}
+      pelt_tssb: {sheet: unknown, published: PELT}
       zero: {sheet: null, published: null}
 # The benchmark's evaluation: every reference segment counts (a segment may be short; the paper's
 # 1-2-frame filter is TUM Kitchen's), and change points match within 5 samples (TCPDBench's
@@ -44,8 +46,12 @@ hydra:
   sweeper:
     params:
       dataset: tssb
-      # PELT as the project configures it (conf/segmenter/pelt.yaml: ruptures' l2 cost, the BIC
-      # penalty log(n) for one dimension, series standardised): the TSSB repository and the ClaSP
-      # paper's published sheets do not state the cost or penalty their PELT used, so no setting
-      # is taken from them, and none is tuned to their numbers.
-      segmenter: clasp,clasp_known,binseg,pelt,zero
+      # ClaSP with claspy's defaults (learned window and number of segments), and with the number of
+      # segments given; BinSeg and PELT with the settings the ClaSP authors' own competitor script
+      # states for these series (ruptures, ar cost, pen 10, jump 5, minimum segment 5 x desc.txt's
+      # window size: binseg_tssb, pelt_tssb read it as episode:window_size; their module names the
+      # script). Neither the paper nor the TSSB repository states the calls behind the published
+      # sheets, so this is a stated rule, not a transcript, and nothing is tuned to the sheets. The
+      # harness's own pelt (l2 cost, BIC penalty log n for one column, every sample a candidate) can
+      # be added to the list; it is then shown as not published.
+      segmenter: clasp,clasp_known,binseg_tssb,pelt_tssb,zero

@@ -18,7 +18,8 @@ After a sweep of segmenters over the TSSB series, this section of the sweep's in
    ``experiment.tssb.margin``, and for those that do not, the series that move the mean most.
 
 Which of our segmenters stands for which published column is configuration
-(``experiment.tssb.methods``: ``<segmenter>: {sheet: unknown|known|null, published: <column>|null}``).
+(``experiment.tssb.methods``: ``<segmenter>: {sheet: unknown|known|null, published: <column>|null}``);
+a segmenter of the sweep that it does not name is shown as not published.
 The sheets are data in ``evaluation/tssb_published/`` (SOURCE.md), checked by sha256 and shape
 before they are read.
 """
@@ -318,6 +319,8 @@ def tssb_section(root: Path, frame: pd.DataFrame, config) -> list[str]:
     """The report's lines (see the module docstring); writes tssb_table_<sheet>.csv,
     tssb_per_series.csv and tssb_scatter.png into ``root``."""
     methods = methods_from_config(config)
+    named = {m.segmenter for m in methods}  # a segmenter of the sweep named nowhere: not published
+    methods += [Method(str(seg), None, None) for seg in dict.fromkeys(frame["segmenter"]) if seg not in named]
     margin = float((config.experiment.get("tssb") or {}).get("margin", DEFAULT_MARGIN))
     ours = our_covering(frame)
     # A sheet's table where a method of ours that stands beside one of its columns ran.
