@@ -64,7 +64,7 @@ SERIES = ["Adiac", "ArrowHead", "Beef", "BeetleFly"]
 
 def _fixture():
     pub, known = load_published("unknown"), load_published("known")
-    rows = [(s, "clasp", pub.at[s, "ClaSP"]) for s in SERIES]            # exactly the published ClaSP
+    rows = [(s, "clasp", pub.at[s, "ClaSP"] - 1e-12) for s in SERIES]  # the published ClaSP, to rounding
     rows += [(s, "clasp_known", known.at[s, "ClaSP"] - 0.01) for s in SERIES]  # 0.01 below: within 0.02
     pelt = {"Adiac": 0.303, "ArrowHead": 0.5, "Beef": 0.9, "BeetleFly": "failed"}  # Beef +0.4 over 0.5
     rows += [(s, "pelt_tssb", v) for s, v in pelt.items()]
@@ -83,7 +83,7 @@ def test_the_report_puts_the_published_table_beside_ours(tmp_path):
     clasp = table.loc["ClaSP"]
     assert clasp.segmenter == "clasp" and table.loc["PELT"].segmenter == "pelt_tssb"
     assert clasp.series == 4 and clasp.difference == pytest.approx(0)
-    assert clasp.published_covering == pytest.approx(sub["ClaSP"].mean()) and clasp.covering == clasp.published_covering
+    assert clasp.published_covering == pytest.approx(sub["ClaSP"].mean()) and clasp.covering == pytest.approx(clasp.published_covering)
     assert clasp.published_mean_rank == pytest.approx(ranks["ClaSP"].mean())
     # PELT: ours in place of the published column; the failed series ranks last and is left out of the mean.
     field = sub.copy()

@@ -221,7 +221,7 @@ def reproduction_paragraph(tables: dict[str, pd.DataFrame], diffs: pd.DataFrame,
             seg, d, n = row["segmenter"], row["difference"], int(row["series"])
             head = (f"{row['method']} ({seg}, number of change points {'learned' if sheet == 'unknown' else 'given'}): "
                     f"mean covering {row['covering']:.4f} against the published {row['published_covering']:.4f} over "
-                    f"{n} series, a difference of {d:+.4f}")
+                    f"{n} series, a difference of {_signed(d, 4)}")
             k = int(row["failed"])
             failed = (f" (ours failed on {k} series, left out of our mean and of the paired difference)"
                       if k else "")
@@ -237,7 +237,7 @@ def reproduction_paragraph(tables: dict[str, pd.DataFrame], diffs: pd.DataFrame,
                                    for r in movers.itertuples())
                 share = movers["difference"].sum() / max(len(mine), 1)
                 sentences.append(f"{head}, which does not reproduce it within {margin:g}{failed}. The series that move "
-                                 f"it most: {listed}; together {share:+.4f} of the {d:+.4f}.")
+                                 f"it most: {listed}; together {_signed(share, 4)} of the {_signed(d, 4)}.")
     for table in tables.values():
         for _, row in table[table["published_covering"].isna()].iterrows():
             sentences.append(f"{row['segmenter']} (not in the published sheets) has mean covering "
@@ -268,6 +268,11 @@ def agreement_with_unpublished(published: pd.DataFrame, ours: pd.DataFrame, meth
     return " ".join(sentences)
 
 
+def _signed(v: float, decimals: int) -> str:
+    """``v`` with its sign, rounded; a value that rounds to zero is +0 (never -0.00)."""
+    return f"{round(v, decimals) + 0.0:+.{decimals}f}"
+
+
 def _percent(v) -> str:
     return "" if pd.isna(v) else f"{100 * v:.2f}%"
 
@@ -284,7 +289,7 @@ def table_markdown(table: pd.DataFrame) -> list[str]:
     for r in table.itertuples():
         n = int(r.series)
         rows.append([r.method, r.segmenter, _percent(r.published_covering), _percent(r.covering),
-                     "" if pd.isna(r.difference) else f"{100 * r.difference:+.2f} points",
+                     "" if pd.isna(r.difference) else f"{_signed(100 * r.difference, 2)} points",
                      _number(r.published_mean_rank, ".1f"), _number(r.mean_rank, ".1f"),
                      "" if pd.isna(r.published_wins) else f"{int(r.published_wins)}/{n}",
                      "" if pd.isna(r.wins) else f"{int(r.wins)}/{n}",
