@@ -120,6 +120,14 @@ def _check_experiment(cfg) -> None:
         from pipeline.stages.aggregate import aggregate_kind
 
         aggregate_kind(cfg)
+    if _value(cfg, "experiment.tssb") is not None:  # the TSSB report's methods and margin
+        from pipeline.stages.tssb_report import methods_from_config
+
+        methods_from_config(cfg)
+        margin = _value(cfg, "experiment.tssb.margin")
+        if margin is not None and (isinstance(margin, bool) or not isinstance(margin, (int, float))
+                                   or not 0 <= margin < 1):
+            raise ConfigError("experiment.tssb.margin", f"got {margin!r}; a covering difference in [0, 1), e.g. 0.02")
 
 
 def _check_report(cfg) -> None:
@@ -238,7 +246,7 @@ def _check_dataset(cfg):
     return dataset
 
 
-def _check_segmenter(cfg):
+def _check_segmenter(cfg, dataset=None):
     """Build the segmenter: its class must import and take every configured parameter."""
     from hydra.utils import instantiate
 
@@ -249,6 +257,17 @@ def _check_segmenter(cfg):
         seg_cfg = OmegaConf.to_container(cfg.segmenter, resolve=True)
     except Exception as exc:
         raise ConfigError("segmenter", f"cannot be resolved: {exc}") from None
+    # Episode metadata (episode:<key>, pipeline.episode): the dataset must declare the key; the
+    # value comes per episode, so the parameter is left to its default for the checks here.
+    from pipeline.episode import METADATA_PREFIX, metadata_references
+
+    declared = dict((dataset.manifest.meta.get("episode_metadata") or {}) if dataset is not None else {})
+    for name, key in metadata_references(seg_cfg).items():
+        if key not in declared:
+            raise ConfigError(f"segmenter.{name}", f"{METADATA_PREFIX}{key} names episode metadata that dataset "
+                              f"{dataset.name if dataset is not None else '?'} does not provide (it provides: "
+                              f"{', '.join(declared) or 'none'}); name one of those, or give a value")
+        del seg_cfg[name]
     try:
         segmenter = instantiate(seg_cfg, _convert_="all")
     except Exception as exc:
@@ -362,9 +381,9 @@ def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, grou
     _check_report(cfg)
     _check_tracking(cfg)
     _check_matching(cfg)
-    _check_dataset(cfg)
+    dataset = _check_dataset(cfg)
     if _value(cfg, "stage") != "data":
-        _check_segmenter(cfg)
+        _check_segmenter(cfg, dataset)
     for message in appended_key_warnings(cfg, overrides or [], groups):
         log.warning(message)
     return cfg
