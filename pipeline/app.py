@@ -2,8 +2,10 @@
 
 Exit codes: 0 when the run did its work; 1 when every episode failed (``failed``, ``timeout``
 or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found before
-any work: by Hydra (a key or option the config does not have), by :mod:`pipeline.validation`
-(nothing is written then: the run folder Hydra made for the run is removed again), or, for a
+any work: by Hydra (a key or option the config does not have), by the check of the run's
+folders before Hydra makes them (:mod:`pipeline.hydra_callbacks`: a folder holding files, or among
+the project's own), by :mod:`pipeline.validation` (nothing is left then: the files and folders
+Hydra made for the run are removed again, and only those), or, for a
 basic sweep, by validating every job before the first (:mod:`pipeline.hydra_callbacks`). With
 another sweeper a bad job is found when it starts: its folder keeps a run.json that says why,
 and the other jobs go on. 130 after Ctrl-C (the run.json says ``interrupted``).
@@ -64,23 +66,30 @@ def run(cfg: DictConfig):
 
 
 def _discard_run_folder(folder: Path | None) -> None:
-    """Remove the folder Hydra made for a run that failed validation: it holds only Hydra's own
-    files (.hydra/, the log), and a bad setting must leave nothing behind."""
-    if folder is None or not folder.is_dir():
-        return
-    if all(p.name == ".hydra" or p.suffix == ".log" for p in folder.iterdir()):
-        logging.shutdown()  # the job's log file lives there
-        shutil.rmtree(folder, ignore_errors=True)
-        # The folders Hydra made on the way (outputs/, outputs/<experiment>/), when empty.
-        from pipeline.hydra_context import run_dir_pattern
+    """Remove what a run that failed validation made, and nothing else: the files Hydra wrote in
+    its folder (``.hydra/``, the job's log), then that folder and the folders above it that did
+    not exist before the run (:func:`pipeline.run_folder.folders_made`, recorded before Hydra
+    made them). A folder that existed (empty) is kept, emptied again; one that was not recorded,
+    or holds anything besides Hydra's files, is left as it is."""
+    from pipeline.run_folder import folders_made
 
-        relative = run_dir_pattern() or Path(folder.name)
-        for parent in [folder.parent, *relative.parents]:
-            try:
-                if str(parent) not in ("", ".") and not parent.is_absolute() or parent == folder.parent:
-                    parent.rmdir()
-            except OSError:
-                pass
+    made = folders_made(folder) if folder is not None else None
+    if made is None or not folder.is_dir():
+        return
+    contents = list(folder.iterdir())
+    if not all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
+        return
+    logging.shutdown()  # the job's log file lives there
+    for path in contents:
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+    for made_folder in made:  # the deepest first; each is empty once what it held is gone
+        try:
+            made_folder.rmdir()
+        except OSError:
+            break
 
 
 def _task(cfg: DictConfig):

@@ -1,6 +1,10 @@
-"""Hydra callback for sweeps (``tumbench -m ...``): one MLflow parent run for the whole sweep,
-created before any job launches, and one aggregated report after all jobs end, in the sweep's
-own folder (``hydra.sweep.dir``: ``multirun/<experiment>/<sweep id>/``, jobs under ``runs/``).
+"""Hydra callback of every invocation. Before Hydra makes a run's folder (and writes ``.hydra/``
+and the job's log there), it checks that the folder and ``report.dir`` may be the run's own
+(:func:`pipeline.run_folder.check_own_folder`: new or empty, not among the project's files).
+For sweeps (``tumbench -m ...``): the same for the sweep's folder and every job's, one MLflow
+parent run for the whole sweep, created before any job launches, and one aggregated report after
+all jobs end, in the sweep's own folder (``hydra.sweep.dir``: ``multirun/<experiment>/<sweep
+id>/``, jobs under ``runs/``).
 
 Jobs learn the sweep's parent run and id through environment variables, which every launcher
 passes on to its workers (joblib's processes, submitit's local or SLURM jobs).
@@ -73,6 +77,7 @@ def validate_jobs(config: DictConfig) -> int:
     from omegaconf import open_dict
 
     from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_own_folder
     from pipeline.stages.runner import apply_variant
     from pipeline.validation import validate_config
 
@@ -95,6 +100,7 @@ def validate_jobs(config: DictConfig) -> int:
                 job.hydra.runtime.output_dir = str(Path(str(job.hydra.sweep.dir)) / str(job.hydra.sweep.subdir))
             HydraConfig.instance().set_config(job)
             try:
+                check_own_folder("hydra.sweep.subdir", job.hydra.runtime.output_dir)
                 with open_dict(job):
                     del job["hydra"]
                 try:
@@ -118,14 +124,49 @@ def _sweep_dir(config: DictConfig) -> Path:
     return Path(str(config.hydra.sweep.dir)).expanduser().resolve()
 
 
+def check_run_folders(config: DictConfig) -> None:
+    """Before Hydra makes a plain run's folder: ``hydra.run.dir`` and ``report.dir`` may be the
+    run's own (:func:`~pipeline.run_folder.check_own_folder`), and what making the run's folder
+    creates is recorded (:func:`~pipeline.run_folder.record_own_folder`), so that a bad setting
+    found later removes that and nothing else. Exits 2 (a bad setting) otherwise, before anything
+    is written."""
+    from omegaconf import open_dict, read_write
+
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_own_folder, record_own_folder
+
+    try:
+        run_dir = Path(os.path.abspath(str(config.hydra.run.dir)))
+        record_own_folder("hydra.run.dir", run_dir)
+        # report.dir as the job will read it: Hydra sets runtime.output_dir (to this value) when it
+        # makes the folder, after this callback.
+        with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
+            config.hydra.runtime.output_dir = str(run_dir)
+        _enable_hydra_resolver(config, force=True)
+        try:
+            report_dir = Path(os.path.abspath(Path(str(config.report.dir)).expanduser()))
+        except Exception:  # an interpolation that does not resolve: validation names it
+            report_dir = run_dir
+        if report_dir != run_dir:
+            check_own_folder("report.dir", report_dir)
+    except ConfigError as exc:
+        print(f"tumbench: bad setting: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 class SweepCallback(Callback):
-    """Creates the sweep's parent run and database up front; aggregates job records at the end."""
+    """Checks a run's folders before Hydra makes them (:func:`check_run_folders`); for a sweep,
+    checks its folder and every job's setting, creates the sweep's parent run and database up
+    front, and aggregates job records at the end."""
 
     def __init__(self) -> None:
         self.tracker = None
         self.parent_id: str | None = None
         self.sweep_dir: Path | None = None
         self.t0 = 0.0
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        check_run_folders(config)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         from pipeline.run_folder import PROCESS_EXIT
@@ -137,7 +178,10 @@ class SweepCallback(Callback):
 
         from pipeline.validation import import_user_modules
 
+        from pipeline.run_folder import check_own_folder
+
         try:  # before any job runs: a sweep whose aggregate cannot exist, or with a bad job, does no work
+            check_own_folder("hydra.sweep.dir", _sweep_dir(config))
             import_user_modules(config)  # the aggregate (in this process) reads their metrics
             aggregate_kind(config)
             validate_jobs(config)
@@ -259,9 +303,10 @@ class SweepCallback(Callback):
             self.tracker.end_run(parent, status or unfinished_ending()[2])
 
 
-def _enable_hydra_resolver(config: DictConfig) -> None:
-    """Let ``${hydra:runtime.cwd}`` resolve here, as it does in a job (Hydra sets this only there)."""
+def _enable_hydra_resolver(config: DictConfig, force: bool = False) -> None:
+    """Let ``${hydra:runtime.cwd}`` resolve here, as it does in a job (Hydra sets this only there);
+    ``force``: from ``config`` even where Hydra has set it already (with other runtime values)."""
     from hydra.core.hydra_config import HydraConfig
 
-    if not HydraConfig.initialized():
+    if force or not HydraConfig.initialized():
         HydraConfig.instance().set_config(config)

@@ -7,6 +7,13 @@ Every invocation writes into a folder of its own: Hydra's run directory
 invocation on a host, so runs started at the same second never share one. The committed
 ``reports/`` changes only through :mod:`pipeline.publish`.
 
+A run takes as its own only a folder that is new or empty, outside the checkout or under its
+``outputs/`` or ``multirun/`` (:func:`check_own_folder`): the callback of
+:mod:`pipeline.hydra_callbacks` checks ``hydra.run.dir`` (a sweep's ``hydra.sweep.dir``) and
+``report.dir`` before Hydra makes the folder and writes ``.hydra/`` and the job's log there, and
+records which folders on the way did not exist yet (:func:`record_own_folder`), so that a run
+stopped by a bad setting removes what it made and nothing else (:func:`folders_made`).
+
 Each run folder holds ``run.json``: what ran (experiment, dataset, overrides, git commit read
 before anything was written) and how it ended (``running``, ``complete`` or ``failed``, with the
 exit code and the count of each episode status). A run killed before it ends keeps ``running``,
@@ -41,6 +48,101 @@ EXIT_INTERRUPTED = 130
 
 _RUN_ID: str | None = None
 _SLUG_MAX = 80
+
+
+#: The folders of the checkout under which runs make their folders.
+RUN_ROOTS = ("outputs", "multirun")
+#: This process's run folder and the folders that did not exist before it was made (deepest first),
+#: as :func:`record_own_folder` found them before Hydra made any.
+_OWN_FOLDER: dict[str, object] = {}
+
+
+def check_own_folder(key: str, folder: Path | str) -> list[Path]:
+    """Check that a run may take ``folder`` as its own, before anything is written there.
+
+    A run writes only into a folder it makes or that is empty, so that it never overwrites, nor
+    later removes, a file that is not its own; and never among the project's files (conf/,
+    reports/, the code): inside the checkout only below ``outputs/`` or ``multirun/``.
+
+    Parameters
+    ----------
+    key : str
+        The config key that names the folder (``hydra.run.dir``, ``report.dir``, ...), for the message.
+    folder : Path or str
+        The folder, absolute or relative to the working directory.
+
+    Returns
+    -------
+    list of Path
+        The absolute paths that do not exist yet, ``folder`` first, then the folders above it: what
+        making ``folder`` creates.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key``, the folder and what to do, when the folder is a file, holds files, cannot be
+        listed, or lies inside the checkout outside ``outputs/`` and ``multirun/``.
+    """
+    from pipeline import PROJECT_ROOT
+    from pipeline.errors import ConfigError
+
+    path = Path(os.path.abspath(Path(folder).expanduser()))
+    resolved, root = path.resolve(), PROJECT_ROOT.resolve()
+    if resolved == root or root in resolved.parents:
+        parts = resolved.relative_to(root).parts
+        if len(parts) < 2 or parts[0] not in RUN_ROOTS:
+            raise ConfigError(key, f"{path} is inside the project checkout ({root}), outside its "
+                              f"{' and '.join(r + '/' for r in RUN_ROOTS)}: a run never writes among the project's "
+                              "files (conf/, reports/, the code). Leave the key at its default, or give a new folder "
+                              "below outputs/ or outside the checkout; `tumbench-publish <run folder>` copies a "
+                              "finished run into reports/")
+    if os.path.lexists(path) and not path.is_dir():
+        what = "a broken symbolic link" if not path.exists() else "a file"
+        raise ConfigError(key, f"{path} is {what}, not a folder. Give a new folder for the run's files")
+    if path.is_dir():
+        try:
+            held = sorted(p.name for p in path.iterdir())
+        except OSError as exc:
+            raise ConfigError(key, f"{path} cannot be listed ({exc.strerror or exc}), so the run cannot tell "
+                              "whether it holds files. Give a new folder for the run's files") from None
+        if held:
+            shown = ", ".join(held[:5]) + (f" and {len(held) - 5} more" if len(held) > 5 else "")
+            raise ConfigError(key, f"{path} already holds files ({shown}): a run writes only into a new or "
+                              "empty folder, so that it never overwrites, nor removes, what is not its own. "
+                              "Give a new folder (the default makes one per run), or empty this one")
+    made: list[Path] = []
+    while not os.path.lexists(path) and path != path.parent:
+        made.append(path)
+        path = path.parent
+    return made
+
+
+def check_report_dir(folder: Path | str) -> None:
+    """:func:`check_own_folder` of ``report.dir``, unless it is the running job's own folder (the
+    default), which was checked before Hydra made it and holds Hydra's files now."""
+    from pipeline.hydra_context import output_dir
+
+    job_folder = output_dir()
+    if job_folder is None or Path(folder).expanduser().resolve() != job_folder.resolve():
+        check_own_folder("report.dir", folder)
+
+
+def record_own_folder(key: str, folder: Path | str) -> None:
+    """:func:`check_own_folder`, then remember ``folder`` and what making it creates, for
+    :func:`folders_made`: called before the folder is made."""
+    made = check_own_folder(key, folder)
+    _OWN_FOLDER.clear()
+    _OWN_FOLDER.update(folder=Path(os.path.abspath(Path(folder).expanduser())), made=made)
+
+
+def folders_made(folder: Path | str) -> list[Path] | None:
+    """The folders that did not exist before this process made ``folder`` (``folder`` itself
+    first when it is one of them, then the folders above it), as :func:`record_own_folder`
+    recorded them; ``[]`` for a folder that existed, empty; None when ``folder`` was not recorded
+    (what is in it then may not be the run's)."""
+    if _OWN_FOLDER.get("folder") != Path(os.path.abspath(Path(folder).expanduser())):
+        return None
+    return list(_OWN_FOLDER["made"])
 
 
 def run_id() -> str:

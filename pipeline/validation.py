@@ -123,6 +123,8 @@ def _check_experiment(cfg) -> None:
 
 
 def _check_report(cfg) -> None:
+    from pipeline.run_folder import check_report_dir
+
     check_bool(cfg, "report.figures")
     check_int(cfg, "report.dpi", minimum=1)
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
@@ -131,6 +133,7 @@ def _check_report(cfg) -> None:
         raise ConfigError("report.dir", f"{out} is inside the committed reports/ ({committed}). Runs write to "
                           "their own folder; copy a finished run there with `tumbench-publish <run folder>`")
     _check_folder_can_be_made("report.dir", out)
+    check_report_dir(out)
 
 
 def _check_folder_can_be_made(key: str, folder: Path) -> None:
