@@ -7,6 +7,13 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
 - the project's git tree has changes outside ``reports/`` (modified or untracked files), or the
   run was made from another commit than HEAD, or from a dirty tree: the published provenance must
   be the clean commit the report is committed on top of;
+- the run folder is not one a run wrote, whole: its ``run.json`` lacks a field every finished run
+  records, its report lacks ``index.md`` or a file ``index.md`` links to, or it holds a symbolic
+  link or another file that is not a regular file (publishing copies regular files only and
+  follows no link, neither to a file nor to a folder; a run writes none);
+- the ``experiment`` its ``run.json`` names is not one of the project's experiments (the names
+  of ``conf/experiment/*.yaml``): the report goes to ``reports/<experiment>/`` of a known
+  experiment, never to a path a record names (``/x``, ``..``, ``a/b``, ``""``);
 - the run did not finish (``run.json`` says ``running``: killed or still going), failed (a
   non-zero exit code) or stopped before the report stage, or, without ``--allow-failures``, an episode failed, timed out or had a
   data error;
@@ -27,7 +34,9 @@ from __future__ import annotations
 import argparse
 import ctypes
 import os
+import re
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
@@ -94,14 +103,78 @@ def _check_failures(status: dict, where: Path, allow: bool) -> None:
                              "fix them, or pass --allow-failures to publish a report that shows them")
 
 
+#: The fields of run.json that every finished run (or sweep) has written.
+RUN_FIELDS = ("dataset", "episodes", "exit_code", "experiment", "finished_utc", "git_commit", "stage", "status")
+SWEEP_FIELDS = ("episodes", "exit_code", "experiment", "finished_utc", "git_commit", "jobs", "kind", "status")
+
+
+def known_experiments(conf_dir: Path | None = None) -> list[str]:
+    """The project's experiment names: ``experiment.name`` of each ``conf/experiment/*.yaml``."""
+    import yaml
+
+    names = []
+    for path in sorted(Path(conf_dir or PROJECT_ROOT / "conf" / "experiment").glob("*.yaml")):
+        try:
+            name = ((yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("experiment") or {}).get("name")
+        except (OSError, ValueError, AttributeError):
+            continue  # a broken experiment config names no folder
+        if isinstance(name, str):
+            names.append(name)
+    return names
+
+
+def _check_record(status: dict, where: Path) -> None:
+    """``run.json`` is one a finished run wrote, and names a known experiment."""
+    fields = SWEEP_FIELDS if status.get("kind") == "sweep" else RUN_FIELDS
+    missing = [f for f in fields if f not in status]
+    if missing:
+        raise PublishRefused(f"{where}/{RUN_STATUS} lacks {', '.join(missing)}, which every finished "
+                             f"{'sweep' if status.get('kind') == 'sweep' else 'run'} records: it was not written by a "
+                             "run (or was cut short); publish the folder a run wrote, or rerun it")
+    exp, known = status["experiment"], known_experiments()
+    if not isinstance(exp, str) or exp not in known:
+        raise PublishRefused(f"{where}/{RUN_STATUS} names the experiment {exp!r}, which is not one of the project's "
+                             f"experiments ({', '.join(known)}: conf/experiment/*.yaml); a report is published only "
+                             "to reports/<experiment>/ of one of them. Rerun the experiment, or commit its config in "
+                             "conf/experiment/ first")
+
+
+#: A Markdown link or image: ``[text](target)`` (a target without spaces).
+_LINK = re.compile(r"\]\(([^()\s]+)\)")
+
+
+def _check_report(folder: Path) -> None:
+    """The report is whole: ``index.md`` and every file or folder it links to are in ``folder``."""
+    index = folder / "index.md"
+    if not index.is_file() or index.is_symlink():
+        raise PublishRefused(f"{folder}: its report is incomplete: index.md is missing (the report stage writes it "
+                             "last); rerun with stage=all")
+    missing = []
+    for target in dict.fromkeys(_LINK.findall(index.read_text(encoding="utf-8", errors="replace"))):
+        target = target.split("#", 1)[0]
+        if not target or "://" in target or target.startswith("mailto:"):
+            continue
+        path = folder / target
+        inside = folder.resolve() in path.resolve().parents
+        if not inside or not (path.is_dir() if target.endswith("/") else path.is_file()):
+            missing.append(target)
+    if missing:
+        shown = ", ".join(missing[:10]) + (f" and {len(missing) - 10} more" if len(missing) > 10 else "")
+        raise PublishRefused(f"{folder}: its report is incomplete: index.md links to {shown}, which "
+                             f"{'is' if len(missing) == 1 else 'are'} not in the folder; rerun it")
+
+
 def check_run(folder: Path, allow_failures: bool = False) -> dict:
-    """The run's status record, after every check of the module docstring (git aside)."""
+    """The run's status record, after every check of the module docstring (git and the files'
+    kinds aside: :func:`copy_regular_files` checks those as it copies)."""
     status = read_status(folder)
-    if status is None:
+    if not isinstance(status, dict):
         raise PublishRefused(f"{folder} has no readable {RUN_STATUS}: it is not a tumbench run or sweep folder "
                              "(runs write to outputs/<experiment>/<run>/, sweeps to multirun/<experiment>/<sweep>/)")
     _check_finished(status, folder)
-    exp = status.get("experiment", "")
+    _check_record(status, folder)
+    _check_report(folder)
+    exp = status["experiment"]
     if status.get("kind") == "sweep":
         if not status.get("sweep_experiment"):
             raise PublishRefused(f"{folder} is an ad-hoc sweep of {exp!r}, whose report is a single run; publish a "
@@ -111,7 +184,12 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
             raise PublishRefused(f"{folder} holds no job folders (runs/*/{RUN_STATUS})")
         for job in jobs:
             job_status = read_status(job) or {}
+            if not isinstance(job_status, dict) or job_status.get("experiment") != exp:
+                raise PublishRefused(f"{job}/{RUN_STATUS} is not a job of this {exp!r} sweep (it names "
+                                     f"{(job_status or {}).get('experiment')!r}); rerun the sweep")
             _check_finished(job_status, job)
+            _check_record(job_status, job)
+            _check_report(job)
             _check_dataset(job_status, job)
             _check_failures(job_status, job, allow_failures)
     else:
@@ -129,8 +207,61 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
 NOT_PUBLISHED = frozenset({"index.html"})
 
 
-def _ignore(_dir: str, names: list[str]) -> set[str]:
-    return {n for n in names if n.startswith(".") or n.endswith(".log") or n in NOT_PUBLISHED}
+def _published(name: str) -> bool:
+    return not (name.startswith(".") or name.endswith(".log") or name in NOT_PUBLISHED)
+
+
+def copy_regular_files(src: Path, dst: Path) -> list[str]:
+    """Copy the regular files of ``src`` that a report publishes into the new folder ``dst``
+    (hidden files and folders, logs and :data:`NOT_PUBLISHED` stay out), with their modes and
+    times; returns their paths relative to ``src``.
+
+    No symbolic link is followed, neither to a file nor to a folder: every folder is opened
+    relative to its parent's descriptor and every file with ``O_NOFOLLOW``, so a link put in
+    place meanwhile is not followed either.
+
+    Raises
+    ------
+    PublishRefused
+        Naming every symbolic link or other entry that is not a regular file or a folder (a run
+        writes none); ``dst`` may then hold part of the copy, for the caller to remove.
+    """
+    copied: list[str] = []
+    refused: list[str] = []
+    dst.mkdir()
+    for top, dirs, files, top_fd in os.fwalk(src, follow_symlinks=False):
+        rel = Path(top).relative_to(src)
+        for name in sorted([*dirs, *files]):
+            if not _published(name):
+                continue
+            info = os.stat(name, dir_fd=top_fd, follow_symlinks=False)
+            if stat.S_ISDIR(info.st_mode):
+                (dst / rel / name).mkdir()
+            elif stat.S_ISREG(info.st_mode):
+                _copy_file(name, top_fd, dst / rel / name)
+                copied.append(str(rel / name))
+            else:
+                refused.append(str(rel / name) + ("" if not stat.S_ISLNK(info.st_mode) else
+                                                  f" -> {os.readlink(name, dir_fd=top_fd)}"))
+        dirs[:] = [d for d in dirs if _published(d) and (dst / rel / d).is_dir() and not (dst / rel / d).is_symlink()]
+    if refused:
+        refused.sort()
+        shown = ", ".join(refused[:10]) + (f" and {len(refused) - 10} more" if len(refused) > 10 else "")
+        raise PublishRefused(f"{src} holds {len(refused)} symbolic link(s) or other entries that are not regular "
+                             f"files: {shown}. Publishing copies regular files only and follows no link, and a run "
+                             "writes none: remove them (or rerun), then publish")
+    return copied
+
+
+def _copy_file(name: str, dir_fd: int, dst: Path) -> None:
+    fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW, dir_fd=dir_fd)
+    with open(fd, "rb") as fh, open(dst, "xb") as out:
+        info = os.fstat(fh.fileno())
+        if not stat.S_ISREG(info.st_mode):  # replaced by a FIFO or device since it was listed
+            raise PublishRefused(f"{dst.name} is no longer a regular file; publish again")
+        shutil.copyfileobj(fh, out)
+    os.chmod(dst, stat.S_IMODE(info.st_mode))
+    os.utime(dst, ns=(info.st_atime_ns, info.st_mtime_ns))
 
 
 def _exchange(a: Path, b: Path) -> bool:
@@ -155,14 +286,16 @@ def publish(folder: Path, *, allow_failures: bool = False, reports_root: Path | 
     status = check_run(folder, allow_failures)
     check_git(status.get("git_commit"))
     reports_root = Path(reports_root or PROJECT_ROOT / "reports")
-    exp = str(status["experiment"])
+    exp = status["experiment"]  # a known experiment's name (check_run): one folder name
     target = reports_root / exp
+    if target.parent != reports_root or exp in ("", ".", ".."):  # the names' own check, kept beside the write
+        raise PublishRefused(f"the experiment {exp!r} names no folder of {reports_root}")
     reports_root.mkdir(parents=True, exist_ok=True)
     with file_lock(reports_root / ".publish.lock"):
         staging = Path(tempfile.mkdtemp(prefix=f".{exp}.publish-", dir=reports_root))
         try:
-            shutil.rmtree(staging)
-            shutil.copytree(folder, staging, ignore=_ignore)
+            staging.rmdir()
+            copy_regular_files(folder, staging)
             os.chmod(staging, 0o777 & ~_umask())
             if not target.exists():
                 os.rename(staging, target)

@@ -112,3 +112,42 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
     assert empty.is_dir() and _tree(empty) == {}
     for name in ("outputs", "multirun", ".cache"):
         assert not (tmp_path / name).exists(), name
+
+
+# -- publishing: regular files of a whole run, into reports/<known experiment>/ ------------------
+def test_publishing_knows_the_projects_experiments_and_no_other_name():
+    from pipeline.publish import known_experiments
+
+    assert sorted(known_experiments()) == sorted(p.stem for p in (PROJECT_ROOT / "conf" / "experiment").glob("*.yaml"))
+    published = sorted(p.name for p in (PROJECT_ROOT / "reports").iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert set(published) <= set(known_experiments()), "a published report of an experiment publishing refuses"
+
+
+def test_publishing_copies_regular_files_only_and_follows_no_link(tmp_path):
+    import os
+
+    from pipeline.publish import PublishRefused, copy_regular_files
+
+    run, outside = tmp_path / "run", tmp_path / "outside"
+    (run / "episodes" / "e1").mkdir(parents=True)
+    (outside / "folder").mkdir(parents=True)
+    (outside / "folder" / "secret.csv").write_text("secret\n")
+    for rel in ("index.md", "run.json", "episodes/e1/segments.csv"):
+        (run / rel).write_text(rel)
+    for rel in ("index.html", "app.log", ".hydra/config.yaml"):  # not published
+        (run / rel).parent.mkdir(exist_ok=True)
+        (run / rel).write_text(rel)
+    os.chmod(run / "run.json", 0o640)
+    assert sorted(copy_regular_files(run, tmp_path / "copy")) == ["episodes/e1/segments.csv", "index.md", "run.json"]
+    assert (tmp_path / "copy" / "run.json").stat().st_mode & 0o777 == 0o640
+    assert (tmp_path / "copy" / "episodes" / "e1" / "segments.csv").read_text() == "episodes/e1/segments.csv"
+
+    (run / "episodes" / "e1" / "linked.csv").symlink_to(outside / "folder" / "secret.csv")
+    (run / "episodes" / "elsewhere").symlink_to(outside / "folder", target_is_directory=True)
+    os.mkfifo(run / "pipe")
+    with pytest.raises(PublishRefused) as err:
+        copy_regular_files(run, tmp_path / "copy2")
+    message = str(err.value)
+    for name in ("episodes/e1/linked.csv ->", "episodes/elsewhere ->", "pipe"):
+        assert name in message, message
+    assert not list((tmp_path / "copy2").rglob("secret.csv"))

@@ -266,7 +266,7 @@ def _publish(clone, folder, *extra):
     return _in_clone(clone, [str(folder), *extra], None, check=False, module="pipeline.publish")
 
 
-def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_what_is(clone, data_mirror):
+def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_what_is(clone, data_mirror, tmp_path):
     repo, _ = clone
     good = run_folder(_in_clone(clone, ["matching.tolerance=3", *FAST], data_mirror, figures=True))
     mocap = run_folder(_in_clone(clone, ["dataset=mocap6", "segmenter=toy"], data_mirror))
@@ -278,6 +278,29 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
     shutil.copytree(good, partial)
     status = json.loads((partial / "run.json").read_text())
     (partial / "run.json").write_text(json.dumps({**status, "status": "running"}))
+
+    # Copies of the good run that publishing must refuse: a run.json naming another place than
+    # reports/<experiment>/ of a known experiment (an absolute path used to be replaced, files and
+    # all), a folder holding only a complete run.json, symbolic links (used to be followed).
+    victim = tmp_path / "rtvictim"
+    victim.mkdir()
+    (victim / "precious.txt").write_text("mine\n")
+    outside = tmp_path / "outside"
+    (outside / "folder").mkdir(parents=True)
+    (outside / "secret.csv").write_text("secret\n")
+
+    def variant(name: str, record: dict | None = None, files: bool = True) -> Path:
+        folder = good.with_name(f"{good.name}-{name}")
+        shutil.copytree(good, folder) if files else folder.mkdir()
+        (folder / "run.json").write_text(json.dumps(status if record is None else record))
+        return folder
+
+    named = {f"experiment {exp!r}": (variant(f"name{i}", {**status, "experiment": exp}),
+                                     "not one of the project's experiments")
+             for i, exp in enumerate([str(victim), "", ".", "../rtvictim", "fig13/x", ["fig13"]])}
+    linked = variant("links")
+    (linked / "secret.csv").symlink_to(outside / "secret.csv")
+    (linked / "episodes" / "elsewhere").symlink_to(outside / "folder", target_is_directory=True)
     before = _porcelain(repo)
 
     refusals = {
@@ -286,10 +309,18 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
         "partial": (partial, "did not finish"),
         "no report": (unreported, "ran only up to stage=segment"),
         "not a run": (repo / "conf", "no readable run.json"),
+        **named,
+        "only run.json": (variant("bare", files=False), "its report is incomplete: index.md is missing"),
+        "a bare record": (variant("record", {"status": "complete", "experiment": "fig13"}, files=False),
+                          "run.json lacks dataset, episodes, exit_code, finished_utc, git_commit, stage"),
+        "links": (linked, f"not regular files: episodes/elsewhere -> {outside / 'folder'}, "
+                          f"secret.csv -> {outside / 'secret.csv'}."),
     }
     for what, (folder, reason) in refusals.items():
         out = _publish(clone, folder)
         assert out.returncode == 2 and reason in out.stderr, (what, out.stderr)
+        assert "Traceback" not in out.stderr, (what, out.stderr)
+    assert sorted(p.name for p in victim.iterdir()) == ["precious.txt"]
     readme = repo / "README.md"
     readme.write_text(readme.read_text() + "\nlocal edit\n")
     out = _publish(clone, good)
