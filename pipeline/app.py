@@ -79,7 +79,7 @@ def _discard_run_folder(folder: Path | None) -> None:
     contents = list(folder.iterdir())
     if not all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
         return
-    logging.shutdown()  # the job's log file lives there
+    _close_logs_in(folder)  # the job's log file lives there
     for path in contents:
         if path.is_dir() and not path.is_symlink():
             shutil.rmtree(path, ignore_errors=True)
@@ -90,6 +90,17 @@ def _discard_run_folder(folder: Path | None) -> None:
             made_folder.rmdir()
         except OSError:
             break
+
+
+def _close_logs_in(folder: Path) -> None:
+    """Close and detach the log handlers that write into ``folder`` (Hydra's job log)."""
+    loggers = [logging.getLogger(), *(lg for lg in logging.Logger.manager.loggerDict.values()
+                                      if isinstance(lg, logging.Logger))]
+    for logger in loggers:
+        for handler in list(logger.handlers):
+            if isinstance(handler, logging.FileHandler) and folder in Path(handler.baseFilename).parents:
+                logger.removeHandler(handler)
+                handler.close()
 
 
 def _task(cfg: DictConfig):

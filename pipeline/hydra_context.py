@@ -42,12 +42,6 @@ def output_dir() -> Path | None:
     return None if hc is None else Path(hc.runtime.output_dir)
 
 
-def run_dir_pattern() -> Path | None:
-    """``hydra.run.dir`` as configured (relative to the working directory); None outside Hydra."""
-    hc = _hydra()
-    return None if hc is None else Path(str(hc.run.dir))
-
-
 def in_multirun() -> bool:
     """True in a job of a sweep (``tumbench -m`` or a sweep experiment)."""
     hc = _hydra()

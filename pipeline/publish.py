@@ -147,8 +147,8 @@ def _check_report(folder: Path) -> None:
     """The report is whole: ``index.md`` and every file or folder it links to are in ``folder``."""
     index = folder / "index.md"
     if not index.is_file() or index.is_symlink():
-        raise PublishRefused(f"{folder}: its report is incomplete: index.md is missing (the report stage writes it "
-                             "last); rerun with stage=all")
+        raise PublishRefused(f"{folder}: its report is incomplete: index.md is missing or not a regular file (the "
+                             "report stage writes it last); rerun with stage=all")
     missing = []
     for target in dict.fromkeys(_LINK.findall(index.read_text(encoding="utf-8", errors="replace"))):
         target = target.split("#", 1)[0]

@@ -81,6 +81,27 @@ def test_a_run_folder_is_new_or_empty_and_not_among_the_projects_files(tmp_path,
     assert (tmp_path / "full" / "server.log").read_text() == "x\n"
 
 
+@pytest.mark.parametrize("extra", [None, "results.csv"])
+def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extra):
+    """Hydra's files, the run folder and the folders made on the way go; the (empty) folder that
+    existed above them stays; a folder holding anything else is left whole."""
+    from pipeline.app import _discard_run_folder
+    from pipeline.run_folder import folders_made, record_own_folder
+
+    (tmp_path / "outputs").mkdir()  # made by the user, empty
+    run = tmp_path / "outputs" / "fig13" / "a-run"
+    record_own_folder("hydra.run.dir", run)
+    assert folders_made(run) == [run, run.parent] and folders_made(tmp_path / "other") is None
+    (run / ".hydra").mkdir(parents=True)  # what Hydra writes
+    (run / ".hydra" / "config.yaml").write_text("x")
+    (run / "app.log").write_text("x")
+    if extra:
+        (run / extra).write_text("x")
+    _discard_run_folder(run)
+    assert (tmp_path / "outputs").is_dir()
+    assert (run / extra).exists() and (run / "app.log").exists() if extra else not (tmp_path / "outputs" / "fig13").exists()
+
+
 # -- through the CLI -------------------------------------------------------------------------------
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["user's folder", "empty folder", "conf as report.dir", "conf as run dir",

@@ -310,7 +310,7 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
         "no report": (unreported, "ran only up to stage=segment"),
         "not a run": (repo / "conf", "no readable run.json"),
         **named,
-        "only run.json": (variant("bare", files=False), "its report is incomplete: index.md is missing"),
+        "only run.json": (variant("bare", files=False), "its report is incomplete: index.md is missing or not a regular file"),
         "a bare record": (variant("record", {"status": "complete", "experiment": "fig13"}, files=False),
                           "run.json lacks dataset, episodes, exit_code, finished_utc, git_commit, stage"),
         "links": (linked, f"not regular files: episodes/elsewhere -> {outside / 'folder'}, "
