@@ -105,7 +105,8 @@ def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extr
 # -- through the CLI -------------------------------------------------------------------------------
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["user's folder", "empty folder", "conf as report.dir", "conf as run dir",
-                                  "committed report as run dir", "user's folder as sweep dir"])
+                                  "committed report as run dir", "user's folder as sweep dir",
+                                  "user's folder as a job's folder"])
 def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, data_mirror, checkout_folders,
                                                                        case):
     """The issue's commands: each exits 2 naming the key, and every folder is as it was."""
@@ -125,13 +126,15 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
         # Refused, but used to leave .hydra/ and app.log in reports/fig13 for `git add` to commit.
         "committed report as run dir": ([f"hydra.run.dir={PROJECT_ROOT / 'reports' / 'fig13'}"], "hydra.run.dir"),
         "user's folder as sweep dir": (["-m", f"hydra.sweep.dir={mylogs}", "seed=0,1"], "hydra.sweep.dir"),
+        "user's folder as a job's folder": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+                                             "hydra.sweep.subdir=../mylogs", "seed=0,1"], "hydra.sweep.subdir"),
     }[case]
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stdout[-2000:], out.stderr[-3000:])
     assert f"bad setting: {key}" in out.stderr and "Traceback" not in out.stderr, out.stderr[-3000:]
     assert _tree(mylogs) == {"server.log": b"x\n"}
     assert empty.is_dir() and _tree(empty) == {}
-    for name in ("outputs", "multirun", ".cache"):
+    for name in ("outputs", "multirun", ".cache", "sweep"):
         assert not (tmp_path / name).exists(), name
 
 
