@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import pandas as pd
 from hydra.utils import instantiate
@@ -58,6 +59,12 @@ def describe_provenance(provenance: dict) -> str:
     return "; ".join(parts)
 
 
+def table_columns(min_length: int) -> list[str]:
+    """The data table's columns, in order (a row of an episode that failed has only some)."""
+    return ["dataset", "episode", "frames", "paper_frames", "motion", "source", "skeleton", "reference_segments",
+            f"short_(<{min_length})", "kept", "note"]
+
+
 def summarise(episode: Episode, *, streams: str, min_length: int) -> dict:
     """One row of the data table: frames, motion or why not, where it came from, reference segments."""
     ref = reference_segments(episode.labels, streams, min_length)
@@ -82,45 +89,69 @@ def summarise(episode: Episode, *, streams: str, min_length: int) -> dict:
     }
 
 
-def run_data_stage(cfg) -> pd.DataFrame:
-    """Load every selected episode and print one line per episode. Returns the table.
+@dataclass(frozen=True)
+class DataStageResult:
+    """What the data stage did: its table (one row per selected episode) and the exit code."""
+
+    table: pd.DataFrame
+    exit_code: int
+
+
+def run_data_stage(cfg) -> DataStageResult:
+    """Load every selected episode and print one line per episode. Returns the table and the
+    exit code.
 
     The run's folder (``report.dir``) gets the table (``data.md`` as printed, ``data.csv``) and
     ``run.json``, as every run's folder does: ``stage`` "data", ``status`` "complete", or "failed"
     with exit code 1 when an episode's data is wrong. Such an episode gets a row saying so (the
-    error is its note); after the table, the first such error is raised, so the command exits
-    non-zero.
+    error is its note), also when every episode fails; after the table, one line says how many
+    failed, and the exit code is 1. A stage stopped before its table (Ctrl-C, its own
+    error) leaves run.json "interrupted" or "failed", never "running".
     """
     from pathlib import Path
 
     from pipeline.atomic import atomic_write_text
-    from pipeline.run_folder import git_commit, open_run_folder, run_identity, utc_now, write_status
+    from pipeline.run_folder import (PROCESS_EXIT, git_commit, open_run_folder, run_identity, unfinished_ending, utc_now,
+                                     write_status)
 
     dataset = build_dataset(cfg.dataset)
     out = Path(str(cfg.report.dir)).expanduser().resolve()
     open_run_folder(out, **run_identity(cfg, dataset.name), stage="data", git_commit=git_commit(), status="running",
                     started_utc=utc_now())
     rows, errors = [], []
-    for name in dataset.episode_names():
-        try:
-            episode = dataset.get(name)
-        except Exception as exc:  # shown in the table, raised after it
-            errors.append(exc)
-            rows.append({"dataset": dataset.name, "episode": name, "motion": "ERROR",
-                         "note": f"{type(exc).__name__}: {exc}"})
-            continue
-        rows.append(summarise(episode, streams=dataset.reference_streams,
-                              min_length=cfg.matching.min_reference_length))
-    table = pd.DataFrame(rows)
-    text = format_data_table(table, dataset.name, dataset.reference_streams, cfg.matching.min_reference_length)
-    print(text)
-    atomic_write_text(out / "data.md", text + "\n")
-    atomic_write_text(out / "data.csv", table.to_csv(index=False))
-    write_status(out, status="failed" if errors else "complete", exit_code=1 if errors else 0,
-                 episodes={"data_error": len(errors), "loaded": len(rows) - len(errors)}, finished_utc=utc_now())
+    min_length = cfg.matching.min_reference_length
+    finished = False
+    try:
+        for name in dataset.episode_names():
+            try:
+                episode = dataset.get(name)
+            except Exception as exc:  # shown in the table, raised after it
+                errors.append(exc)
+                rows.append({"dataset": dataset.name, "episode": name, "motion": "ERROR",
+                             "note": f"{type(exc).__name__}: {exc}"})
+                continue
+            rows.append(summarise(episode, streams=dataset.reference_streams, min_length=min_length))
+        table = pd.DataFrame(rows, columns=table_columns(min_length))
+        text = format_data_table(table, dataset.name, dataset.reference_streams, min_length)
+        print(text)
+        atomic_write_text(out / "data.md", text + "\n")
+        atomic_write_text(out / "data.csv", table.to_csv(index=False))
+        finished = True
+    except KeyboardInterrupt:  # recorded as an interruption (exit 130), as a run's Ctrl-C is
+        PROCESS_EXIT["interrupted"] = True
+        raise
+    finally:
+        # Whatever stopped the stage (an error of its own, Ctrl-C), run.json says it did not finish.
+        if not finished:
+            status, code, _ = unfinished_ending()
+        else:
+            status, code = ("failed", 1) if errors else ("complete", 0)
+        write_status(out, status=status, exit_code=code, finished_utc=utc_now(),
+                     episodes={"data_error": len(errors), "loaded": len(rows) - len(errors)})
     if errors:
-        raise errors[0]
-    return table
+        print(f"data stage: {len(errors)} of {len(rows)} episodes could not be loaded (the notes above say why); "
+              f"exit code 1. The table and run.json are in {out}")
+    return DataStageResult(table=table, exit_code=code)
 
 
 def format_data_table(table: pd.DataFrame, dataset: str, streams: str, min_length: int) -> str:
@@ -140,7 +171,9 @@ def format_data_table(table: pd.DataFrame, dataset: str, streams: str, min_lengt
         if column in ("frames", "reference_segments", "kept") or column.startswith("short_"):
             shown[column] = shown[column].map(lambda v: "" if pd.isna(v) else str(int(v)))
     shown = shown.fillna("")
+    failed = int((table["motion"] == "ERROR").sum())
+    every = f"; every episode failed ({failed} of {len(table)}): see the notes" if failed and failed == len(table) else ""
     lines = [f"dataset {dataset}: {len(table)} episodes; reference streams '{streams}'; "
-             f"short = under {min_length} frames", shown.to_string(index=False)]
+             f"short = under {min_length} frames{every}", shown.to_string(index=False)]
     lines += [f"[{i + 1}] {n}" for i, n in enumerate(notes)]
     return "\n".join(lines)
