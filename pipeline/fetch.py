@@ -24,6 +24,10 @@ What the network part refuses, so that a manifest cannot make it touch anything 
   file downloaded afresh, so bytes are never written through a link;
 * a download that takes longer than ``deadline`` seconds in all (a server sending a byte now and
   then defeats a socket timeout, not this). Bytes go to disk as they arrive, never held in memory;
+* a download larger than the file's pinned size, or, for a file without one, than ``max_bytes``
+  (:data:`DEFAULT_MAX_BYTES`): refused by the announced length before any byte is read, or as
+  soon as one byte too many arrives; the partial file is removed and the refusal is not retried
+  (a server sending too much is not a passing fault);
 * retrying a local write failure (disk full, read-only cache) as if it were a network error.
 """
 
@@ -66,6 +70,10 @@ _RETRYABLE_4XX = {408, 429}
 #: Overall time allowed for one file, all attempts together (seconds). The largest pinned file
 #: (about 200 MB) takes under 7 minutes at 0.5 MB/s; a server slower than that is treated as broken.
 DEFAULT_DEADLINE_S = 1800.0
+#: Most bytes downloaded for a file whose manifest entry pins no size (a file with a pinned size
+#: stops at that size). The largest such file (TUM Kitchen's poses_train.bvh) is about 21 MB; 1 GiB
+#: is fifty times that, and stops a server that would fill the disk.
+DEFAULT_MAX_BYTES = 1 << 30
 
 
 class FileUnavailable(FetchError):
@@ -74,6 +82,15 @@ class FileUnavailable(FetchError):
 
 class _Truncated(Exception):
     """The server closed the connection before sending all the bytes it announced."""
+
+
+class _TooLarge(Exception):
+    """The server announced or sent more bytes than the file may have (its pinned size, or the
+    ceiling for a file without one)."""
+
+    def __init__(self, limit: int, received: int, announced: int | None):
+        super().__init__(f"{limit} bytes")
+        self.limit, self.received, self.announced = limit, received, announced
 
 
 class _LocalWriteError(Exception):
@@ -324,6 +341,7 @@ def fetch_verified(
     retries: int = 4,
     backoff: float = 1.0,
     deadline: float | None = DEFAULT_DEADLINE_S,
+    max_bytes: int | None = DEFAULT_MAX_BYTES,
     progress: bool = True,
 ) -> tuple[Path, dict]:
     """The local path of ``source``, verified against its checksums, and those checksums.
@@ -350,6 +368,9 @@ def fetch_verified(
     deadline : float or None
         Overall seconds allowed for downloading the file, every attempt and wait included; then a
         :class:`FetchError` (the ``.part`` is kept for a later resume). None: no limit.
+    max_bytes : int or None
+        Most bytes downloaded for a file whose entry pins no ``size`` (a pinned size is the
+        bound otherwise). None: no ceiling for such a file.
     progress : bool
         Show a tqdm progress bar while downloading (only on a terminal).
 
@@ -367,8 +388,9 @@ def fetch_verified(
         A mirror is set and does not hold the file.
     FetchError
         The file fails verification (mirror), cannot be downloaded (names the URL and why), its
-        URL or a redirect is refused, the deadline passed, or the cache cannot be written (names
-        the path; not retried).
+        URL or a redirect is refused, the deadline passed, the server sends more than the pinned
+        size or ``max_bytes`` (names the URL, the bound and what arrived; not retried), or the
+        cache cannot be written (names the path; not retried).
     """
     rel = _relative_name(source)
     cache_dir = Path(cache_dir)
@@ -395,7 +417,8 @@ def fetch_verified(
             return target, sums
         before = time.monotonic()
         sums = _download_verified(source, target, timeout=timeout, retries=retries, backoff=backoff,
-                                  deadline=None if deadline is None else before + deadline, progress=progress)
+                                  deadline=None if deadline is None else before + deadline,
+                                  max_bytes=max_bytes, progress=progress)
         _write_record(record, target, sums, target.stat())
     return target, sums
 
@@ -525,11 +548,12 @@ def _opener(source: SourceFile) -> urllib.request.OpenerDirector:
 # --------------------------------------------------------------------------------------------
 
 
-def _download_verified(source: SourceFile, target: Path, *, timeout, retries, backoff, deadline, progress) -> dict:
+def _download_verified(source: SourceFile, target: Path, *, timeout, retries, backoff, deadline, max_bytes,
+                       progress) -> dict:
     """Download ``source`` to ``target`` (via ``.part``), retrying and resuming; verify before the rename.
 
-    ``deadline`` is a :func:`time.monotonic` instant (or None). Returns the measured checksums (for
-    the verification record).
+    ``deadline`` is a :func:`time.monotonic` instant (or None); ``max_bytes`` the ceiling for a
+    file without a pinned size. Returns the measured checksums (for the verification record).
     """
     part = target.with_name(target.name + _PART_SUFFIX)
     mismatch_retried = False
@@ -542,7 +566,11 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
                 raise _deadline_error(source, part, deadline, reason)
             time.sleep(pause)
         try:
-            streamed = _download_to_part(source, part, timeout=timeout, deadline=deadline, progress=progress)
+            streamed = _download_to_part(source, part, timeout=timeout, deadline=deadline, max_bytes=max_bytes,
+                                         progress=progress)
+        except _TooLarge as exc:
+            part.unlink(missing_ok=True)
+            raise _too_large_error(source, exc) from None
         except _LocalWriteError as exc:
             raise _local_write_error(source, exc) from exc.oserror
         except _DeadlinePassed as exc:
@@ -612,6 +640,20 @@ def _local_write_error(source: SourceFile, exc: _LocalWriteError) -> FetchError:
     )
 
 
+def _too_large_error(source: SourceFile, exc: _TooLarge) -> FetchError:
+    """A download refused for its size: the URL, the bound and what the server announced or sent."""
+    bound = (f"its pinned size is {exc.limit} bytes" if source.size is not None else
+             f"no size is pinned, and the ceiling for such a file is {exc.limit} bytes")
+    what = (f"the server announced {exc.announced} bytes" if exc.announced is not None
+            else f"the server sent more than {exc.limit} bytes")
+    return FetchError(
+        f"refusing the download of {source.name} from {source.url}: {bound}, but {what}; the transfer was "
+        f"stopped with {exc.received} bytes received, the partial file removed, and it is not retried. The URL "
+        f"serves another file, "
+        f"or the manifest entry is wrong; fix its url or size, or {_mirror_hint(source)}"
+    )
+
+
 def _final_error(source: SourceFile, reason: str, attempts: int) -> FetchError:
     return FetchError(
         f"could not download {source.name} from {source.url} ({attempts} attempt{'s' * (attempts != 1)}): "
@@ -620,21 +662,27 @@ def _final_error(source: SourceFile, reason: str, attempts: int) -> FetchError:
 
 
 def _download_to_part(source: SourceFile, part: Path, *, timeout: float, deadline: float | None,
-                      progress: bool) -> dict | None:
+                      max_bytes: int | None, progress: bool) -> dict | None:
     """One HTTP GET of ``source.url`` into ``part``, resuming from its current length when possible.
 
     Returns the checksums of the whole ``part`` computed while streaming (see
     :class:`_StreamingSums`), or None when they could not be (the caller then hashes the file).
     Raises urllib/OSError/HTTPException on transport errors, :class:`_Truncated` when fewer
-    bytes arrive than announced, :class:`_DeadlinePassed` when ``deadline`` passes, and
+    bytes arrive than announced, :class:`_DeadlinePassed` when ``deadline`` passes,
+    :class:`_TooLarge` when the server announces or sends more than the pinned size (else
+    ``max_bytes``): at most one byte beyond it is read, none written; and
     :class:`_LocalWriteError` when ``part`` cannot be written; the bytes received so far stay in
     ``part`` in every case. A ``part`` that is a symbolic link is removed first, never written
     through.
     """
+    limit = source.size if source.size is not None else max_bytes
     _remove_if_symlink(part)
     offset = part.stat().st_size if part.is_file() else 0
     if offset and source.size is not None and offset >= source.size:
         return None  # nothing left to ask for; verification of the .part decides
+    if limit is not None and offset > limit:  # an earlier .part beyond the ceiling: not this file
+        part.unlink()
+        offset = 0
     headers = {"User-Agent": f"tumbench/{__version__}", "Accept-Encoding": "identity"}
     if offset:
         headers["Range"] = f"bytes={offset}-"
@@ -655,6 +703,8 @@ def _download_to_part(source: SourceFile, part: Path, *, timeout: float, deadlin
         length = response.headers.get("Content-Length")
         length = int(length) if length is not None and length.isdigit() else None
         total = offset + length if length is not None else source.size
+        if limit is not None and length is not None and total > limit:
+            raise _TooLarge(limit, offset, announced=total)  # refused before any byte of the body
         sums = _StreamingSums(source, total)
         if offset:
             sums.update_from_file(part, offset)
@@ -667,9 +717,13 @@ def _download_to_part(source: SourceFile, part: Path, *, timeout: float, deadlin
                 _set_read_timeout(response, remaining())
                 # read1: whatever has arrived (up to a chunk), so the deadline is checked between
                 # small pieces too, and at most one chunk is ever held in memory.
-                chunk = response.read1(CHUNK_SIZE)
+                # Never more than one byte beyond the limit is asked for: enough to know it is passed.
+                want = CHUNK_SIZE if limit is None else min(CHUNK_SIZE, limit - offset - received + 1)
+                chunk = response.read1(want)
                 if not chunk:
                     break
+                if limit is not None and offset + received + len(chunk) > limit:
+                    raise _TooLarge(limit, offset + received + len(chunk), announced=None)
                 try:
                     out.write(chunk)
                 except OSError as exc:

@@ -18,6 +18,9 @@ URLs are ``/<behaviour>/<name>``; ``name`` selects a payload, ``behaviour`` how 
 ``to-host``        302 to the same path under ``good`` at ``localhost`` (another host name, same server)
 ``to-same``        302 to the same path under ``good`` at ``127.0.0.1`` (the same host)
 ``to-file``        302 to ``file:///etc/hostname``
+``flood``          200 announcing :data:`FLOOD_BYTES` (200 MiB) and sending them, whatever the payload,
+                   until the client hangs up
+``flood-unannounced``  the same without a Content-Length (the end is the connection's close)
 """
 
 from __future__ import annotations
@@ -28,6 +31,10 @@ import threading
 import time
 from dataclasses import dataclass
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+
+#: What ``flood`` sends: far more than any pinned file.
+FLOOD_BYTES = 200 * 1024 * 1024
 
 
 @dataclass
@@ -102,6 +109,18 @@ def _make_handler(server: PayloadServer):
                 self.send_header("Location", f"http://{host}:{port}/good/{name}" if host else "file:///etc/hostname")
                 self.send_header("Content-Length", "0")
                 self.end_headers()
+                return
+            if behaviour in ("flood", "flood-unannounced"):
+                seen.status = 200
+                self.send_response(200)
+                if behaviour == "flood":
+                    self.send_header("Content-Length", str(FLOOD_BYTES))
+                self.end_headers()
+                piece = bytes(64 * 1024)
+                for _ in range(FLOOD_BYTES // len(piece)):
+                    if not self._send(seen, piece):
+                        break  # the client hung up
+                self.close_connection = True
                 return
             if behaviour == "500" or (behaviour == "500-once" and first):
                 seen.status = 500

@@ -197,3 +197,47 @@ def test_created_files_get_the_umask_mode(server, tmp_path):
         os.umask(old)
     for p in (path, tmp_path / "data.bin.verified"):
         assert p.stat().st_mode & 0o777 == 0o664, (p, oct(p.stat().st_mode))
+
+
+# --- size bounds -------------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def bytes_written(monkeypatch):
+    """The largest number of bytes a download had written when it stopped (the streamed sums are
+    updated once per chunk written)."""
+    import pipeline.fetch as fetch_module
+
+    seen = [0]
+
+    class Counting(fetch_module._StreamingSums):
+        def update(self, chunk):
+            super().update(chunk)
+            seen[0] = max(seen[0], self.size)
+
+    monkeypatch.setattr(fetch_module, "_StreamingSums", Counting)
+    return seen
+
+
+@pytest.mark.parametrize("behaviour", ["flood", "flood-unannounced"])
+@pytest.mark.parametrize("pinned", [True, False])
+def test_a_download_stops_at_the_pinned_size_or_the_ceiling_and_is_not_retried(server, tmp_path, bytes_written,
+                                                                               behaviour, pinned):
+    """200 MiB sent for a file pinned at 434 bytes: refused as soon as the pin is passed (by the
+    announced length at once, else by the bytes), never retried, nothing left behind. Without a
+    pinned size, the ceiling (``max_bytes``) does the same."""
+    from _http_server import FLOOD_BYTES
+
+    limit = 434 if pinned else 300_000
+    src = source(server, behaviour, size=434) if pinned else source(server, behaviour, size=None, sha256=None,
+                                                                     git_blob=GIT_BLOB)
+    with pytest.raises(FetchError) as err:
+        fetch(src, cache_dir=tmp_path, **({} if pinned else {"max_bytes": limit}), **FAST)
+    message = str(err.value)
+    assert src.url in message and f"{limit} bytes" in message and "not retried" in message, message
+    assert ("pinned" if pinned else "ceiling") in message, message
+    assert ("announced" if behaviour == "flood" else f"more than {limit} bytes") in message, message
+    assert len(server.requests) == 1  # a refusal for size is no passing fault
+    assert bytes_written[0] <= limit
+    assert server.requests[0].bytes_sent < 16 * 1024 * 1024 < FLOOD_BYTES  # the transfer was stopped
+    assert [p.name for p in tmp_path.iterdir()] == ["data.bin.lock"]  # the partial file is gone
