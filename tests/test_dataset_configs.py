@@ -3,6 +3,7 @@ and the download folder's renamed key still works under its old name."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -30,7 +31,7 @@ def test_every_dataset_config_builds_through_its_manifest(conf, tmp_path):
 
 
 def test_a_manifest_naming_no_dataset_class_is_an_error_naming_file_and_key(tmp_path):
-    for parser, why in (("no_such_module.Reader", "ModuleNotFoundError"), ("pathlib.Path", "not a subclass"),
+    for parser, why in (("no_such_module.Reader", "imports=[no_such_module]"), ("pathlib.Path", "not a subclass"),
                         ("pipeline.datasets.base.Dataset", "does not implement load")):
         bad = tmp_path / "bad.yaml"
         bad.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
@@ -130,12 +131,45 @@ def test_the_download_deadline_is_a_dataset_option_that_reaches_the_fetcher(tmp_
 def test_a_parser_may_name_a_class_where_a_package_re_exports_it(tmp_path, monkeypatch):
     """The check that _target_ and parser agree compares classes, not their dotted names."""
     from conftest import compose_config
-    from pipeline.validation import _check_dataset
+    from pipeline.validation import _check_dataset, import_user_modules
 
     (tmp_path / "reexport.py").write_text("from pipeline.datasets.mocap6 import Mocap6  # noqa: F401\n")
     monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "reexport", raising=False)
     copy = tmp_path / "mocap6_copy.yaml"
     copy.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
         "parser: pipeline.datasets.mocap6.Mocap6", "parser: reexport.Mocap6"))
-    cfg = compose_config("dataset=mocap6", f"dataset.manifest={copy}", "dataset.mirror=null", f"cache_dir={tmp_path}")
+    cfg = compose_config("dataset=mocap6", f"dataset.manifest={copy}", "dataset.mirror=null", f"cache_dir={tmp_path}",
+                         "imports=[reexport]")
+    assert import_user_modules(cfg) == ["reexport"]  # what a run does first
     assert type(_check_dataset(cfg)).__name__ == "Mocap6"
+    monkeypatch.delitem(sys.modules, "reexport")
+
+
+def test_a_manifest_never_imports_the_module_its_parser_names(tmp_path, monkeypatch):
+    """A parser outside tumbench's datasets is refused before its module is imported, with the
+    allowed classes and the rule; named in the run's imports, the same module is a dataset class."""
+    from pipeline.datasets import project_dataset_classes
+
+    (tmp_path / "loud.py").write_text(
+        "import pathlib\npathlib.Path(__file__).with_name('imported').touch()\n"
+        "from pipeline.datasets.mocap6 import Mocap6 as Loud  # noqa: F401\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "loud", raising=False)
+    bad = tmp_path / "loud.yaml"
+    bad.write_text((PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text().replace(
+        "parser: pipeline.datasets.mocap6.Mocap6", "parser: loud.Loud"))
+    for parser in ("loud.Loud", "this.Nothing"):
+        bad.write_text(bad.read_text().replace("parser: loud.Loud", f"parser: {parser}"))
+        with pytest.raises(DataFormatError) as err:
+            load_dataset(str(bad), mirror=False)
+        module = parser.split(".")[0]
+        assert module not in sys.modules and not (tmp_path / "imported").exists()
+        assert str(bad) in str(err.value) and f"parser: {parser!r}" in str(err.value)
+        assert all(name in str(err.value) for name in project_dataset_classes())
+        assert f"imports=[{module}]" in str(err.value)
+        bad.write_text(bad.read_text().replace(f"parser: {parser}", "parser: loud.Loud"))
+    import loud  # noqa: F401  (what the run's imports=[loud] does)
+
+    assert (tmp_path / "imported").exists() and type(load_dataset(str(bad), mirror=False)).__name__ == "Mocap6"
+    monkeypatch.delitem(sys.modules, "loud")

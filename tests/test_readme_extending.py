@@ -68,6 +68,22 @@ def user_folder(tmp_path, monkeypatch):
         del sys.modules[name]
 
 
+def section_imports(what: str) -> list[str]:
+    """The ``imports=[...]`` override of the section's command (the user modules a run imports
+    first: a metric's, a dataset class's), as written; a run in this process imports them too."""
+    return re.findall(r"imports=\[[^\]]*\]", section_commands(what))
+
+
+def _user_dataset_config(folder: Path, *overrides: str):
+    """The README dataset's config with its command's ``imports``, imported as a run does."""
+    from pipeline.validation import import_user_modules
+
+    cfg = _compose(folder, "dataset=steps", f"dataset.mirror={folder / 'mirror'}", *section_imports("dataset"),
+                   *overrides)
+    assert "mydatasets.steps" in import_user_modules(cfg), "the README's command must import the dataset's class"
+    return cfg
+
+
 def _compose(folder: Path, *overrides: str):
     from conftest import compose_config
 
@@ -143,7 +159,7 @@ def test_adding_a_dataset_in_process(user_folder):
 
     write_section("dataset", user_folder)
     _make_steps_csv(user_folder)
-    cfg = _compose(user_folder, "dataset=steps", f"dataset.mirror={user_folder / 'mirror'}")
+    cfg = _user_dataset_config(user_folder)
     dataset = build_dataset(cfg.dataset)
     assert dataset.episode_names() == ["a", "b"]
     a = dataset.get("a")
@@ -232,9 +248,9 @@ def test_a_run_writes_only_declared_record_fields(user_folder):
 
     write_section("dataset", user_folder)
     _make_steps_csv(user_folder)
-    cfg = _compose(user_folder, "dataset=steps", f"dataset.mirror={user_folder / 'mirror'}", "segmenter=velocity",
-                   f"report.dir={user_folder / 'run'}", f"report.study_results={user_folder / 'none.csv'}",
-                   "progress=false", "matching.chance.draws=20")
+    cfg = _user_dataset_config(user_folder, "segmenter=velocity", f"report.dir={user_folder / 'run'}",
+                               f"report.study_results={user_folder / 'none.csv'}", "progress=false",
+                               "matching.chance.draws=20")
     result = run_stages(cfg)
     assert result.exit_code == 0 and [r["status"] for r in result.records] == ["success", "success"]
     records = read_records(user_folder / "run" / "records.jsonl")
