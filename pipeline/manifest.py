@@ -54,6 +54,13 @@ def _check_name(path: Path, value, entry: str, *, nested: bool = False) -> str:
     return value
 
 
+class EpisodeNotFound(KeyError):
+    """A selected episode that the manifest does not list (a KeyError, printed as its message)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 @dataclass(frozen=True)
 class SourceFile:
     """One file of a dataset as published: where to get it and how to know it is the right one.
@@ -135,11 +142,24 @@ class Manifest:
             raise DataFormatError(self.path, f"no source file named {name!r} in 'files'") from None
 
     def episode(self, name: str) -> EpisodeEntry:
+        """The entry of episode ``name``; a KeyError naming the manifest and its episodes if none.
+
+        A name given as a number (YAML, and so Hydra's override grammar, reads ``13_29`` as the
+        integer 1329 and ``1e3`` as a float) gets the hint to quote it, with the episode it was
+        most likely meant to be.
+        """
         try:
             return self.episodes[str(name)]
         except KeyError:
-            raise KeyError(
-                f"episode {name!r} is not in {self.path.name}; it has: {', '.join(self.episodes)}"
+            hint = ""
+            if isinstance(name, (int, float)) and not isinstance(name, bool):
+                meant = [e for e in self.episodes if e.replace("_", "") == str(name)]
+                quoted = meant[0] if meant else str(name)
+                why = f": YAML reads digits joined by _ as one number, so {quoted} became {name!r}" if meant else ""
+                hint = (f" (the override was read as the number {name!r}{why}; quote each name, as in "
+                        f"""'dataset.episodes=["{quoted}"]')""")
+            raise EpisodeNotFound(
+                f"episode {str(name)!r} is not in {self.path.name}{hint}; it has: {', '.join(self.episodes)}"
             ) from None
 
 

@@ -88,8 +88,8 @@ class Dataset:
         #: Checksums of each source file as verified by :meth:`fetch` (what provenance records).
         self._verified: dict[str, dict] = {}
         self.options = options
-        for e in self.selected:
-            self.manifest.episode(e)  # unknown names fail here, before any work
+        for e in episodes or ():
+            self.manifest.episode(e)  # unknown names fail here, before any work (as given: 13_29 read as 1329)
 
     @property
     def name(self) -> str:
