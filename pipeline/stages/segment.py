@@ -150,23 +150,49 @@ def _kill_group_when_parent_dies(parent_alive_fd: int) -> None:
     threading.Thread(target=watch, name="tumbench-parent-watch", daemon=True).start()
 
 
-def _kill_group_on_sigterm() -> None:
+def _kill_group_on_sigterm(signal_fd: int) -> None:
     """In the child: SIGTERM kills the whole process group, not this process alone. ``pkill -f``
     signals every process with tumbench's command line, and this fork has it; by default this
     process would end and leave its workers running, since the parent, signalled at the same
     moment, is gone before it could kill the group. (Loky's workers start by ``exec``, which
-    restores the default action, so they keep theirs.)"""
-    signal.signal(signal.SIGTERM, lambda signum, frame: os.killpg(0, signal.SIGKILL))
+    restores the default action, so they keep theirs.) The signal's number goes to the parent
+    first, through ``signal_fd``: the child itself then dies by SIGKILL, and the parent reports
+    the signal that was sent, not that one."""
+
+    def kill_group(signum, frame):
+        with contextlib.suppress(OSError):
+            os.write(signal_fd, bytes([signum]))
+        os.killpg(0, signal.SIGKILL)
+
+    signal.signal(signal.SIGTERM, kill_group)
 
 
-def _fit_in_child(conn, parent_end, parent_alive, segmenter, X, fps, reference):
+def _death(exitcode: int | None, signal_fd: int) -> str:
+    """How the fitting child ended without a result: the signal by name (the one its SIGTERM
+    handler recorded in ``signal_fd``, else the one that killed it), or its exit code."""
+    with contextlib.suppress(OSError):  # BlockingIOError: nothing recorded
+        recorded = os.read(signal_fd, 1)
+        if recorded:
+            exitcode = -recorded[0]
+    if exitcode is not None and exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        why = " (kill -9, or the system's out-of-memory killer)" if exitcode == -signal.SIGKILL else ""
+        return f"the fitting process was killed by {name}{why} before it had a result"
+    return f"the fitting process exited with code {exitcode} and no result"
+
+
+def _fit_in_child(conn, parent_end, parent_alive, signalled, segmenter, X, fps, reference):
     # Close the parent's ends inherited through fork: with them open here the parent's death
     # would go unnoticed (a pipe with a reader left never reports a dead one, and vice versa).
     parent_end.close()
     os.close(parent_alive[1])
+    os.close(signalled[0])
     with contextlib.suppress(OSError):
         os.setpgid(0, 0)  # lead a group of our own (the parent does the same, whichever runs first)
-    _kill_group_on_sigterm()
+    _kill_group_on_sigterm(signalled[1])
     _kill_group_when_parent_dies(parent_alive[0])
     try:
         conn.send(("ok", _fit(segmenter, X, fps, reference)))
@@ -194,9 +220,11 @@ def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
     ctx = mp.get_context("fork")
     parent, child = ctx.Pipe(duplex=False)
     parent_alive = os.pipe()
+    signalled = os.pipe()  # the child writes there the signal that made it kill its group
+    os.set_blocking(signalled[0], False)
     # Not a daemon: a daemonic process may not start workers, and the paper's sweep uses joblib.
-    proc = ctx.Process(target=_fit_in_child, args=(child, parent, parent_alive, segmenter, X, fps, reference),
-                       daemon=False)
+    proc = ctx.Process(target=_fit_in_child,
+                       args=(child, parent, parent_alive, signalled, segmenter, X, fps, reference), daemon=False)
     try:
         proc.start()
         with contextlib.suppress(OSError):
@@ -204,6 +232,7 @@ def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
     finally:
         child.close()
         os.close(parent_alive[0])
+        os.close(signalled[1])
     try:
         if not parent.poll(timeout_s or None):
             raise TimeoutError(f"segmenter did not finish within {timeout_s:g} s")
@@ -211,7 +240,7 @@ def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
             status, payload = parent.recv()
         except EOFError:  # the child died without a word (killed, out of memory)
             proc.join()
-            raise FitError(f"the fitting process exited with code {proc.exitcode} and no result", "") from None
+            raise FitError(_death(proc.exitcode, signalled[0]), "") from None
     finally:
         # The result is in (or never will be): end the child and every worker it left behind.
         if proc.pid is not None:
@@ -220,6 +249,7 @@ def fit_with_timeout(segmenter, X, fps, reference, timeout_s: float | None):
                 proc.kill()
         proc.join()
         os.close(parent_alive[1])
+        os.close(signalled[0])
         parent.close()
     if status == "error":
         raise FitError(*payload)
