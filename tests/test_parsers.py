@@ -291,3 +291,107 @@ def test_poses_unread_column_still_counts_for_truncation(tmp_path):
 
 def test_joint_columns():
     assert joint_columns(["A", "B"]) == ["AX", "AY", "AZ", "BX", "BY", "BZ"]
+
+
+# ---------------------------------------------------------------- one definition of a line and a blank
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from pipeline.parsers import text as text_module  # noqa: E402
+from pipeline.parsers.bvh_motion import _precise_parse, read_bvh_motion  # noqa: E402
+
+#: Digits, signs and blanks, and every character some reader took for a line end or whitespace.
+_ODD = "\x0c\x0b\r\x85\xa0\u2028\u2029\ufeff\x1c"
+_TEXT = st.lists(st.sampled_from(list("0123456789  .-e\t\n\n") + list(_ODD) + ["nan", "1e999", "1 2\n"]),
+                 max_size=40).map("".join)
+
+
+def _outcome(read, *args):
+    try:
+        table = read(*args)
+    except DataFormatError as exc:
+        return "error", exc.line, exc.column, str(exc)
+    frames = getattr(table, "frames", table)
+    return "table", frames.shape, frames.tobytes(), getattr(table, "index_column", None)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=_TEXT, bom=st.booleans(), n_channels=st.integers(1, 3))
+def test_the_headerless_readers_two_passes_agree_on_any_text(tmp_path, text, bom, n_channels):
+    """The fast pass (numpy on the whole file) and the precise one (token by token) give the same
+    table, or the same error, whatever the text: form feeds, a BOM, U+2028, lone carriage returns."""
+    path = tmp_path / "m.bvh"
+    path.write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode("utf-8"))
+    fast = _outcome(read_bvh_motion, path, n_channels)
+    assert fast == _outcome(_precise_parse, path, n_channels, 1e7), text
+
+
+def _token_by_token(lines, n_fields):
+    """The definition, one token at a time: blanks split fields, a token holding any other
+    whitespace is not a number, numbers are what numpy reads from one token; the first line of the
+    wrong width is the error, else the first holding a non-number, else the first beyond bounds."""
+    for number, line in enumerate(lines, start=1):  # field counts first (a truncated line is the usual error)
+        if len(text_module.split_fields(line, None)) != n_fields:
+            return "error", number
+    rows = []
+    for number, line in enumerate(lines, start=1):
+        tokens = text_module.split_fields(line, None)
+        for token in tokens:
+            if text_module.blank_hint(token) or text_module._loadtxt_or_none([token], None, None) is None:
+                return "error", number
+        rows.append([float(text_module._loadtxt_or_none([t], None, None)[0, 0]) for t in tokens])
+    table = np.array(rows, dtype=np.float64).reshape(len(lines), n_fields)
+    bad = ~(np.abs(table) <= text_module.MAX_ABS_VALUE)
+    if bad.any():
+        return "error", int(np.argwhere(bad)[0][0]) + 1
+    return "table", table.tobytes()
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=_TEXT, n_fields=st.integers(1, 3))
+def test_numeric_tables_read_lines_and_blanks_by_one_definition(text, n_fields):
+    """parse_float_table (numpy on every line at once, then a search for the bad cell) reads what
+    the definition reads, token by token, on the lines split_lines makes of any text."""
+    lines = text_module.split_lines(text)
+    try:
+        got = "table", text_module.parse_float_table("f.txt", lines, first_line=1, n_fields=n_fields).tobytes()
+    except DataFormatError as exc:
+        got = "error", exc.line
+    assert got == _token_by_token(lines, n_fields), (text, lines)
+
+
+@pytest.mark.parametrize("text, lines", [
+    ("a\r\nb\n", ["a", "b"]), ("a\rb\n", ["a\rb"]), ("a\x0cb\u2028c\n\n", ["a\x0cb\u2028c", ""]), ("a\r", ["a"]),
+    ("", []),
+])
+def test_only_a_newline_ends_a_line(text, lines):
+    assert text_module.split_lines(text) == lines
+
+
+def test_a_text_file_larger_than_the_bound_is_refused_by_name_and_size_before_it_is_read(tmp_path, monkeypatch):
+    from pipeline.parsers.labels import read_labels_csv as read_labels
+
+    big = tmp_path / "labels.csv"
+    with open(big, "wb") as fh:  # sparse: 6 GB on the file system, nothing written
+        fh.truncate(6 * 10**9)
+    read = []
+    monkeypatch.setattr(type(big), "read_bytes", lambda self: read.append(self) or b"")
+    for reader in (lambda p: read_labels(p, streams=("lefthand",), vocabulary=VOCABULARY),
+                   lambda p: read_bvh_motion(p, 3)):
+        with pytest.raises(DataFormatError, match=r"the file is 6,000,000,000 bytes, more than the 536,870,912") as err:
+            reader(big)
+        assert str(big) in str(err.value)
+    assert read == []
+
+
+def test_running_out_of_memory_while_reading_names_the_file(tmp_path, monkeypatch):
+    path = _write(tmp_path / "labels.csv", [HEADER, *GOOD_ROWS])
+
+    def no_memory(self):
+        raise MemoryError()
+
+    monkeypatch.setattr(type(path), "read_bytes", no_memory)
+    with pytest.raises(DataFormatError, match="out of memory reading this file") as err:
+        read_labels_csv(path, streams=("lefthand",), vocabulary=VOCABULARY)
+    assert str(path) in str(err.value)

@@ -8,9 +8,12 @@ public action-recognition code are of this kind: that code reads them with
 
 What is accepted, and why each tolerance cannot hide an error:
 
-* fields separated by runs of spaces or tabs, and blanks (or ``\\r``) at a line's end. A number is
-  never empty, so a run of blanks can only be a separator; a missing value still shows as a line
-  with too few fields.
+* fields separated by runs of spaces or tabs, and blanks (or the ``\\r`` of ``\\r\\n``) at a line's
+  end. A number is never empty, so a run of blanks can only be a separator; a missing value still
+  shows as a line with too few fields. Lines and blanks are those of
+  :mod:`pipeline.parsers.text`: only ``\\n`` ends a line, and a form feed, a lone ``\\r``, U+2028 or
+  any other character is part of a token (which is then not a number). A byte-order mark at the
+  start is dropped.
 * blank lines at the end of the file (an editor's final newline).
 * a leading frame-index column, only when every line has one field more than the hierarchy has
   channels and that field counts 0, 1, 2, ... (or 1, 2, 3, ...) on every line. No motion channel
@@ -25,11 +28,16 @@ example ``1e308``, finite but an overflow to infinity in forward kinematics).
 
 Speed: the whole file goes through :func:`numpy.loadtxt` (its C parser) at once; the results are
 checked vectorised. Only when that fails does a slow, token-by-token pass run, to name the first
-bad token; it applies the same rules, so both passes accept exactly the same files.
+bad token; it applies the same rules, so both passes accept exactly the same files. The fast pass
+runs only on a file of plain ASCII digits, signs, points, exponents, blanks and line ends
+(:data:`_FAST_BYTES`), where numpy's idea of a line and of whitespace is the one above; anything
+else goes to the precise pass. The file's size is bounded
+(:data:`pipeline.parsers.text.MAX_TEXT_FILE_BYTES`).
 """
 
 from __future__ import annotations
 
+import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers.text import REDOWNLOAD_HINT, read_lines
+from pipeline.parsers.text import (REDOWNLOAD_HINT, blank_hint, decode_text, is_blank, read_file_bytes, read_lines, split_fields,
+                                  split_lines)
 
 #: Largest magnitude accepted in a motion file: a plausibility bound, far below the text readers'
 #: numeric one (:data:`pipeline.parsers.text.MAX_ABS_VALUE`, where squares overflow). TUM Kitchen
@@ -49,6 +58,10 @@ MAX_PLAUSIBLE_VALUE = 1e7
 #: A plain decimal number as BVH writers print it (``%g``/``%f``): sign, digits, point, exponent.
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
 _NON_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)\Z", re.IGNORECASE)
+#: The bytes of a file the fast pass may read: in these, numpy's lines and whitespace are the
+#: module's (``\r`` only as part of ``\r\n``, checked apart).
+_FAST_BYTES = b"0123456789+-.eE \t\r\n"
+_BOM = b"\xef\xbb\xbf"
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,31 +109,30 @@ def read_bvh_motion(path, n_channels: int, *, max_abs: float = MAX_PLAUSIBLE_VAL
     """
     path = Path(path)
     n_channels = int(n_channels)
-    data = path.read_bytes()
-    if not data.strip():
-        raise DataFormatError(
-            path, f"the file is empty; expected one frame of {n_channels} numbers per line. {REDOWNLOAD_HINT}",
-            line=1,
-        )
-    n_lines = len(data.rstrip().splitlines())  # trailing blank lines are harmless
-    table = _fast_parse(path)
+    raw = read_file_bytes(path)
+    data = raw[len(_BOM):] if raw.startswith(_BOM) else raw
+    if not data.translate(None, _FAST_BYTES) and data.count(b"\r") == data.count(b"\r\n"):
+        body = data.rstrip(b" \t\r\n")  # trailing blank lines are harmless
+        n_lines = body.count(b"\n") + 1 if body else 0
+        table = (_fast_parse(path if data is raw else io.StringIO(body.decode("ascii"))) if body else None)
+        if table is not None and table.shape[0] == n_lines:
+            index_start = None
+            if table.shape[1] == n_channels + 1:
+                index_start = _index_column_start(table[:, 0])
+                if index_start is not None:
+                    table = np.ascontiguousarray(table[:, 1:])
+            if table.shape[1] == n_channels and _values_ok(table, max_abs):
+                return MotionTable(frames=table, path=path, index_column=index_start)
+    # Something is wrong, or a character the fast pass leaves alone: the precise pass names the
+    # first bad token, or returns the table if there is none.
     del data
-    if table is not None and table.shape[0] == n_lines:
-        index_start = None
-        if table.shape[1] == n_channels + 1:
-            index_start = _index_column_start(table[:, 0])
-            if index_start is not None:
-                table = np.ascontiguousarray(table[:, 1:])
-        if table.shape[1] == n_channels and _values_ok(table, max_abs):
-            return MotionTable(frames=table, path=path, index_column=index_start)
-    # Something is wrong (or the fast parser refused something harmless, e.g. a byte-order mark):
-    # the precise pass names the first bad token, or returns the table if there is none.
-    return _precise_parse(path, n_channels, max_abs)
+    return _precise_parse(path, n_channels, max_abs, split_lines(decode_text(path, raw)))
 
 
-def _fast_parse(path: Path) -> np.ndarray | None:
+def _fast_parse(source) -> np.ndarray | None:
+    """numpy's C parser on the file (or its text, after a BOM), or None where it refuses it."""
     try:
-        return np.loadtxt(path, dtype=np.float64, comments=None, ndmin=2, encoding="ascii")
+        return np.loadtxt(source, dtype=np.float64, comments=None, ndmin=2, encoding="ascii")
     except (ValueError, UnicodeDecodeError):
         return None
 
@@ -141,30 +153,40 @@ def _index_column_start(column: np.ndarray) -> int | None:
     return None
 
 
-def _precise_parse(path: Path, n_channels: int, max_abs: float) -> MotionTable:
-    lines = read_lines(path)
-    while lines and not lines[-1].strip():
+def _precise_parse(path: Path, n_channels: int, max_abs: float, lines: list[str] | None = None) -> MotionTable:
+    """The table of the file's ``lines`` (by :func:`pipeline.parsers.text.read_lines`; read from
+    ``path`` when not given), token by token, or the error at the first bad one."""
+    lines = read_lines(path) if lines is None else list(lines)
+    while lines and is_blank(lines[-1]):
         lines.pop()
     n_file_lines = len(lines)
+    if not lines:
+        raise DataFormatError(
+            path, f"the file is empty; expected one frame of {n_channels} numbers per line. {REDOWNLOAD_HINT}",
+            line=1,
+        )
 
     def fail(line: int, message: str, column: int | None = None):
         last = f" This is the last line of the file: {REDOWNLOAD_HINT}." if line == n_file_lines else ""
         raise DataFormatError(path, message + last, line=line, column=column)
 
-    first = lines[0].split()
+    first = split_fields(lines[0], None)
     if first and not (_NUMBER.match(first[0]) or _NON_FINITE.match(first[0])):
         if first[0] in ("HIERARCHY", "MOTION"):
             fail(1, f"this file starts with a BVH header ({first[0]!r}), but it is listed as headerless "
                     "motion: list it as a full BVH file in the manifest, or remove the header lines", 1)
+        if blank_hint(first[0]):
+            fail(1, f"{first[0]!r} is not a number{blank_hint(first[0])}.", 1)
         fail(1, f"{first[0]!r} is not a number: a header line where none is expected (a headerless "
                 f"motion file has one frame of {n_channels} numbers on every line, from the first)", 1)
     # A frame index is told by the first line: one field more than the channels, starting at 0 or 1.
-    with_index = len(first) == n_channels + 1 and first[0] in ("0", "1")
+    # (By value, as the fast pass tells it: 0, 00, 0.0 and 1e0 all start a count.)
+    with_index = len(first) == n_channels + 1 and bool(_NUMBER.match(first[0])) and float(first[0]) in (0.0, 1.0)
     width = n_channels + 1 if with_index else n_channels
     after_index = " after the frame index" if with_index else ""
     rows = np.empty((len(lines), width), dtype=np.float64)
     for number, text in enumerate(lines, start=1):
-        tokens = text.split()
+        tokens = split_fields(text, None)
         if not tokens:
             fail(number, f"blank line between frames; expected {n_channels} numbers (a frame is missing "
                          "here, or the file was joined wrongly)", 1)
@@ -179,7 +201,8 @@ def _precise_parse(path: Path, n_channels: int, max_abs: float) -> MotionTable:
                 if _NON_FINITE.match(token):
                     fail(number, f"value {token!r} is not a finite number (NaN or infinity); motion data "
                                  "must be finite: repair or re-export the file", column)
-                fail(number, f"{token!r} is not a number; every value must be a plain decimal number", column)
+                fail(number, f"{token!r} is not a number{blank_hint(token)}; every value must be a plain decimal "
+                             "number.", column)
         values = np.array([float(t) for t in tokens])
         bad = np.flatnonzero(~(np.abs(values) <= max_abs))
         if bad.size:

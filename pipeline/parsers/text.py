@@ -2,10 +2,24 @@
 
 Every function raises :class:`~pipeline.errors.DataFormatError` naming the file and the 1-based
 line (the first line of the file is line 1) and, where known, the column.
+
+One definition of a line and of a blank serves every reader, in its fast pass (numpy's C parser)
+and in its precise one (token by token), so that both accept the same files and read them alike:
+
+* a line ends at ``\n`` (a ``\r`` just before it, or at the end of the file, belongs to the line
+  ending); nothing else ends a line: not a lone ``\r``, a form feed, ``\x85``, U+2028 or U+2029,
+  which Python's ``str.splitlines`` would split at;
+* a blank is a space or a tab (:data:`BLANKS`); any other character, whitespace to Python or
+  numpy or not (a form feed, a vertical tab, U+00A0, U+2028, ...), is part of a field, so a field
+  holding one is not a number;
+* a UTF-8 byte-order mark at the very start of the file is dropped.
 """
 
 from __future__ import annotations
 
+import os
+import re
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -22,9 +36,91 @@ REDOWNLOAD_HINT = "the file may be truncated or corrupted: download it again (or
 #: finite, yet its square is not) would surface far from its cause, as NaN variance ratios.
 MAX_ABS_VALUE = 1e150
 
+#: Largest text file a parser reads (bytes). The largest published one, TUM Kitchen's
+#: poses_train.bvh, is about 21 MB; reading a text file takes several times its size in memory
+#: (its text, its lines, its numbers), so 512 MiB (25 times the largest) still fits a laptop, and a
+#: larger file is refused before it is read, by name and size, instead of failing out of memory.
+MAX_TEXT_FILE_BYTES = 512 * 1024 * 1024
+
+#: The blanks that separate fields and pad them: space and tab, nothing else.
+BLANKS = " \t"
+#: A character Python or numpy would take for whitespace, but that is not a blank or a line end here.
+_OTHER_WHITESPACE = re.compile(r"[^\S \t\n]")
+_BOM = b"\xef\xbb\xbf"
+
+
+def read_file_bytes(path, *, max_bytes: int = MAX_TEXT_FILE_BYTES) -> bytes:
+    """The bytes of a data file, refused up front when larger than ``max_bytes``.
+
+    Raises
+    ------
+    DataFormatError
+        The file is larger than ``max_bytes`` (names its size and the bound), or reading it ran
+        out of memory (names the file and its size).
+    """
+    path = Path(path)
+    size = os.stat(path).st_size
+    if size > max_bytes:
+        raise DataFormatError(path, f"the file is {size:,} bytes, more than the {max_bytes:,} a text data file "
+                              "may have here (the largest published one is about 21 MB): is this the right file? "
+                              f"{REDOWNLOAD_HINT}")
+    try:
+        return path.read_bytes()
+    except MemoryError:
+        raise DataFormatError(path, f"out of memory reading this file ({size:,} bytes); free memory, or check that "
+                              "it is the right file") from None
+
+
+def decode_text(path, data: bytes) -> str:
+    """``data`` (the bytes of ``path``) as UTF-8 text, a leading byte-order mark dropped."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise DataFormatError(
+            path, f"not UTF-8 text (byte {exc.start}); is this the right file? {REDOWNLOAD_HINT}", line=line
+        ) from None
+
+
+def split_lines(text: str) -> list[str]:
+    """The lines of ``text`` by the module's one definition: split at ``\n`` only, a ``\r`` of a
+    ``\r\n`` (or at the very end) dropped; a final line ending makes no empty last line."""
+    text = text.replace("\r\n", "\n")
+    if text.endswith("\r"):
+        text = text[:-1]
+    if not text:
+        return []
+    lines = text.split("\n")
+    if lines[-1] == "":
+        lines.pop()
+    return lines
+
+
+def is_blank(line: str) -> bool:
+    """True if ``line`` holds nothing but spaces and tabs."""
+    return not line.strip(BLANKS)
+
+
+def has_other_whitespace(lines: Sequence[str]) -> bool:
+    """True if a line holds a character that Python or numpy would take for whitespace but this
+    module does not (a form feed, a lone ``\r``, U+2028, ...): numpy would then read it otherwise."""
+    return _OTHER_WHITESPACE.search("\n".join(lines)) is not None
+
+
+def blank_hint(token: str) -> str:
+    """Why ``token`` is one token although it may look like two, or "": the character in it that
+    Python or numpy takes for whitespace and this module does not."""
+    odd = _OTHER_WHITESPACE.search(token)
+    if odd is None:
+        return ""
+    return (f" (it holds {odd.group()!r}, which is not a blank here: only spaces and tabs separate values, "
+            "and only \\n ends a line)")
+
 
 def read_lines(path) -> list[str]:
     """Return the lines of a UTF-8 text file, without line endings (a BOM is dropped).
+
+    Lines and blanks are those of the module's one definition (see the module docstring).
 
     Parameters
     ----------
@@ -37,18 +133,11 @@ def read_lines(path) -> list[str]:
     Raises
     ------
     DataFormatError
-        If the file is not UTF-8 text (names the line of the first bad byte).
+        If the file is larger than :data:`MAX_TEXT_FILE_BYTES`, or is not UTF-8 text (names the
+        line of the first bad byte).
     """
     path = Path(path)
-    data = path.read_bytes()
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise DataFormatError(
-            path, f"not UTF-8 text (byte {exc.start}); is this the right file? {REDOWNLOAD_HINT}", line=line
-        ) from None
-    return text.splitlines()
+    return split_lines(decode_text(path, read_file_bytes(path)))
 
 
 def read_csv(path, expected_header: str) -> tuple[list[str], list[str], int]:
@@ -68,7 +157,7 @@ def read_csv(path, expected_header: str) -> tuple[list[str], list[str], int]:
     """
     lines = read_lines(path)
     n_file_lines = len(lines)
-    while lines and not lines[-1].strip():
+    while lines and is_blank(lines[-1]):
         lines.pop()
     if not lines:
         raise DataFormatError(path, f"the file is empty; expected a header such as {expected_header}", line=1)
@@ -77,7 +166,7 @@ def read_csv(path, expected_header: str) -> tuple[list[str], list[str], int]:
 
 def split_csv_fields(line: str) -> list[str]:
     """Fields of one CSV line, stripped of blanks and double quotes (the TUM files quote nothing)."""
-    return [field.strip().strip('"') for field in line.split(",")]
+    return [field.strip(BLANKS).strip('"') for field in line.split(",")]
 
 
 def last_line_hint(line: int, n_lines: int) -> str:
@@ -110,10 +199,10 @@ def check_rows(path, rows, n_rows: int, what: str = "data rows") -> tuple[int, i
 
 
 def split_fields(line: str, delimiter: str | None) -> list[str]:
-    """Split one line into fields (``delimiter=None``: runs of whitespace)."""
+    """Split one line into fields (``delimiter=None``: runs of blanks, :data:`BLANKS`)."""
     if delimiter is None:
-        return line.split()
-    return [field.strip() for field in line.split(delimiter)]
+        return [field for field in line.replace("\t", " ").split(" ") if field]
+    return [field.strip(BLANKS) for field in line.split(delimiter)]
 
 
 def parse_float_table(
@@ -173,6 +262,9 @@ def parse_float_table(
             found = len(split_fields(lines[offset], delimiter))
             fail_at(offset, f"expected {n_fields} values, found {found}.")
 
+    shown = lines  # as in the file, for messages
+    if has_other_whitespace(lines):
+        lines = _to_plain_blanks(lines, delimiter, cols)
     # Field counts first: a short last line is the usual sign of a truncated download. loadtxt
     # ignores fields beyond usecols, so then the widths are counted here; without usecols loadtxt's
     # own width check and the result's shape (blank lines are skipped by it) suffice.
@@ -182,11 +274,11 @@ def parse_float_table(
     if table is None or table.shape != (len(lines), len(cols)):
         check_widths()
         offset = _first_unparsable_line(lines, delimiter, cols)
-        fields = split_fields(lines[offset], delimiter)
+        fields = split_fields(shown[offset], delimiter)
         for field in cols:
-            if fields[field] == "" or _loadtxt_or_none([fields[field]], delimiter, None) is None:
-                cell = fields[field]
-                what = "empty cell" if cell == "" else f"{cell!r} is not a number"
+            cell = fields[field]
+            if cell == "" or blank_hint(cell) or _loadtxt_or_none([cell], delimiter, None) is None:
+                what = "empty cell" if cell == "" else f"{cell!r} is not a number{blank_hint(cell)}"
                 fail_at(offset, f"{what}; every value here must be a number.", field)
         fail_at(offset, "this line could not be read as numbers.")
     with np.errstate(invalid="ignore"):
@@ -194,7 +286,7 @@ def parse_float_table(
     if bad.any():
         row, col = (int(v) for v in np.argwhere(bad)[0])
         field = cols[col]
-        cell = split_fields(lines[row], delimiter)[field]
+        cell = split_fields(shown[row], delimiter)[field]
         value = table[row, col]
         if np.isnan(value):
             what = "is not a finite number (NaN)"
@@ -210,9 +302,29 @@ def parse_float_table(
     return table
 
 
+def _to_plain_blanks(lines, delimiter, cols) -> list[str]:
+    """``lines`` rewritten where numpy would split or strip otherwise than this module (at a
+    character it takes for whitespace that is no blank here), so that numpy reads them by the
+    module's definition: the fields are joined again by the delimiter (``None``: one space), a
+    used field holding such a character becomes ``?`` (not a number, as it is not one here: the
+    search for the first bad cell then finds it in its turn), an unused one ``0``."""
+    used = set(cols)
+    plain = []
+    for line in lines:
+        if not _OTHER_WHITESPACE.search(line):
+            plain.append(line)
+            continue
+        fields = [("?" if field in used else "0") if _OTHER_WHITESPACE.search(cell) else cell
+                  for field, cell in enumerate(split_fields(line, delimiter))]
+        plain.append(" ".join(fields) if delimiter is None else delimiter.join(fields))
+    return plain
+
+
 def _loadtxt_or_none(lines, delimiter, usecols):
     try:
-        return np.loadtxt(lines, dtype=np.float64, delimiter=delimiter, usecols=usecols, ndmin=2, comments=None)
+        with warnings.catch_warnings():  # "input contained no data": blank lines, reported by the callers
+            warnings.simplefilter("ignore", UserWarning)
+            return np.loadtxt(lines, dtype=np.float64, delimiter=delimiter, usecols=usecols, ndmin=2, comments=None)
     except ValueError:
         return None
 
@@ -221,7 +333,7 @@ def _first_wrong_width(lines: Sequence[str], n_fields: int, delimiter: str | Non
     if delimiter is not None:
         widths = (line.count(delimiter) + 1 for line in lines)
     else:
-        widths = (len(line.split()) for line in lines)
+        widths = (len(split_fields(line, None)) for line in lines)
     return next((i for i, width in enumerate(widths) if width != n_fields), None)
 
 
