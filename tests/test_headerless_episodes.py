@@ -221,6 +221,35 @@ def test_own_copy_with_another_checksum_is_used_and_marked_unverified(synthetic,
     assert "unverified" not in ok.provenance
 
 
+def test_an_own_copy_too_large_to_read_is_refused_by_name_and_size_before_it_is_hashed(synthetic, server, tmp_path,
+                                                                                       no_mirror, monkeypatch):
+    import pipeline.fetch
+
+    huge = tmp_path / "huge.bvh"
+    with open(huge, "wb") as fh:  # sparse: 6 GB on the file system, nothing written
+        fh.truncate(6 * 10**9)
+    monkeypatch.setattr(pipeline.fetch, "sha256_file", lambda path: pytest.fail(f"{path} was hashed"))
+    ds = _dataset(write_manifest(tmp_path / "m", server, synthetic[0]), tmp_path / "c",
+                  local_files={"poses_test.bvh": str(huge)})
+    with pytest.raises(DataFormatError, match="the file is 6,000,000,000 bytes, more than the 536,870,912") as err:
+        ds.get("0-4")
+    assert str(huge) in str(err.value)
+
+
+def test_running_out_of_memory_while_loading_an_episode_names_the_episode_and_its_files(synthetic, server, tmp_path,
+                                                                                        no_mirror, monkeypatch):
+    import pipeline.parsers.bvh_motion
+
+    def no_memory(*args, **kwargs):
+        raise MemoryError()
+
+    monkeypatch.setattr(pipeline.parsers.bvh_motion, "read_bvh_motion", no_memory)
+    ds = _dataset(write_manifest(tmp_path / "m", server, synthetic[0]), tmp_path / "c")
+    with pytest.raises(MemoryError) as err:
+        ds.get("0-4")
+    assert "episode 0-4 of tum_kitchen" in str(err.value) and "poses_test.bvh" in str(err.value), str(err.value)
+
+
 # -- the tumbench command on the synthetic files --------------------------------------------------
 
 def _cli(project: Path, args: list[str], check=True):

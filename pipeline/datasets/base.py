@@ -125,8 +125,19 @@ class Dataset:
         raise NotImplementedError
 
     def get(self, name: str) -> Episode:
-        """:meth:`load`, then the options every dataset shares (``stride``)."""
-        return downsample(self.load(name), self.stride)
+        """:meth:`load`, then the options every dataset shares (``stride``).
+
+        Running out of memory is a :class:`MemoryError` naming the episode and the files its
+        manifest entry reads (Python's own has no message).
+        """
+        try:
+            return downsample(self.load(name), self.stride)
+        except MemoryError as exc:
+            entry = self.manifest.episode(name)
+            files = dict.fromkeys(ref["file"] for ref in [entry.labels, *entry.poses] if ref and ref.get("file"))
+            raise MemoryError(f"out of memory loading episode {name} of {self.name} (its files: "
+                              f"{', '.join(files) or 'none listed'}){': ' + str(exc) if str(exc) else ''}; free "
+                              "memory, or check that these are the right files") from None
 
     def __iter__(self):
         for name in self.selected:

@@ -90,6 +90,9 @@ class TumKitchen(Dataset):
                              "the entry to use the pinned download")
         if file_name not in self._local_sha256:
             from pipeline.fetch import git_blob_id, sha256_file
+            from pipeline.parsers.text import check_text_file_size
+
+            check_text_file_size(local)  # every TUM file is text: a huge one is refused before it is hashed
 
             src = self.manifest.file(file_name)
             actual = sha256_file(local)

@@ -49,6 +49,17 @@ _OTHER_WHITESPACE = re.compile(r"[^\S \t\n]")
 _BOM = b"\xef\xbb\xbf"
 
 
+def check_text_file_size(path, *, max_bytes: int = MAX_TEXT_FILE_BYTES) -> int:
+    """The size of ``path`` in bytes; a :class:`DataFormatError` naming it and its size when it
+    is larger than ``max_bytes`` (checked before the file is read or hashed)."""
+    size = os.stat(path).st_size
+    if size > max_bytes:
+        raise DataFormatError(path, f"the file is {size:,} bytes, more than the {max_bytes:,} a text data file "
+                              "may have here (the largest published one is about 21 MB): is this the right file? "
+                              f"{REDOWNLOAD_HINT}")
+    return size
+
+
 def read_file_bytes(path, *, max_bytes: int = MAX_TEXT_FILE_BYTES) -> bytes:
     """The bytes of a data file, refused up front when larger than ``max_bytes``.
 
@@ -59,11 +70,7 @@ def read_file_bytes(path, *, max_bytes: int = MAX_TEXT_FILE_BYTES) -> bytes:
         out of memory (names the file and its size).
     """
     path = Path(path)
-    size = os.stat(path).st_size
-    if size > max_bytes:
-        raise DataFormatError(path, f"the file is {size:,} bytes, more than the {max_bytes:,} a text data file "
-                              "may have here (the largest published one is about 21 MB): is this the right file? "
-                              f"{REDOWNLOAD_HINT}")
+    size = check_text_file_size(path, max_bytes=max_bytes)
     try:
         return path.read_bytes()
     except MemoryError:
