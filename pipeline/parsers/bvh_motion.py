@@ -45,8 +45,8 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import DataFormatError
-from pipeline.parsers.text import (REDOWNLOAD_HINT, blank_hint, decode_text, is_blank, read_file_bytes, read_lines, split_fields,
-                                  split_lines)
+from pipeline.parsers.text import (REDOWNLOAD_HINT, blank_hint, decode_text, is_blank, read_file_bytes, read_lines,
+                                   split_fields, split_lines)
 
 #: Largest magnitude accepted in a motion file: a plausibility bound, far below the text readers'
 #: numeric one (:data:`pipeline.parsers.text.MAX_ABS_VALUE`, where squares overflow). TUM Kitchen

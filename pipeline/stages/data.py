@@ -111,8 +111,8 @@ def run_data_stage(cfg) -> DataStageResult:
     from pathlib import Path
 
     from pipeline.atomic import atomic_write_text
-    from pipeline.run_folder import (PROCESS_EXIT, git_commit, open_run_folder, run_identity, unfinished_ending, utc_now,
-                                     write_status)
+    from pipeline.run_folder import (PROCESS_EXIT, git_commit, open_run_folder, run_identity, unfinished_ending,
+                                     utc_now, write_status)
 
     dataset = build_dataset(cfg.dataset)
     out = Path(str(cfg.report.dir)).expanduser().resolve()
@@ -172,7 +172,7 @@ def format_data_table(table: pd.DataFrame, dataset: str, streams: str, min_lengt
             shown[column] = shown[column].map(lambda v: "" if pd.isna(v) else str(int(v)))
     shown = shown.fillna("")
     failed = int((table["motion"] == "ERROR").sum())
-    every = f"; every episode failed ({failed} of {len(table)}): see the notes" if failed and failed == len(table) else ""
+    every = f"; every episode failed ({failed} of {len(table)}): see the notes" if failed == len(table) > 0 else ""
     lines = [f"dataset {dataset}: {len(table)} episodes; reference streams '{streams}'; "
              f"short = under {min_length} frames{every}", shown.to_string(index=False)]
     lines += [f"[{i + 1}] {n}" for i, n in enumerate(notes)]
