@@ -239,5 +239,6 @@ def test_a_download_stops_at_the_pinned_size_or_the_ceiling_and_is_not_retried(s
     assert ("announced" if behaviour == "flood" else f"more than {limit} bytes") in message, message
     assert len(server.requests) == 1  # a refusal for size is no passing fault
     assert bytes_written[0] <= limit
-    assert server.requests[0].bytes_sent < 16 * 1024 * 1024 < FLOOD_BYTES  # the transfer was stopped
+    # The transfer was stopped: what the server got out is what socket buffers hold (about 4 MB here).
+    assert server.requests[0].bytes_sent < FLOOD_BYTES // 4
     assert [p.name for p in tmp_path.iterdir()] == ["data.bin.lock"]  # the partial file is gone
