@@ -3,6 +3,7 @@ episode name YAML read as a number, a data stage whose every episode is damaged.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 
@@ -49,17 +50,37 @@ def test_a_bad_setting_is_named_with_what_to_do_before_anything_runs(project, da
     assert not (project / "outputs").exists()
 
 
-def test_data_stage_with_every_episode_damaged_writes_its_table_and_fails(project, mocap6_dir, tmp_path):
+@pytest.mark.parametrize("damage", ["mirror_file_cut_short", "download_far_beyond_its_pinned_size"])
+def test_data_stage_with_every_episode_damaged_writes_its_table_and_fails(project, mocap6_dir, tmp_path, damage):
+    """No selected episode can be loaded: from a mirror whose motion file is cut short, or from a
+    server sending 200 MiB for it (the download stops at its pinned size and is not retried)."""
     mirror = tmp_path / "mirror"
     (mirror / "mocap6").mkdir(parents=True)
     for name in ("actions_per_tstep.csv", "metadata_per_seq.csv"):
         shutil.copyfile(mocap6_dir / name, mirror / "mocap6" / name)
-    # The motion file cut short: it fails verification, so no selected episode can be loaded.
-    (mirror / "mocap6" / "sensor_data_per_tstep.csv").write_bytes(
-        (mocap6_dir / "sensor_data_per_tstep.csv").read_bytes()[:1000])
+    motion = "sensor_data_per_tstep.csv"
+    (mirror / "mocap6" / motion).write_bytes((mocap6_dir / motion).read_bytes()[:1000])
     run = tmp_path / "run"
-    out = run_tumbench(project, ["stage=data", "dataset=mocap6", 'dataset.episodes=["13_29","13_30"]',
-                                 f"dataset.mirror={mirror}", f"hydra.run.dir={run}"], mirror=mirror, check=False)
+    args = ["stage=data", "dataset=mocap6", 'dataset.episodes=["13_29","13_30"]', f"hydra.run.dir={run}"]
+    with contextlib.ExitStack() as stack:
+        if damage == "mirror_file_cut_short":
+            args.append(f"dataset.mirror={mirror}")
+            reason = f"size mismatch for {motion}"
+        else:
+            from _http_server import PayloadServer
+
+            payloads = {name: (mocap6_dir / name).read_bytes() for name in ("actions_per_tstep.csv",
+                                                                           "metadata_per_seq.csv", motion)}
+            server = stack.enter_context(PayloadServer(payloads))
+            manifest = (PROJECT_ROOT / "datasets" / "mocap6.yaml").read_text()
+            for line in [l for l in manifest.splitlines() if l.strip().startswith("url: ")]:
+                name = line.rsplit("/", 1)[1]
+                manifest = manifest.replace(line, f"    url: {server.url('flood' if name == motion else 'good', name)}")
+            (project / "mocap6.yaml").write_text(manifest)
+            args += [f"dataset.manifest={project / 'mocap6.yaml'}", "dataset.mirror=null",
+                     f"dataset.download_dir={tmp_path / 'downloads'}"]
+            reason = f"{server.url('flood', motion)}: its pinned size is 372061 bytes, but the server announced"
+        out = run_tumbench(project, args, mirror=mirror, check=False)
     assert out.returncode == 1, (out.stdout[-2000:], out.stderr[-2000:])
     assert "KeyError" not in out.stderr and "Traceback" not in out.stderr
     assert "every episode failed (2 of 2)" in out.stdout
@@ -69,5 +90,9 @@ def test_data_stage_with_every_episode_damaged_writes_its_table_and_fails(projec
     assert (run / "data.md").read_text().strip() in out.stdout
     table = pd.read_csv(run / "data.csv", dtype={"episode": str})
     assert table["episode"].tolist() == ["13_29", "13_30"] and set(table["motion"]) == {"ERROR"}
-    assert table["note"].str.contains("size mismatch for sensor_data_per_tstep.csv").all()
+    assert table["note"].str.contains(reason, regex=False).all(), table["note"].tolist()
     assert "frames" in table.columns and table["frames"].isna().all()
+    if damage == "download_far_beyond_its_pinned_size":
+        assert [s.path for s in server.requests].count(f"/flood/{motion}") == 2  # once per episode, no retry
+        left = sorted(p.name for p in (tmp_path / "downloads").rglob(f"{motion}*"))
+        assert left == [f"{motion}.lock"], left  # no partial file (the lock stays, as for every download)
