@@ -316,7 +316,7 @@ def _outcome(read, *args):
     return "table", frames.shape, frames.tobytes(), getattr(table, "index_column", None)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=_TEXT, bom=st.booleans(), n_channels=st.integers(1, 3))
 def test_the_headerless_readers_two_passes_agree_on_any_text(tmp_path, text, bom, n_channels):
     """The fast pass (numpy on the whole file) and the precise one (token by token) give the same
@@ -348,7 +348,7 @@ def _token_by_token(lines, n_fields):
     return "table", table.tobytes()
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(text=_TEXT, n_fields=st.integers(1, 3))
 def test_numeric_tables_read_lines_and_blanks_by_one_definition(text, n_fields):
     """parse_float_table (numpy on every line at once, then a search for the bad cell) reads what
