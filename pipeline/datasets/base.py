@@ -88,8 +88,8 @@ class Dataset:
         #: Checksums of each source file as verified by :meth:`fetch` (what provenance records).
         self._verified: dict[str, dict] = {}
         self.options = options
-        for e in self.selected:
-            self.manifest.episode(e)  # unknown names fail here, before any work
+        for e in episodes or ():
+            self.manifest.episode(e)  # unknown names fail here, before any work (as given: 13_29 read as 1329)
 
     @property
     def name(self) -> str:
@@ -125,8 +125,19 @@ class Dataset:
         raise NotImplementedError
 
     def get(self, name: str) -> Episode:
-        """:meth:`load`, then the options every dataset shares (``stride``)."""
-        return downsample(self.load(name), self.stride)
+        """:meth:`load`, then the options every dataset shares (``stride``).
+
+        Running out of memory is a :class:`MemoryError` naming the episode and the files its
+        manifest entry reads (Python's own has no message).
+        """
+        try:
+            return downsample(self.load(name), self.stride)
+        except MemoryError as exc:
+            entry = self.manifest.episode(name)
+            files = dict.fromkeys(ref["file"] for ref in [entry.labels, *entry.poses] if ref and ref.get("file"))
+            raise MemoryError(f"out of memory loading episode {name} of {self.name} (its files: "
+                              f"{', '.join(files) or 'none listed'}){': ' + str(exc) if str(exc) else ''}; free "
+                              "memory, or check that these are the right files") from None
 
     def __iter__(self):
         for name in self.selected:
