@@ -5,7 +5,10 @@ silently run as something else (``matching.tolerance=1.5`` as 1) fails here inst
 key's name, the value and what is allowed. :func:`validate_config` builds the dataset (manifest,
 episode names, options) and the segmenter (its class must import and accept every parameter),
 resolves the reference streams against the manifest's label streams, and type- and range-checks
-every value of ``matching``, ``dataset``, ``report`` and the top-level keys. It writes nothing.
+every value of ``matching``, ``dataset``, ``report``, ``tracking``, ``experiment`` and the top-level
+keys, each against bounds that say what is sensible (seeds in numpy's ``[0, 2**32 - 1]``, a
+figure resolution in ``[10, 1200]`` dpi, ...). It writes nothing. :func:`checked_keys` lists the
+keys one pass reads, so a test can hold every key of the composed config to a check.
 
 Keys appended with ``+key=value`` that nothing reads (a typo such as ``+matchin.tolerance=3``)
 are reported as warnings, with the nearest known key.
@@ -13,6 +16,7 @@ are reported as warnings, with the nearest known key.
 
 from __future__ import annotations
 
+import contextvars
 import difflib
 import logging
 import math
@@ -25,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError, DataFormatError
+from pipeline.segmenters._common import MAX_SEED
 
 log = logging.getLogger("tumbench")
 
@@ -35,7 +40,20 @@ SAFE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,99}$")
 _OPEN_PREFIXES = ("hydra.", "experiment.episodes.", "experiment.variants.", "segmenter.")
 
 
+#: Figure resolutions: below 10 dpi nothing is legible; above 1200 a figure takes hundreds of MB.
+DPI_RANGE = (10, 1200)
+#: Most random draws of a chance control: 10 001 already bound any [0, 1] metric's standard error
+#: by 0.5 points (evaluation.controls); more cost time and buy no precision that shows.
+MAX_CHANCE_DRAWS = 100_000
+
+#: The keys read by the running pass (:func:`checked_keys`), else None.
+_READ: contextvars.ContextVar[set | None] = contextvars.ContextVar("tumbench_validation_read", default=None)
+
+
 def _value(cfg, key: str):
+    read = _READ.get()
+    if read is not None:
+        read.add(key)
     try:
         return OmegaConf.select(cfg, key, throw_on_missing=True)
     except Exception as exc:  # an interpolation that does not resolve
@@ -46,17 +64,64 @@ def _is_int(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
-def check_int(cfg, key: str, *, minimum: int | None = None, optional: bool = False, what: str = "") -> None:
-    """``key`` must hold an integer (not 1.5, not 'abc', not true) of at least ``minimum``."""
+def check_int(cfg, key: str, *, minimum: int | None = None, maximum: int | None = None, optional: bool = False,
+              what: str = "") -> None:
+    """``key`` must hold an integer (not 1.5, not 'abc', not true) in ``[minimum, maximum]``."""
     v = _value(cfg, key)
     if v is None and optional:
         return
-    allowed = "an integer" + (f" >= {minimum}" if minimum is not None else "") + (f" ({what})" if what else "")
+    bounds = (f" in [{minimum}, {maximum}]" if minimum is not None and maximum is not None
+              else f" >= {minimum}" if minimum is not None else f" <= {maximum}" if maximum is not None else "")
+    allowed = "an integer" + bounds + (f" ({what})" if what else "") + (", or null" if optional else "")
     if not _is_int(v):
-        raise ConfigError(key, f"got {v!r} ({type(v).__name__}); it must be {allowed}" +
-                          ("" if not optional else ", or null"))
-    if minimum is not None and v < minimum:
+        raise ConfigError(key, f"got {v!r} ({type(v).__name__}); it must be {allowed}")
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
         raise ConfigError(key, f"got {v}; it must be {allowed}")
+
+
+def check_number(cfg, key: str, *, low: float, high: float, open_low: bool = False, open_high: bool = False,
+                 optional: bool = False, what: str = "") -> None:
+    """``key`` must hold a finite number (not 'abc', not true, not nan) in the interval from
+    ``low`` to ``high``, each end excluded when ``open_low`` / ``open_high``."""
+    v = _value(cfg, key)
+    if v is None and optional:
+        return
+    interval = f"{'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}"
+    allowed = f"a number in {interval}" + (f" ({what})" if what else "") + (", or null" if optional else "")
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(key, f"got {v!r}; it must be {allowed}")
+    if v < low or v > high or (open_low and v == low) or (open_high and v == high):
+        raise ConfigError(key, f"got {v!r}; it must be {allowed}")
+
+
+def check_text(cfg, key: str, *, optional: bool = False, what: str = "a text") -> None:
+    """``key`` must hold a non-empty string (a path, a name), or null when ``optional``."""
+    v = _value(cfg, key)
+    if v is None and optional:
+        return
+    if not isinstance(v, str) or not v.strip():
+        raise ConfigError(key, f"got {v!r}; it must be {what}" + (", or null" if optional else ""))
+
+
+def _check_list_of(cfg, key: str, choices, *, optional: bool = False) -> None:
+    """``key`` must hold a list of values of ``choices`` (null when ``optional``)."""
+    values = _value(cfg, key)
+    if values is None and optional:
+        return
+    if not (OmegaConf.is_list(values) or isinstance(values, (list, tuple))):
+        raise ConfigError(key, f"got {values!r}; it must be a list of {', '.join(choices)}" +
+                          (", or null" if optional else ""))
+    for i, v in enumerate(values):
+        if v not in choices:
+            raise ConfigError(f"{key}[{i}]", f"got {v!r}; choose from {', '.join(choices)}")
+
+
+def _check_mapping(cfg, key: str, *, optional: bool = True, what: str = "a mapping") -> None:
+    v = _value(cfg, key)
+    if v is None and optional:
+        return
+    if not (OmegaConf.is_dict(v) or isinstance(v, dict)):
+        raise ConfigError(key, f"got {v!r}; it must be {what}" + (", or null" if optional else ""))
 
 
 def check_bool(cfg, key: str) -> None:
@@ -73,21 +138,34 @@ def check_choice(cfg, key: str, choices, *, optional: bool = False) -> None:
         raise ConfigError(key, f"got {v!r}; choose one of {', '.join(map(str, choices))}")
 
 
+def check_matching(matching) -> None:
+    """The checks of :func:`validate_config` on one ``matching`` node alone (the evaluate stage's
+    own guard): a :class:`~pipeline.errors.ConfigError` naming the ``matching.*`` key."""
+    try:
+        values = OmegaConf.to_container(matching, resolve=True) if OmegaConf.is_config(matching) else dict(matching)
+    except Exception as exc:  # an interpolation that does not resolve
+        raise ConfigError("matching", f"cannot be resolved: {exc}") from None
+    _check_matching(OmegaConf.create({"matching": values}))
+
+
 def _check_matching(cfg) -> None:
-    from evaluation.matching import RULES
+    from evaluation.matching import READINGS, RULES
 
     check_int(cfg, "matching.min_reference_length", minimum=1, what="frames")
     check_int(cfg, "matching.tolerance", minimum=0, what="frames")
     check_int(cfg, "matching.boundary_margin", minimum=0, optional=True, what="frames")
     check_choice(cfg, "matching.rule", RULES)
-    rules = _value(cfg, "matching.curve_rules")
-    if rules is not None:
-        if OmegaConf.is_list(rules) or isinstance(rules, (list, tuple)):
-            for i, r in enumerate(rules):
-                if r not in RULES:
-                    raise ConfigError(f"matching.curve_rules[{i}]", f"got {r!r}; choose from {', '.join(RULES)}")
-        else:
-            raise ConfigError("matching.curve_rules", f"got {rules!r}; it must be a list of rules or null")
+    check_choice(cfg, "matching.reading", READINGS)
+    _check_list_of(cfg, "matching.curve_rules", RULES, optional=True)
+    _check_list_of(cfg, "matching.curve_readings", READINGS, optional=True)
+    check_int(cfg, "matching.chance.draws", minimum=0, maximum=MAX_CHANCE_DRAWS,
+              what="random draws of the chance control; 0: the uniform control only")
+    check_number(cfg, "matching.chance.level", low=0, high=1, open_low=True, open_high=True,
+                 what="the level of the random control's central interval, e.g. 0.95")
+    check_number(cfg, "matching.chance.max_standard_error", low=0, high=1, open_low=True, open_high=True,
+                 optional=True, what="a fraction, 0.005 = 0.5 points; null: exactly matching.chance.draws draws")
+    check_int(cfg, "matching.chance.seed", minimum=0, maximum=MAX_SEED, optional=True,
+              what="the seed of the random draws, as numpy takes it")
     taus = _value(cfg, "matching.tolerances")
     if not (OmegaConf.is_list(taus) or isinstance(taus, (list, tuple))) or len(taus) == 0:
         raise ConfigError("matching.tolerances", f"got {taus!r}; it must be a non-empty list of integers >= 0")
@@ -99,12 +177,15 @@ def _check_top_level(cfg) -> None:
     from pipeline.stages import STAGES
 
     check_choice(cfg, "stage", STAGES)
-    check_int(cfg, "seed", minimum=0)
+    check_int(cfg, "seed", minimum=0, maximum=MAX_SEED, what="as numpy's RandomState takes it")
     check_bool(cfg, "progress")
     check_bool(cfg, "strict")
     t = _value(cfg, "segment_timeout_s")
     if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0):
         raise ConfigError("segment_timeout_s", f"got {t!r}; it must be a number of seconds > 0, or null (no limit)")
+    _module_names(cfg)
+    check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
+    _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve())
 
 
 def _check_experiment(cfg) -> None:
@@ -112,11 +193,21 @@ def _check_experiment(cfg) -> None:
     if not isinstance(name, str) or not SAFE_NAME.match(name):
         raise ConfigError("experiment.name", f"got {name!r}; it names folders, so use letters, digits and "
                           "_ . + - only, not starting with a dot")
+    check_text(cfg, "experiment.description", optional=True, what="a sentence saying what the experiment measures")
+    _check_mapping(cfg, "experiment.episodes", what="a mapping of dataset manifest names to lists of episode "
+                   "names (null: every episode), e.g. {tum_kitchen: [0-0]}")
+    for manifest in _value(cfg, "experiment.episodes") or {}:
+        names = _value(cfg, f"experiment.episodes.{manifest}")
+        if names is not None and not (OmegaConf.is_list(names) or isinstance(names, (list, tuple))):
+            raise ConfigError(f"experiment.episodes.{manifest}", f"got {names!r}; it must be a list of episode "
+                              "names, or null (every episode)")
+    _check_mapping(cfg, "experiment.variants", what="a mapping of variant names to {dotted.key: value} settings")
     variant = _value(cfg, "experiment.variant")
     variants = _value(cfg, "experiment.variants") or {}
     if variant and variant not in variants:
         raise ConfigError("experiment.variant", f"got {variant!r}; choose one of {', '.join(variants) or '(none defined)'}")
     if _value(cfg, "experiment.aggregate") is not None:  # a sweep experiment: its kind must exist
+        _value(cfg, "experiment.aggregate.kind")
         from pipeline.stages.aggregate import aggregate_kind
 
         aggregate_kind(cfg)
@@ -124,7 +215,8 @@ def _check_experiment(cfg) -> None:
 
 def _check_report(cfg) -> None:
     check_bool(cfg, "report.figures")
-    check_int(cfg, "report.dpi", minimum=1)
+    check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
+    check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
     if out == committed or committed in out.parents:
@@ -153,10 +245,9 @@ def _check_tracking(cfg) -> None:
     if _value(cfg, "tracking") is None:
         return
     check_bool(cfg, "tracking.enabled")
-    if _value(cfg, "tracking.enabled"):
-        uri = _value(cfg, "tracking.uri")
-        if not isinstance(uri, str) or not uri:
-            raise ConfigError("tracking.uri", f"got {uri!r}; give sqlite:///<path> or http(s)://host:port, or tracking=none")
+    off = not _value(cfg, "tracking.enabled")  # then both may be null
+    check_text(cfg, "tracking.uri", optional=off, what="sqlite:///<path> or http(s)://host:port (or tracking=none)")
+    check_text(cfg, "tracking.experiment_name", optional=off, what="the MLflow experiment's name, e.g. tumbench/fig13")
 
 
 def _check_dataset(cfg):
@@ -182,6 +273,19 @@ def _check_dataset(cfg):
         if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
             raise ConfigError(key, "it must be a path, or null")
     check_bool(cfg, "dataset.progress")
+    check_text(cfg, "dataset._target_", what="a class as module.Class (pipeline.datasets.load_dataset: the manifest's)")
+    check_text(cfg, "dataset.manifest", what="a manifest's name (datasets/<name>.yaml) or path")
+    # The options of one dataset class (TUM Kitchen's): checked where the config has them.
+    if "representation" in cfg.dataset:
+        from pipeline.datasets.tum_kitchen import TumKitchen
+
+        check_choice(cfg, "dataset.representation", TumKitchen.REPRESENTATIONS)
+    if "cross_check" in cfg.dataset:
+        check_bool(cfg, "dataset.cross_check")
+    if "skeleton" in cfg.dataset:
+        check_text(cfg, "dataset.skeleton", optional=True, what="a BVH file of the manifest, or a path")
+    if "local_files" in cfg.dataset:
+        _check_mapping(cfg, "dataset.local_files", what="a mapping of manifest file names to paths of your copies")
     if "download_deadline_s" in cfg.dataset:
         from pipeline.datasets.base import check_download_deadline
 
@@ -313,17 +417,24 @@ def import_user_modules(cfg) -> list[str]:
     the key. Returns the names imported."""
     import importlib
 
-    names = _value(cfg, "imports") if "imports" in cfg else None
-    if names is None:
-        return []
-    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
-        raise ConfigError("imports", f"got {names!r}; it must be a list of module names, e.g. [mymetrics.longest_segment]")
+    names = _module_names(cfg)
     for name in names:
         try:
             importlib.import_module(name)
         except Exception as exc:  # ImportError, or the module's own error while registering
             raise ConfigError("imports", f"{name!r} cannot be imported: {type(exc).__name__}: {exc} "
                               "(is its folder on PYTHONPATH?)") from None
+    return list(names)
+
+
+def _module_names(cfg) -> list[str]:
+    """The module names of the top-level ``imports`` (none when it is absent or null)."""
+    names = _value(cfg, "imports") if "imports" in cfg else None
+    if names is None:
+        return []
+    if isinstance(names, str) or not (OmegaConf.is_list(names) or isinstance(names, (list, tuple))) \
+            or not all(isinstance(n, str) and n for n in names):
+        raise ConfigError("imports", f"got {names!r}; it must be a list of module names, e.g. [mymetrics.longest_segment]")
     return list(names)
 
 
@@ -368,3 +479,23 @@ def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, grou
     for message in appended_key_warnings(cfg, overrides or [], groups):
         log.warning(message)
     return cfg
+
+
+def checked_keys(cfg: DictConfig) -> set[str]:
+    """The dotted keys one :func:`validate_config` pass over ``cfg`` reads (and so checks), with
+    ``segmenter.<p>`` for every parameter the segmenter's class takes (its ``check_params``
+    checks them; the tests hold each to it). Raises as :func:`validate_config` does."""
+    read: set[str] = set()
+    token = _READ.set(read)
+    try:
+        validate_config(cfg)
+    finally:
+        _READ.reset(token)
+    if _value(cfg, "stage") != "data":
+        import inspect
+
+        from hydra.utils import get_class
+
+        params = inspect.signature(get_class(_value(cfg, "segmenter._target_"))).parameters
+        read |= {f"segmenter.{p}" for p in params if p not in ("self", "args", "kwargs")}
+    return read

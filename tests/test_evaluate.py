@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 from evaluation.controls import control_fields
 from evaluation.matching import READINGS, match_segments
 from evaluation.segments import Segments, reference_segments
+from pipeline.errors import ConfigError
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation
 from conftest import compose_config
 
@@ -102,14 +103,15 @@ def test_draws_zero_keeps_the_uniform_control_only(reference):
 
 
 @pytest.mark.parametrize("key, value, message", [
-    ("reading", "either_end", "matching.reading='either_end'.*both_ends, averaged, start_points"),
-    ("rule", "hungarian", "matching.rule='hungarian'"),
-    ("chance.draws", -5, "matching.chance.draws=-5"),
-    ("chance.level", 95, "matching.chance.level=95.*in \\(0, 1\\)"),
-    ("chance.max_standard_error", 5, "matching.chance.max_standard_error=5"),
-    ("curve_readings", ["both_ends", "middle"], "matching.curve_readings=.*'middle'"),
-    ("tolerance", 2.5, "matching.tolerance=2.5"),
+    ("reading", "either_end", "matching.reading: got 'either_end'.*both_ends, averaged, start_points"),
+    ("rule", "hungarian", "matching.rule: got 'hungarian'"),
+    ("chance.draws", -5, "matching.chance.draws: got -5"),
+    ("chance.level", 95, "matching.chance.level: got 95.*in \\(0, 1\\)"),
+    ("chance.max_standard_error", 5, "matching.chance.max_standard_error: got 5"),
+    ("chance.seed", -1, "matching.chance.seed: got -1.*\\[0, 4294967295\\]"),
+    ("curve_readings", ["both_ends", "middle"], "matching.curve_readings\\[1\\]: got 'middle'"),
+    ("tolerance", 2.5, "matching.tolerance: got 2.5"),
 ])
 def test_bad_matching_values_name_their_key(key, value, message):
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ConfigError, match=message):
         check_matching_config(matching(**{key: value}))

@@ -2,7 +2,9 @@
 
 The table runs in this process on the composed config (what `tumbench` validates); the CLI tests
 in test_runs.py check the wiring around it for a few rows: exit code 2, the message on stderr, no
-fit and nothing written.
+fit and nothing written, and the one here the matching and bounded keys, in a run and in a sweep.
+Every key of the composed configs is held to a check (checked_keys), and every segmenter
+parameter to its class's check_params.
 """
 
 from __future__ import annotations
@@ -53,6 +55,30 @@ BAD_SETTINGS = [
     ("segmenter=velocity segmenter.zvc_window=4", "segmenter.zvc_window"),
     ("segmenter=kernel_cpd segmenter.pca_components=1.5", "segmenter.pca_components"),
     ("segmenter=uniform segmenter.n_segments=0", "segmenter.n_segments"),
+    # Every value has a type and a range that says what is sensible: the matching and chance
+    # keys, seeds (numpy's RandomState takes [0, 2**32 - 1]), sizes and counts with an upper bound.
+    ("matching.reading=foo", "matching.reading"),
+    ("matching.curve_readings=[both_ends,middle]", "matching.curve_readings[1]"),
+    ("matching.chance.draws=-5", "matching.chance.draws"),
+    ("matching.chance.draws=10000000", "matching.chance.draws"),
+    ("matching.chance.level=95", "matching.chance.level"),
+    ("matching.chance.max_standard_error=nan", "matching.chance.max_standard_error"),
+    ("matching.chance.seed=99999999999999999999", "matching.chance.seed"),
+    ("seed=99999999999999999999", "seed"),
+    ("report.dpi=100000", "report.dpi"),
+    ("report.study_results=[a]", "report.study_results"),
+    ("cache_dir=/etc/passwd/cache", "cache_dir"),
+    ("imports=mymetrics", "imports"),
+    ("tracking.experiment_name=''", "tracking.experiment_name"),
+    ("experiment.description=[a]", "experiment.description"),
+    ("experiment.episodes.tum_kitchen=abc", "experiment.episodes.tum_kitchen"),
+    ("dataset.cross_check=abc", "dataset.cross_check"),
+    ("dataset.representation=quaternions", "dataset.representation"),
+    ("dataset.skeleton=[a]", "dataset.skeleton"),
+    ("segmenter.fit_store_max_mb=1e308", "segmenter.fit_store_max_mb"),
+    ("segmenter.n_jobs=1000", "segmenter.n_jobs"),
+    ("segmenter.random_state=99999999999999999999", "segmenter.random_state"),
+    ("segmenter.sweep_cache=[a]", "segmenter.sweep_cache"),
 ]
 
 
@@ -104,3 +130,106 @@ def test_a_segmenter_value_is_refused_in_the_segmenters_own_words(tmp_path):
                                       "segmenter=hmm segmenter.pca_components=null"])
 def test_valid_segmenter_values_pass(override, tmp_path):
     validate_config(_config(tmp_path, *override.split()))
+
+
+# -- every key of the composed config has a check --------------------------------------------
+#: Keys no check reads, and why. Everything else a composed config holds must be read (and so
+#: checked) by the validation pass: a key added to conf/ without a check fails the test below.
+UNCHECKED = {
+    # One mapping per variant of {dotted key: value}: each is checked as the job that applies it
+    # (apply_variant, then the same pass), not as a leaf of the experiment.
+    "experiment.variants.",
+}
+
+#: Compositions whose leaves together are every key of conf/: each experiment, dataset, segmenter
+#: class and tracking option at least once (fig13's keys are a subset of every experiment's).
+COMPOSITIONS = [
+    "experiment=ablation_pca_range",  # its variants set the paper segmenter's keys
+    "experiment=reproduction_study dataset=mocap6 tracking=none segmenter=uniform",
+    "experiment=compare_segmenters dataset=robot_demos segmenter=hmm",
+    "experiment=ablation_tolerance segmenter=kernel_cpd",
+    "segmenter=velocity",
+    "segmenter=pelt",
+]
+
+
+def _leaves(node, prefix=""):
+    """Dotted keys of every value of a plain config (a list is one value)."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _leaves(v, f"{prefix}{k}.")
+    else:
+        yield prefix.rstrip(".")
+
+
+@pytest.mark.parametrize("overrides", COMPOSITIONS)
+def test_every_key_of_the_composed_config_is_checked(overrides, tmp_path):
+    from omegaconf import OmegaConf
+
+    from pipeline.stages.runner import apply_variant
+    from pipeline.validation import checked_keys
+
+    cfg = apply_variant(_config(tmp_path, *overrides.split()))
+    checked = checked_keys(cfg)
+    leaves = set(_leaves(OmegaConf.to_container(cfg, resolve=False)))
+    missing = sorted(k for k in leaves - checked if not k.startswith(tuple(UNCHECKED)))
+    assert not missing, f"config keys that no check reads (give each a type and range in pipeline.validation): {missing}"
+
+
+class _Hostile:
+    """A value no parameter accepts (not a number, a text, a list, null or a bool)."""
+
+    def __repr__(self):
+        return "<hostile>"
+
+
+SEGMENTERS = ["pca_bic_gmm", "hmm", "kernel_cpd", "pelt", "uniform", "velocity"]
+
+
+@pytest.mark.parametrize("name", SEGMENTERS)
+def test_every_segmenter_parameter_is_checked_before_any_data(name):
+    """checked_keys counts each parameter of the segmenter's class as checked by its check_params:
+    hold each to that, with a value no parameter accepts."""
+    from hydra.utils import get_class
+
+    from conftest import segmenter_config
+    from pipeline.renamed import RENAMED
+
+    params = segmenter_config(name)
+    cls = get_class(params.pop("_target_"))
+    unchecked = []
+    for key, value in params.items():
+        if value == RENAMED:  # a renamed parameter's old name: pipeline.renamed checks it
+            continue
+        segmenter = cls(**{**params, key: _Hostile()})
+        try:
+            segmenter.check_params()
+        except (ValueError, TypeError) as exc:
+            assert key in str(exc), f"{name}.{key}: the message does not name the parameter: {exc}"
+        else:
+            unchecked.append(key)
+    assert not unchecked, f"{name}: check_params accepts anything for {unchecked}"
+
+
+#: ``dataset=mocap6 'dataset.episodes=["13_29"]' segmenter=uniform``: the cheapest run.
+CHEAP = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args, key", [
+    (["matching.reading=foo"], "matching.reading"),
+    (["-m", "matching.reading=both_ends,foo"], "matching.reading"),  # job 1 of 2: no job runs
+    (["report.dpi=100000"], "report.dpi"),  # was a MemoryError in the report stage
+])
+def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_mirror, args, key):
+    from harness_utils import make_toy_project, run_tumbench
+
+    make_toy_project(tmp_path)
+    before = set(tmp_path.iterdir())
+    out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
+    assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
+    assert f"bad setting: {key}: " in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
+    if "-m" in args:
+        assert "(job 1 of jobs 0-1: matching.reading=foo; no job was run)" in out.stderr, out.stderr[-2000:]
+    assert set(tmp_path.iterdir()) == before, "a bad setting left files behind"
+

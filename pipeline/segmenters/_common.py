@@ -1,6 +1,7 @@
 """Helpers shared by the baseline segmenters: parameter checks, feature preprocessing, label runs.
 
-Private to :mod:`pipeline.segmenters`; not part of the segmenter interface.
+Private to :mod:`pipeline.segmenters` (and :data:`MAX_SEED`, which the config validation shares);
+not part of the segmenter interface.
 """
 
 from __future__ import annotations
@@ -8,10 +9,43 @@ from __future__ import annotations
 from numbers import Integral, Real
 from typing import Callable
 
+import os
+
 import numpy as np
+
+#: The largest seed: numpy's ``RandomState`` (scikit-learn's and hmmlearn's ``random_state``)
+#: takes ``[0, 2**32 - 1]``.
+MAX_SEED = 2**32 - 1
+#: Parallel workers beyond this many per core only oversubscribe the machine.
+WORKERS_PER_CORE = 4
 
 
 # -- parameter checks ---------------------------------------------------------------------------
+def _who(owner) -> str:
+    """The message's prefix: the owner's class (none for ``None``: a message that starts with the name)."""
+    return "" if owner is None else f"{type(owner).__name__}: "
+
+
+def check_seed(owner, name: str, value, *, optional: bool = False) -> None:
+    """An integer in ``[0, MAX_SEED]`` (or ``None`` when ``optional``)."""
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not isinstance(value, Integral) or not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{_who(owner)}{name} must be an integer in [0, 2**32 - 1] (numpy's seeds)"
+                         f"{' or null' if optional else ''}, got {value!r}")
+
+
+def check_n_jobs(owner, name: str, value) -> None:
+    """``None``, or joblib's non-zero ``n_jobs`` (``-1`` every core, ``-2`` all but one) with at most
+    :data:`WORKERS_PER_CORE` workers per core of this machine."""
+    cores = os.cpu_count() or 1
+    top = WORKERS_PER_CORE * cores
+    if value is not None and (isinstance(value, bool) or not isinstance(value, Integral) or value == 0
+                              or not -cores <= value <= top):
+        raise ValueError(f"{_who(owner)}{name} must be an integer in [1, {top}] ({WORKERS_PER_CORE} per core of the "
+                         f"{cores} here), or -1 (every core) down to -{cores}, or null, got {value!r}")
+
+
 def check_choice(owner, name: str, value, choices) -> None:
     if value not in choices:
         raise ValueError(f"{type(owner).__name__}: {name} must be one of {sorted(choices)}, got {value!r}")

@@ -40,6 +40,7 @@ densities, so the cost grows with K and with the number of EM iterations; the wh
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable
 
 import numpy as np
 import pandas as pd
@@ -50,6 +51,7 @@ from pipeline.segmenters._common import (
     check_choice,
     check_int,
     check_pca_components,
+    check_seed,
     merge_short_runs,
     preprocess,
     runs,
@@ -134,7 +136,7 @@ class GaussianHmmSegmenter(Segmenter):
         self.n_components = n_components
 
     def _candidates(self) -> list[int]:
-        values = list(self.n_states)
+        values = list(self.n_states) if isinstance(self.n_states, Iterable) and not isinstance(self.n_states, str) else []
         if not values or any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1 for k in values):
             raise ValueError(f"GaussianHmmSegmenter: n_states must list integers >= 1, got {self.n_states!r}")
         if self.n_states_range:
@@ -151,7 +153,7 @@ class GaussianHmmSegmenter(Segmenter):
         check_pca_components(self, "pca_components", self._param("pca_components"))
         check_int(self, "n_iter", self.n_iter, 1)
         check_int(self, "min_duration", self.min_duration, 1)
-        check_int(self, "random_state", self.random_state, 0)
+        check_seed(self, "random_state", self.random_state)
         if isinstance(self.tol, bool) or not (isinstance(self.tol, (int, float)) and np.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"GaussianHmmSegmenter: tol must be a finite number > 0, got {self.tol!r}")
         check_bool(self, "standardize", self.standardize)

@@ -9,6 +9,7 @@ import math
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
+from os import PathLike
 
 import numpy as np
 import pandas as pd
@@ -20,11 +21,15 @@ from pipeline.gmm.fit_store import DEFAULT_MAX_MB, FitStore, data_digest, fit_th
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
 from pipeline.progress import sweep_progress
+from pipeline.segmenters._common import check_n_jobs, check_seed
 from pipeline.segmenters.base import Segmenter
 
 #: Fewest frames a demonstration must have: PCA needs 2, a time variance needs 2, and the
 #: smallest model (K=1, D'=1) has 5 parameters, so with fewer frames BIC has nothing to weigh.
 MIN_FRAMES = 5
+
+#: The largest size in MiB of the fit store (1 TiB): a bound, not a guess.
+MAX_MB = 2**20
 
 
 @dataclass
@@ -284,7 +289,7 @@ class PcaBicGmmSegmenter(Segmenter):
         D' candidates fitted in parallel (joblib); results do not depend on it (declared in
         ``result_invariant_params``, so the stage cache shares fits across values). Default 1,
         as scikit-learn: one process unless asked; the harness's conf/segmenter/pca_bic_gmm.yaml
-        asks for 2 (both cores of the reference machine).
+        asks for 2 (both cores of the reference machine). At most 4 per core of the machine.
 
     Boundaries: ``boundaries_`` are frame indices where a new basis skill begins. Between
     frames ``f - 1`` and ``f`` where the dominant Gaussian changes, the real crossing time ``c``
@@ -442,13 +447,15 @@ class PcaBicGmmSegmenter(Segmenter):
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
         if not (is_int(self.n_init) and self.n_init >= 1):
             raise ValueError(f"n_init must be an integer >= 1, got {self.n_init!r}")
-        if self.random_state is not None and not (is_int(self.random_state) and self.random_state >= 0):
-            raise ValueError(f"random_state must be an integer >= 0 or null, got {self.random_state!r}")
-        if self.n_jobs is not None and not (is_int(self.n_jobs) and self.n_jobs != 0):
-            raise ValueError(f"n_jobs must be a non-zero integer (joblib's: -1 every core, -2 all but one) or null, "
-                             f"got {self.n_jobs!r}")
-        if not (is_number(self.fit_store_max_mb) and self.fit_store_max_mb > 0):
-            raise ValueError(f"fit_store_max_mb must be a number > 0, got {self.fit_store_max_mb!r}")
+        check_seed(None, "random_state", self.random_state, optional=True)  # messages start with the name
+        check_n_jobs(None, "n_jobs", self.n_jobs)
+        for name in ("sweep_cache", "fit_store"):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), (str, PathLike)):
+                raise ValueError(f"{name} must be the path of a folder, or null (keep nothing), "
+                                 f"got {getattr(self, name)!r}")
+        if not (is_number(self.fit_store_max_mb) and 0 < self.fit_store_max_mb <= MAX_MB):
+            raise ValueError(f"fit_store_max_mb must be a number in (0, 1048576] (MiB: at most 1 TiB), "
+                             f"got {self.fit_store_max_mb!r}")
 
     def _check_params(self, n_frames):
         self.check_params()

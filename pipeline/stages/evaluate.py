@@ -7,7 +7,7 @@ import math
 
 from evaluation.controls import (DEFAULT_DRAWS, DEFAULT_LEVEL, DEFAULT_MAX_STANDARD_ERROR, chance_controls,
                                  control_fields, similarity_metric)
-from evaluation.matching import READINGS, RULES, check_reading, check_rule, check_tolerance, match_segments, similarity_curve
+from evaluation.matching import READINGS, match_segments, similarity_curve
 from evaluation.metrics import boundary_scores, hausdorff_distance, segment_covering
 from evaluation.metrics.registry import computed_metrics, controlled_metrics
 from evaluation.segments import ReferenceSegments, Segments
@@ -16,39 +16,12 @@ log = logging.getLogger("tumbench")
 
 
 def check_matching_config(matching_cfg) -> None:
-    """Raise a ValueError naming the ``matching.*`` key when a value cannot work. Cheap: run it
-    before any fit."""
-    def fail(key, value, what):
-        raise ValueError(f"matching.{key}={value!r}: {what}")
+    """Raise a :class:`~pipeline.errors.ConfigError` naming the ``matching.*`` key when a value
+    cannot work: the checks of the one validation pass (:func:`pipeline.validation.check_matching`).
+    Cheap: run it before any fit."""
+    from pipeline.validation import check_matching
 
-    for key, check in (("rule", check_rule), ("reading", check_reading)):
-        value = matching_cfg.get(key, "both_ends" if key == "reading" else "optimal")
-        try:
-            check(str(value))
-        except ValueError as exc:
-            fail(key, value, str(exc))
-    for key in ("tolerance", "boundary_margin"):
-        value = matching_cfg.get(key)
-        if value is not None:
-            try:
-                check_tolerance(value, key)
-            except (TypeError, ValueError) as exc:
-                fail(key, value, str(exc))
-    for key, allowed in (("curve_rules", RULES), ("curve_readings", READINGS)):
-        for value in matching_cfg.get(key) or []:
-            if value not in allowed:
-                fail(key, list(matching_cfg.get(key)), f"{value!r} is not one of {', '.join(allowed)}")
-    chance = matching_cfg.get("chance") or {}
-    draws = chance.get("draws", DEFAULT_DRAWS)
-    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 0:
-        fail("chance.draws", draws, "the number of random draws must be a whole number >= 0 (0: uniform control only)")
-    level = chance.get("level", DEFAULT_LEVEL)
-    if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
-        fail("chance.level", level, "the level of the random control's interval must be in (0, 1), e.g. 0.95")
-    se = chance.get("max_standard_error", DEFAULT_MAX_STANDARD_ERROR)
-    if se is not None and (isinstance(se, bool) or not isinstance(se, (int, float)) or not 0 < se < 1):
-        fail("chance.max_standard_error", se, "a fraction in (0, 1) (0.005 = 0.5 points), or null for exactly "
-             "matching.chance.draws draws")
+    check_matching(matching_cfg)
 
 
 def evaluate_segmentation(reference: ReferenceSegments, predicted: Segments, matching_cfg) -> dict:
