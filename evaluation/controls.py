@@ -148,23 +148,43 @@ def uniform_boundaries(n_frames: int, n_segments: int) -> np.ndarray:
     return np.round(np.arange(1, k) * n_frames / k).astype(np.int64)
 
 
+#: Uniform keys drawn at once (32 MB of float64, as much again for their ranks): the draws are
+#: made this many keys at a time, so their working set does not grow with ``R x N``.
+DRAW_CHUNK_ELEMENTS = 4_000_000
+
+
 def random_boundaries(n_frames: int, n_segments: int, n_draws: int, random_state=0) -> np.ndarray:
     """``n_draws`` sets of ``n_segments - 1`` boundaries drawn uniformly without replacement from
     ``1 .. n_frames - 1``, each sorted: an int64 array of shape ``(n_draws, n_segments - 1)``.
 
-    ``random_state``: an int, a sequence of ints, or a ``numpy.random.Generator``.
+    ``random_state``: an int, a sequence of ints, or a ``numpy.random.Generator``. The rows are
+    those of :func:`random_boundary_chunks` (the same numbers whatever the chunk size).
     """
+    chunks = list(random_boundary_chunks(n_frames, n_segments, n_draws, random_state))
+    return np.concatenate(chunks) if chunks else np.empty((0, max(int(n_segments) - 1, 0)), dtype=np.int64)
+
+
+def random_boundary_chunks(n_frames: int, n_segments: int, n_draws: int, random_state=0):
+    """:func:`random_boundaries` a few draws at a time: yields ``(r, n_segments - 1)`` arrays whose
+    rows, in order, are the ``n_draws`` draws. Each chunk draws at most
+    :data:`DRAW_CHUNK_ELEMENTS` keys; the generator's stream is read in the same order whatever
+    the chunk size (a draw is ``N - 1`` consecutive doubles of it), so the draws are the same."""
     n_frames, k = _check_size(n_frames, n_segments)
     if int(n_draws) < 0:
         raise ValueError(f"n_draws must be >= 0, got {n_draws}")
     rng = random_state if isinstance(random_state, np.random.Generator) else np.random.default_rng(random_state)
     n_draws, m = int(n_draws), k - 1
     if m == 0:
-        return np.empty((n_draws, 0), dtype=np.int64)
-    # The m smallest of N - 1 i.i.d. uniform keys: a uniformly random m-subset of the frames.
-    keys = rng.random((n_draws, n_frames - 1))
-    chosen = np.argpartition(keys, m - 1, axis=1)[:, :m] if m < n_frames - 1 else np.argsort(keys, axis=1)
-    return np.sort(chosen, axis=1).astype(np.int64) + 1
+        if n_draws:
+            yield np.empty((n_draws, 0), dtype=np.int64)
+        return
+    size = max(1, DRAW_CHUNK_ELEMENTS // (n_frames - 1))
+    for start in range(0, n_draws, size):
+        # The m smallest of N - 1 i.i.d. uniform keys: a uniformly random m-subset of the frames.
+        keys = rng.random((min(size, n_draws - start), n_frames - 1))
+        chosen = np.argpartition(keys, m - 1, axis=1)[:, :m] if m < n_frames - 1 else np.argsort(keys, axis=1)
+        del keys
+        yield np.sort(chosen, axis=1).astype(np.int64) + 1
 
 
 def _tilings(boundaries: np.ndarray, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
@@ -510,8 +530,12 @@ def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolera
         return chance_scores_loop(reference, boundaries, n_frames, tolerances=all_taus, margin=margin,
                                   rule=rule, readings=readings)
 
+    def random_scores(count):  # drawn and scored a chunk at a time: the draws are never all held
+        parts = [score(chunk) for chunk in random_boundary_chunks(n_frames, k, count, rng)]
+        return {m: np.concatenate([p[m] for p in parts]) for m in parts[0]} if parts else {}
+
     uni = score(uniform_boundaries(n_frames, k)[None, :])
-    rnd = score(random_boundaries(n_frames, k, n_draws, rng)) if n_draws else {}
+    rnd = random_scores(n_draws) if n_draws else {}
     while n_draws > 1 and max_standard_error and n_draws < max_draws:
         sd = max(float(np.nanstd(v[:, 0] if v.ndim == 2 else v, ddof=1))
                  for m, v in rnd.items() if m not in LOWER_IS_BETTER)  # the metrics in [0, 1]
@@ -519,7 +543,7 @@ def chance_controls(reference: ReferenceSegments, predicted: Segments, *, tolera
             break
         # s is re-estimated from every draw so far; aim 10% above its target so few rounds suffice.
         wanted = min(int(max_draws), max(int(np.ceil(1.1 * (sd / max_standard_error) ** 2)) + 1, n_draws + n_draws // 10))
-        more = score(random_boundaries(n_frames, k, wanted - n_draws, rng))
+        more = random_scores(wanted - n_draws)
         rnd = {m: np.concatenate([rnd[m], more[m]]) for m in rnd}
         n_draws = wanted
     curve_cols = [all_taus.index(t) for t in taus]

@@ -241,3 +241,54 @@ def test_scoring_in_chunks_of_draws_gives_the_same_numbers(monkeypatch):
     for m in whole.random:
         np.testing.assert_array_equal(whole.random[m], chunked.random[m])
     np.testing.assert_array_equal(whole.random_curve["similarity_averaged"], chunked.random_curve["similarity_averaged"])
+
+
+def _one_block_draws(n_frames, n_segments, n_draws, seed):
+    """The draws as one (R, N - 1) block of keys: what random_boundaries computed before it drew in chunks."""
+    rng = np.random.default_rng(seed)
+    keys = rng.random((n_draws, n_frames - 1))
+    return np.sort(np.argpartition(keys, n_segments - 2, axis=1)[:, :n_segments - 1], axis=1) + 1
+
+
+def test_draws_made_in_chunks_are_the_same_numbers_bit_for_bit(monkeypatch):
+    import evaluation.controls as controls
+    from evaluation.controls import random_boundary_chunks
+
+    whole = _one_block_draws(300, 12, 40, [5, 300, 12])
+    monkeypatch.setattr(controls, "DRAW_CHUNK_ELEMENTS", 3 * 299 + 1)  # 3 draws a chunk, 1 in the last
+    chunks = list(random_boundary_chunks(300, 12, 40, np.random.default_rng([5, 300, 12])))
+    assert [len(c) for c in chunks] == [3] * 13 + [1]
+    np.testing.assert_array_equal(np.concatenate(chunks), whole)
+    np.testing.assert_array_equal(random_boundaries(300, 12, 40, [5, 300, 12]), whole)
+    # The controls, topped up past their first draws, are the same too.
+    ref = reference_from_runs([10, 12, 9, 14, 11])
+    predicted = Segments.from_boundaries([10, 22, 30], 56)
+    kw = dict(tolerance=2, tolerances=TAUS, n_draws=200, random_state=0, max_standard_error=0.005, max_draws=900)
+    chunked = chance_controls(ref, predicted, **kw)
+    monkeypatch.setattr(controls, "DRAW_CHUNK_ELEMENTS", 10**9)
+    one_block = chance_controls(ref, predicted, **kw)
+    assert chunked.n_draws == one_block.n_draws > 200
+    for m in one_block.random:
+        np.testing.assert_array_equal(chunked.random[m], one_block.random[m])
+        if m in one_block.random_curve:
+            np.testing.assert_array_equal(chunked.random_curve[m], one_block.random_curve[m])
+
+
+def test_the_working_set_of_the_controls_does_not_grow_with_draws_times_frames(monkeypatch):
+    """200 draws over 20 000 frames: their keys alone would be 32 MB, their ranks as much again."""
+    import tracemalloc
+
+    import evaluation.controls as controls
+
+    monkeypatch.setattr(controls, "DRAW_CHUNK_ELEMENTS", 200_000, raising=False)  # 1.6 MB of keys a chunk
+    monkeypatch.setattr(controls, "CHUNK_ELEMENTS", 200_000)
+    ref = reference_from_runs([400] * 50)  # 20 000 frames
+    predicted = Segments.from_boundaries(np.arange(500, 20_000, 500), 20_000)
+    tracemalloc.start()
+    try:
+        controls_ = chance_controls(ref, predicted, tolerance=4, tolerances=[4], n_draws=200, random_state=0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert controls_.n_draws == 200
+    assert peak < 12e6, f"peak {peak / 1e6:.1f} MB"
