@@ -79,6 +79,7 @@ BAD_SETTINGS = [
     ("segmenter.n_jobs=1000", "segmenter.n_jobs"),
     ("segmenter.random_state=99999999999999999999", "segmenter.random_state"),
     ("segmenter.sweep_cache=[a]", "segmenter.sweep_cache"),
+    ("segmenter.max_memory_mb=0", "segmenter.max_memory_mb"),
 ]
 
 

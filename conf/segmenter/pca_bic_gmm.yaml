@@ -51,6 +51,10 @@ sweep_cache: ${cache_dir}/pca_bic_gmm_sweep
 # recently used fits go first); clear with `python -m pipeline.gmm.fit_store --clear <dir>`.
 fit_store: ${cache_dir}/gmm_fits
 fit_store_max_mb: 2048
+# The memory the BIC sweep may use, in MiB (null: what the machine has available). Its peak is
+# estimated before any fit (N x K x (D'+1) numbers per EM iteration, at the top K of every D'
+# fitted at once); a sweep that would need more is refused, with the k_max that would fit.
+max_memory_mb: null
 # D' candidates fitted in parallel (joblib; the class defaults to 1, this config asks for 2); results do not
 # depend on it. Use 1 inside a parallel sweep (hydra/launcher=joblib) to avoid oversubscription.
 n_jobs: 2

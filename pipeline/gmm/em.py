@@ -212,6 +212,26 @@ def initial_parameters(data: PackedData, n_components, *, init="time", reg_covar
     return m_step(data, resp, reg_covar)
 
 
+#: float64 arrays of N x K that one EM iteration holds at its peak, beyond the N x K x d products:
+#: the Mahalanobis distances, two temporaries of the log-density, and the previous iteration's
+#: responsibilities (:func:`log_gaussian_density`, :func:`_e_step`, :func:`fit_mixture`).
+_PEAK_NK_ARRAYS = 4
+
+
+def fit_peak_bytes(n_samples: int, n_features: int, n_components: int) -> int:
+    """The most memory one :func:`fit_mixture` call holds at once, in bytes, data included.
+
+    The E-step's products ``X [U_1 ... U_K]`` are ``N x K x d`` float64 (the largest array of a
+    fit), alive with :data:`_PEAK_NK_ARRAYS` arrays of ``N x K``; the :class:`PackedData` holds
+    ``N x d`` centred samples and ``N x d(d+1)/2`` monomials; the parameters are ``K x d x d``
+    (covariances, their factors and inverses). Checked against measured peaks by
+    benchmarks/bench_memory.py.
+    """
+    n, d, k = int(n_samples), int(n_features), int(n_components)
+    per_sample = k * (d + _PEAK_NK_ARRAYS) + 2 * d + d * (d + 1) // 2
+    return 8 * (n * per_sample + 4 * k * d * d)
+
+
 def fit_mixture(
     X,
     n_components: int,

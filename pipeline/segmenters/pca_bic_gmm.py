@@ -6,17 +6,19 @@ Humanoids 2012)."""
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from os import PathLike
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from pipeline.gmm.bic import (STRATEGIES, bic, loglik_upper_bound, loglik_upper_bound_timed, max_components,
                               n_parameters, search_k)
-from pipeline.gmm.em import INITS, CovarianceError, PackedData
+from pipeline.gmm.em import INITS, CovarianceError, PackedData, fit_peak_bytes
 from pipeline.gmm.fit_store import DEFAULT_MAX_MB, FitStore, data_digest, fit_through
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
@@ -28,8 +30,66 @@ from pipeline.segmenters.base import Segmenter
 #: smallest model (K=1, D'=1) has 5 parameters, so with fewer frames BIC has nothing to weigh.
 MIN_FRAMES = 5
 
-#: The largest size in MiB of the fit store (1 TiB): a bound, not a guess.
+#: The largest size in MiB of the fit store and of the sweep's memory (1 TiB): a bound, not a guess.
 MAX_MB = 2**20
+
+
+class SweepMemoryError(ValueError):
+    """The BIC sweep would need more memory than it may use; raised before any fit."""
+
+
+def parallel_workers(n_jobs, n_tasks: int) -> int:
+    """How many of ``n_tasks`` joblib runs at once with ``n_jobs`` (-1 every core, -2 all but one)."""
+    if n_jobs in (None, 0, 1) or n_tasks <= 1:
+        return 1
+    cores = os.cpu_count() or 1
+    workers = n_jobs if n_jobs > 0 else max(1, cores + 1 + n_jobs)
+    return max(1, min(int(workers), n_tasks))
+
+
+def sweep_peak_bytes(n_frames: int, tops, workers: int = 1) -> int:
+    """The estimated peak memory of a BIC sweep in bytes: per D' of ``tops`` (``(D', K max)``
+    pairs) its EM input ``[t, Psi']`` and its largest fit (:func:`~pipeline.gmm.em.fit_peak_bytes`
+    at K max over D'+1 variables), the ``workers`` largest at once, plus the PCA scores every D'
+    is cut from. An upper estimate: the search may skip the top K (a BIC floor), never exceed it."""
+    n = int(n_frames)
+    per_dims = sorted((8 * n * (d + 1) + fit_peak_bytes(n, d + 1, k) for d, k in tops), reverse=True)
+    scores = 8 * n * max((d for d, _ in tops), default=0)
+    return scores + sum(per_dims[:max(1, int(workers))])
+
+
+def available_memory() -> float:
+    """Bytes this process may still allocate: ``MemAvailable`` of /proc/meminfo (else free
+    physical pages, ``os.sysconf``), and no more than a cgroup v2 ``memory.max`` leaves."""
+    available = math.inf
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                available = float(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    if math.isinf(available) and hasattr(os, "sysconf"):
+        try:
+            available = float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (ValueError, OSError):
+            pass
+    try:
+        cgroup = Path("/sys/fs/cgroup")
+        limit = (cgroup / "memory.max").read_text().strip()
+        if limit != "max":
+            available = min(available, float(limit) - float((cgroup / "memory.current").read_text()))
+    except (OSError, ValueError):
+        pass
+    return available
+
+
+def _largest_k(fits, top: int) -> int:
+    """The largest K in ``[1, top]`` with ``fits(K)`` (monotone: true up to some K), or 0."""
+    lo, hi = 0, int(top)
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid - 1)
+    return lo
 
 
 @dataclass
@@ -290,6 +350,11 @@ class PcaBicGmmSegmenter(Segmenter):
         ``result_invariant_params``, so the stage cache shares fits across values). Default 1,
         as scikit-learn: one process unless asked; the harness's conf/segmenter/pca_bic_gmm.yaml
         asks for 2 (both cores of the reference machine). At most 4 per core of the machine.
+    max_memory_mb : float, optional
+        The memory the sweep may use, in MiB; ``None``: what the machine has available
+        (:func:`available_memory`). Before any fit, the sweep's peak is estimated
+        (:func:`sweep_peak_bytes`: every D' run at once up to its top K); a sweep that would
+        need more is refused with :class:`SweepMemoryError`, which says what would fit.
 
     Boundaries: ``boundaries_`` are frame indices where a new basis skill begins. Between
     frames ``f - 1`` and ``f`` where the dominant Gaussian changes, the real crossing time ``c``
@@ -343,7 +408,7 @@ class PcaBicGmmSegmenter(Segmenter):
     name = "pca_bic_gmm"
     #: The D' are fitted in parallel; each fit is the same whichever worker runs it. The fit
     #: store and its bound say where fits are kept, not what they are (a stored fit is the fit).
-    result_invariant_params = ("n_jobs", "fit_store", "fit_store_max_mb")
+    result_invariant_params = ("n_jobs", "fit_store", "fit_store_max_mb", "max_memory_mb")
 
     def __init__(
         self,
@@ -368,6 +433,7 @@ class PcaBicGmmSegmenter(Segmenter):
         fit_store=None,
         fit_store_max_mb=DEFAULT_MAX_MB,
         n_jobs=1,
+        max_memory_mb=None,
     ):
         self.ratio_range = ratio_range
         self.n_dims = n_dims
@@ -390,6 +456,7 @@ class PcaBicGmmSegmenter(Segmenter):
         self.fit_store = fit_store
         self.fit_store_max_mb = fit_store_max_mb
         self.n_jobs = n_jobs
+        self.max_memory_mb = max_memory_mb
 
     # -- fitting ------------------------------------------------------------------------------
     def check_params(self) -> None:
@@ -453,9 +520,14 @@ class PcaBicGmmSegmenter(Segmenter):
             if getattr(self, name) is not None and not isinstance(getattr(self, name), (str, PathLike)):
                 raise ValueError(f"{name} must be the path of a folder, or null (keep nothing), "
                                  f"got {getattr(self, name)!r}")
-        if not (is_number(self.fit_store_max_mb) and 0 < self.fit_store_max_mb <= MAX_MB):
-            raise ValueError(f"fit_store_max_mb must be a number in (0, 1048576] (MiB: at most 1 TiB), "
-                             f"got {self.fit_store_max_mb!r}")
+        for name, what in (("fit_store_max_mb", "a number in (0, 1048576] (MiB: at most 1 TiB)"),
+                           ("max_memory_mb", "a number in (0, 1048576] (MiB: at most 1 TiB), or null (the "
+                            "memory available)")):
+            value = getattr(self, name)
+            if value is None and name == "max_memory_mb":
+                continue
+            if not (is_number(value) and 0 < value <= MAX_MB):
+                raise ValueError(f"{name} must be {what}, got {value!r}")
 
     def _check_params(self, n_frames):
         self.check_params()
@@ -515,6 +587,30 @@ class PcaBicGmmSegmenter(Segmenter):
             top = cap
         return min(int(self.k_min), top), top
 
+    def _check_memory(self, n_frames: int, jobs) -> None:
+        """Refuse, before any fit, a sweep whose estimated peak exceeds the memory it may use."""
+        tops = [(d, k_range[1]) for d, k_range, _ in jobs]
+        workers = parallel_workers(self.n_jobs, len(jobs))
+        need = sweep_peak_bytes(n_frames, tops, workers)
+        if self.max_memory_mb is not None:
+            limit, source = float(self.max_memory_mb) * 2**20, "segmenter.max_memory_mb allows"
+        else:
+            limit, source = available_memory(), "this machine has available"
+        if need <= limit:
+            return
+        top = max(k for _, k in tops)
+        k_fit = _largest_k(lambda k: sweep_peak_bytes(n_frames, [(d, min(k, kd)) for d, kd in tops], workers)
+                           <= limit, top)
+        gib = 2.0**30
+        advice = (f"set segmenter.k_max={k_fit} (or lower) to fit" if k_fit
+                  else "not even K=1 fits: use fewer frames (dataset.stride)")
+        raise SweepMemoryError(
+            f"PcaBicGmmSegmenter: the BIC sweep over {n_frames} frames would need about {need / gib:.1f} GiB at "
+            f"its peak (D'={', '.join(str(d) for d, _ in tops)} up to K={top}, {workers} at once: each EM "
+            f"iteration holds N x K x (D'+1) numbers), more than the {limit / gib:.1f} GiB {source}. "
+            f"Nothing was fitted; {advice}, or use{' fewer D at once (segmenter.n_jobs=1),' if workers > 1 else ''} "
+            "fewer frames (dataset.stride=2), or set segmenter.max_memory_mb to the MiB the sweep may use")
+
     def sweep_inputs(self, X, *, reference=None):
         """What the BIC sweep fits, without fitting it: sets ``pca_``, ``scale_`` and
         ``dim_candidates_`` and returns ``(t, scores, cumulative, jobs)``: the time column (in time
@@ -555,6 +651,7 @@ class PcaBicGmmSegmenter(Segmenter):
             spatial = noise_floor(self.reg_covar, self.pca_.explained_variance_, X_in, d)
             time_reg = spatial if self.time_reg_covar is None else float(self.time_reg_covar) * scale**2
             jobs.append((d, self._k_range(n_frames, d), {**base, "reg_covar": [time_reg] + [spatial] * d}))
+        self._check_memory(n_frames, jobs)
         return frames * scale, scores, cumulative, jobs
 
     def _fit(self, X, fps, *, reference=None):
