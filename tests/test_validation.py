@@ -174,7 +174,7 @@ def test_every_key_of_the_composed_config_is_checked(overrides, tmp_path):
     checked = checked_keys(cfg)
     leaves = set(_leaves(OmegaConf.to_container(cfg, resolve=False)))
     missing = sorted(k for k in leaves - checked if not k.startswith(tuple(UNCHECKED)))
-    assert not missing, f"config keys that no check reads (give each a type and range in pipeline.validation): {missing}"
+    assert not missing, f"keys no check reads (give each a type and a range in pipeline.validation): {missing}"
 
 
 class _Hostile:

@@ -136,7 +136,8 @@ class GaussianHmmSegmenter(Segmenter):
         self.n_components = n_components
 
     def _candidates(self) -> list[int]:
-        values = list(self.n_states) if isinstance(self.n_states, Iterable) and not isinstance(self.n_states, str) else []
+        listed = isinstance(self.n_states, Iterable) and not isinstance(self.n_states, str)
+        values = list(self.n_states) if listed else []
         if not values or any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1 for k in values):
             raise ValueError(f"GaussianHmmSegmenter: n_states must list integers >= 1, got {self.n_states!r}")
         if self.n_states_range:
