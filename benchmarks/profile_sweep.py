@@ -5,26 +5,31 @@ Runs the default sweep (D' over the ratio range [0.9, 1.0], every EM setting as 
 thread, no store or cache, and charges every second to one of:
 
 - ``cholesky+inverse``: Cholesky factors of the covariances and their triangular inverses;
-- ``distances``: the Mahalanobis distances of every frame to every Gaussian (one matrix product
-  and the sum of squares), i.e. the E-step's densities less the factorisation;
+- ``distances``: the Mahalanobis distances of the frames to the Gaussians (one matrix product
+  and the sum of squares: of every pair on the dense path, of each block's band on the
+  time-local one), i.e. the E-step's densities less the factorisation;
+- ``bounds``: the time-local path's bounds of every (block, Gaussian) pair;
 - ``log-sum-exp``: normalising the weighted densities into the per-frame log-likelihood and
-  the responsibilities (row maximum, exponentials, sums, logarithm);
+  the responsibilities (row maximum, exponentials, sums, logarithm; the time-local path's
+  loop over blocks);
 - ``m-step``: weights, means and covariances from the responsibilities;
 - ``em python``: what is left inside ``fit_mixture`` (the loop, checks, initialisation glue);
 - ``sweep python``: what is left of the sweep (PCA, noise floors, the K search, the table).
 
 It then times process start-up, which a run pays outside the sweep: forking the child each fit
 runs in, and starting joblib's two loky workers (the ``n_jobs=2`` default). With ``--cprofile``
-it also prints cProfile's top functions by own time.
+it also prints cProfile's top functions by own time; with ``--dense`` every fit takes the dense
+path (``fit_mixture(time_local=False)``, the reference) instead of the time-local one.
 
 Usage::
 
-    .venv/bin/python benchmarks/profile_sweep.py [--dims 2:84] [--cprofile] [--mirror DIR]
+    .venv/bin/python benchmarks/profile_sweep.py [--dims 2:84] [--dense] [--cprofile] [--mirror DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import time
@@ -42,9 +47,14 @@ from pipeline.segmenters import pca_bic_gmm  # noqa: E402
 #: (module, function name, category): each wrapped function's own time goes to its category.
 TIMED = (
     (em, "precision_cholesky", "cholesky+inverse"),
-    (em, "log_gaussian_density", "distances"),
+    (em, "_log_density_block", "distances"),
+    (em, "_block_bounds", "bounds"),
+    (em, "_normalise", "log-sum-exp"),
     (em, "_e_step", "log-sum-exp"),
+    (em, "_dense_e_step", "log-sum-exp"),
+    (em, "_local_e_step", "log-sum-exp"),
     (em, "m_step", "m-step"),
+    (em, "_local_m_step", "m-step"),
     (fit_store, "fit_mixture", "em python"),
 )
 
@@ -120,7 +130,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_episode_arguments(ap)
     ap.add_argument("--cprofile", action="store_true", help="also print cProfile's top 15 functions by own time")
+    ap.add_argument("--dense", action="store_true", help="every fit on the dense path (time_local=False)")
     args = ap.parse_args(argv)
+    if args.dense:
+        fit_store.fit_mixture = functools.partial(em.fit_mixture, time_local=False)
     dims, X = dims_and_motion(args)
     load_before = os.getloadavg()[0]
     seg = pca_bic_gmm.PcaBicGmmSegmenter(n_dims=dims, n_jobs=1, sweep_cache=None, fit_store=None)
@@ -145,8 +158,9 @@ def main(argv=None):
     timer.own["sweep python"] = cpu - sum(timer.own.values())
     timer.own_wall["sweep python"] = wall - sum(timer.own_wall.values())
     iterations = int(seg.sweep_["n_iter"].sum())
+    path = "dense" if args.dense else "time-local"
     print(f"episode 0-0, default settings, D' {seg.dim_candidates_.min()}..{seg.dim_candidates_.max()}, "
-          f"n_jobs=1, BLAS 1 thread: fits {seg.n_fits_}, EM iterations {iterations}, wall {wall:.1f} s, "
+          f"{path} EM, n_jobs=1, BLAS 1 thread: fits {seg.n_fits_}, EM iterations {iterations}, wall {wall:.1f} s, "
           f"CPU {cpu:.1f} s, selected (D'={seg.n_dims_}, K={seg.n_components_}); "
           f"load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after, {os.cpu_count()} cores")
     print(f"{'category':<20} {'CPU s':>8} {'share':>7} {'wall s':>8} {'calls':>8} {'CPU ms/call':>12}")

@@ -123,13 +123,29 @@ def log_gaussian_density(data: PackedData, means: np.ndarray, covariances: np.nd
     ``square(y).sum(axis=-1)`` costs several times more at the small D' of the sweep.
     """
     upper, log_det = precision_cholesky(covariances)
-    k, d = means.shape
-    stacked = np.swapaxes(upper, 0, 1).reshape(d, k * d)  # column k*d + j = column j of U_k
-    y = data.X @ stacked
-    y -= np.einsum("ki,kij->kj", means, upper).reshape(-1)
-    y = y.reshape(data.n_samples, k, d)
+    return _log_density_block(data.X, _stacked(upper), _shifts(means, upper), log_det, data.n_features)
+
+
+def _stacked(upper: np.ndarray) -> np.ndarray:
+    """``[U_1 ... U_K]`` as one d x Kd matrix: column ``k*d + j`` is column ``j`` of ``U_k``."""
+    k, d, _ = upper.shape
+    return np.swapaxes(upper, 0, 1).reshape(d, k * d)
+
+
+def _shifts(means: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``mu_k U_k`` of every component, flat (Kd,) in the column order of :func:`_stacked`."""
+    return np.einsum("ki,kij->kj", means, upper).reshape(-1)
+
+
+def _log_density_block(X, stacked, shift, log_det, n_features) -> np.ndarray:
+    """Log-densities of the rows ``X`` under the components whose columns ``stacked`` and
+    ``shift`` hold (see :func:`log_gaussian_density`), one matrix product; shape (rows, K)."""
+    n, k = len(X), len(log_det)
+    y = X @ stacked
+    y -= shift
+    y = y.reshape(n, k, -1)
     maha = np.einsum("nkd,nkd->nk", y, y)
-    return -0.5 * (data.n_features * _LOG_2PI + log_det + maha)
+    return -0.5 * (n_features * _LOG_2PI + log_det + maha)
 
 
 #: ``exp(x)`` is exactly 0.0 in float64 for every ``x < -745.14`` (below half the smallest
@@ -145,7 +161,11 @@ def _e_step(data: PackedData, weights, means, covariances):
     give the responsibilities too, so the N x K exponentials are computed once per iteration,
     and only where they are not exactly 0 (:data:`_EXP_ZERO_BELOW`).
     """
-    weighted = log_gaussian_density(data, means, covariances) + np.log(weights)
+    return _normalise(log_gaussian_density(data, means, covariances) + np.log(weights))
+
+
+def _normalise(weighted):
+    """Row-wise log-sum-exp of the weighted log-densities and the responsibilities (see :func:`_e_step`)."""
     top = weighted.max(axis=1, keepdims=True)
     shifted = weighted - top
     p = np.zeros_like(shifted)
@@ -165,8 +185,14 @@ def e_step(data: PackedData, weights, means, covariances):
 def m_step(data: PackedData, resp, reg_covar):
     """Weights, means (centred coordinates) and regularised covariances from responsibilities."""
     mass = resp.sum(axis=0) + _MASS_FLOOR
-    means = (resp.T @ data.X) / mass[:, None]
-    second = (resp.T @ data.monomials) / mass[:, None]
+    return _parameters(data, mass, resp.T @ data.X, resp.T @ data.monomials, reg_covar)
+
+
+def _parameters(data: PackedData, mass, sum_x, sum_monomials, reg_covar):
+    """The M-step from the responsibility-weighted sums: ``mass`` (K,), ``sum_n r_nk x_n`` (K, d)
+    and ``sum_n r_nk x_n x_n^T`` packed (K, d(d+1)/2)."""
+    means = sum_x / mass[:, None]
+    second = sum_monomials / mass[:, None]
     packed_cov = second - means[:, data.rows] * means[:, data.cols]
     d = data.n_features
     covariances = np.empty((len(mass), d, d))
@@ -175,6 +201,207 @@ def m_step(data: PackedData, resp, reg_covar):
     idx = np.arange(d)
     covariances[:, idx, idx] += reg_covar
     return mass / mass.sum(), means, covariances
+
+
+# -- time-local EM ------------------------------------------------------------------------------------
+#: Frames per block of the time-local path. The frames of a block share one contiguous range of
+#: Gaussians (sorted by mean time) that they can see, and each block is one matrix product.
+_BLOCK_FRAMES = 64
+#: Nats kept between a skipped pair's bound and the exp underflow (:data:`_EXP_ZERO_BELOW`).
+_SKIP_MARGIN = 256.0
+#: Skip a pair only if its bound is this far below the frame's largest weighted log-density.
+_SKIP_BELOW = _EXP_ZERO_BELOW - _SKIP_MARGIN
+#: The first guess of a block's range also takes the Gaussians this many nats below the block's
+#: best bound, so that the range rarely has to be widened (it is widened when it has to).
+_BAND_GUESS = 64.0
+#: The dense path is taken when the bands would cover more than this share of the N x K pairs
+#: (the blocks' own overhead would eat the saving), or with fewer Gaussians than
+#: :data:`_BAND_MIN_COMPONENTS` (small K: nothing to skip); each (below, from
+#: :data:`_BAND_M_STEP_FROM` variables on, where a pair costs ``d^2`` and the overhead is small).
+_BAND_DENSE_SHARE = (0.35, 0.7)
+_BAND_MIN_COMPONENTS = (8, 3)
+#: The M-step sums by block only from this many variables on: below, the dense M-step's one
+#: product over the packed monomials is cheaper than the blocks' many small ones.
+_BAND_M_STEP_FROM = 17
+
+
+@dataclass
+class TimeBands:
+    """Which (frame, Gaussian) pairs the time-local E- and M-step compute.
+
+    Attributes
+    ----------
+    order : ndarray (K,)
+        The Gaussians sorted by the time entry of their mean (stable).
+    starts : ndarray (B,)
+        First frame (row of the data) of each block of :data:`_BLOCK_FRAMES` rows.
+    first, last : ndarray (B,)
+        The block's Gaussians are ``order[first:last]`` (``last`` exclusive).
+    resp_sorted : ndarray (N, K) or None
+        The responsibilities with their columns in ``order`` (what the M-step sums by block).
+    """
+
+    order: np.ndarray
+    starts: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+    resp_sorted: np.ndarray | None = field(default=None, repr=False)
+
+    def blocks(self, n_samples: int):
+        """``(rows, first, last)`` of every block, ``rows`` a slice of the data's rows."""
+        ends = np.append(self.starts[1:], n_samples)
+        return [(slice(int(a), int(b)), int(f), int(e))
+                for a, b, f, e in zip(self.starts, ends, self.first, self.last)]
+
+    def area(self, n_samples: int) -> int:
+        """(frame, Gaussian) pairs computed."""
+        ends = np.append(self.starts[1:], n_samples)
+        return int(np.sum((ends - self.starts) * (self.last - self.first)))
+
+
+def _range_of(mask: np.ndarray):
+    """First and one-past-last True of every row of a (B, K) mask whose rows each hold a True."""
+    k = mask.shape[1]
+    return mask.argmax(axis=1), k - mask[:, ::-1].argmax(axis=1)
+
+
+def bound_variables(n_features: int) -> int:
+    """How many leading variables the time-local bound of :func:`_block_bounds` uses: about a
+    quarter of them, at most 12 (computing the bound costs ``(m/d)^2`` of the distances; on the
+    PCA scores of the sweep, whose leading variables carry most of the variance, it leaves
+    10-30% of the pairs at ``m = d/4``), and the time column alone (``m = 1``) below 9."""
+    return int(min(12, max(1, round(n_features / 4))))
+
+
+def _block_bounds(data: PackedData, means, covariances, upper, log_det, log_weights, order, starts, m,
+                  time_column=0):
+    """Upper bounds of the weighted log-density of every block's frames under every Gaussian
+    (Gaussians sorted by ``order``), shape (B, K), from the marginal of ``m`` variables.
+
+    The Mahalanobis distance is at least that of any leading block of the variables. Proof (a
+    Schur complement): write ``Sigma = [[A, B^T], [B, C]]`` with ``A`` the leading ``m x m``
+    block and ``x - mu = [a, r]``. The block factorisation ``Sigma = L diag(A, S) L^T`` with
+    ``L = [[I, 0], [B A^-1, I]]`` and ``S = C - B A^-1 B^T`` (positive definite, as ``Sigma``
+    is) gives ``(x - mu)^T Sigma^-1 (x - mu) = a^T A^-1 a + (r - B A^-1 a)^T S^-1 (r - B A^-1 a)
+    >= a^T A^-1 a``. With ``Sigma^-1 = U U^T`` and ``U`` upper triangular, the leading
+    ``m x m`` block of ``U`` is the same factor of ``A^-1``, so the bound is the sum of the first
+    ``m`` of the ``d`` squares of the distance: ``log w_k + log N(x | mu_k, Sigma_k) <= log w_k
+    - (d log 2 pi + log det Sigma_k + a^T A_k^-1 a) / 2``, computed per pair from ``m`` of the
+    ``d`` variables and maximised over each block's frames. With ``m = 1`` it is the time
+    column alone, ``(t - mu_t)^2 / Sigma_tt``, and over a block whose times lie in
+    ``[t_lo, t_hi]``, ``(t - mu_t)^2`` is at least the squared distance of ``mu_t`` to that
+    interval, which is what is computed then (no per-pair work).
+    """
+    if m == 1:
+        t = data.X[:, time_column]
+        lo, hi = np.minimum.reduceat(t, starts), np.maximum.reduceat(t, starts)
+        mu = means[order, time_column]
+        var = covariances[order, time_column, time_column]
+        gap = np.maximum(np.maximum(lo[:, None] - mu, mu - hi[:, None]), 0.0)
+        return (-0.5 * (data.n_features * _LOG_2PI + log_det) + log_weights)[order] - 0.5 * (gap * gap / var)
+    lead = upper[order][:, :m, :m]
+    pairs = _log_density_block(data.X[:, :m], _stacked(lead), _shifts(means[order][:, :m], lead),
+                               log_det[order], data.n_features) + log_weights[order]
+    return np.maximum.reduceat(pairs, starts, axis=0)
+
+
+def _local_e_step(data: PackedData, weights, means, covariances, time_column=0):
+    """The E-step computing only the (frame, Gaussian) pairs whose responsibility can be nonzero.
+
+    Returns ``(log_norm (N,), resp (N, K), bands)`` with ``bands`` a :class:`TimeBands` for
+    :func:`_local_m_step`, or ``None`` when the dense path (:func:`_e_step`) was taken because
+    the bands would be wide (early iterations, k-means starts, wide Gaussians) or K small.
+
+    A pair is skipped when the bound of :func:`_block_bounds` puts its weighted log-density more
+    than ``-_SKIP_BELOW`` = 746 + :data:`_SKIP_MARGIN` nats below the frame's largest one,
+    computed exactly over a range of Gaussians that contains every pair not skipped: its
+    shifted value is below -1002 exactly, so the dense path's exponential is 0.0 for it (it
+    skips arguments below -746: :data:`_EXP_ZERO_BELOW`) unless rounding moved a log-density by
+    more than 128 nats, i.e. a relative error above 10% (float64 rounding is ~1e-13 per
+    operation). The frame's largest log-density is among the pairs computed (every skipped one is
+    lower), so the row maximum, the exponentials, the sums (the rows are summed in the dense
+    order, zeros where skipped) and the responsibilities are the dense path's arithmetic; only
+    the matrix products run on sub-blocks, which BLAS may sum in another order.
+    """
+    n, d = data.n_samples, data.n_features
+    k = len(weights)
+    upper, log_det = precision_cholesky(covariances)
+    log_weights = np.log(weights)
+    many = int(d >= _BAND_M_STEP_FROM)
+    if k < _BAND_MIN_COMPONENTS[many]:
+        return (*_dense_e_step(data, log_weights, means, upper, log_det), None)
+    order = np.argsort(means[:, time_column], kind="stable")
+    starts = np.arange(0, n, _BLOCK_FRAMES)
+    m = bound_variables(d) if time_column == 0 else 1  # the leading variables must hold time
+    bound = _block_bounds(data, means, covariances, upper, log_det, log_weights, order, starts, m, time_column)
+    first, last = _range_of(bound >= bound.max(axis=1, keepdims=True) + (_SKIP_BELOW - _BAND_GUESS))
+    bands = TimeBands(order, starts, first, last)
+    if bands.area(n) > _BAND_DENSE_SHARE[many] * n * k:
+        return (*_dense_e_step(data, log_weights, means, upper, log_det), None)
+    stacked, shift = _stacked(upper[order]), _shifts(means[order], upper[order])
+    log_det_s, log_weights_s = log_det[order], log_weights[order]
+
+    def weighted(rows, a, b):
+        dens = _log_density_block(data.X[rows], stacked[:, a * d:b * d], shift[a * d:b * d], log_det_s[a:b], d)
+        return dens + log_weights_s[a:b]
+
+    p_sorted = np.zeros((n, k))
+    top = np.empty(n)
+    for j, (rows, a, b) in enumerate(bands.blocks(n)):
+        block = weighted(rows, a, b)
+        block_top = block.max(axis=1)
+        need_a, need_b = _range_of(bound[j:j + 1] >= block_top.min() + _SKIP_BELOW)
+        need_a, need_b = int(need_a[0]), int(need_b[0])
+        if need_a < a or need_b > b:  # widen the range: more Gaussians only raise the maxima
+            parts = ([weighted(rows, need_a, a)] if need_a < a else []) + [block] + \
+                    ([weighted(rows, b, need_b)] if need_b > b else [])
+            block = np.concatenate(parts, axis=1)
+            a, b = min(a, need_a), max(b, need_b)
+            first[j], last[j] = a, b
+            block_top = block.max(axis=1)
+        shifted = block - block_top[:, None]
+        np.exp(shifted, out=p_sorted[rows, a:b], where=shifted >= _EXP_ZERO_BELOW)
+        top[rows] = block_top
+    inverse = np.argsort(order)
+    resp = p_sorted[:, inverse]
+    total = resp.sum(axis=1, keepdims=True)  # the dense order of every row's terms
+    resp /= total
+    p_sorted /= total
+    log_norm = np.log(total[:, 0]) + top
+    bands.resp_sorted = p_sorted
+    return log_norm, resp, bands
+
+
+def _dense_e_step(data, log_weights, means, upper, log_det):
+    """:func:`_e_step` from the Cholesky factors: ``(log_norm (N,), resp (N, K))``."""
+    dens = _log_density_block(data.X, _stacked(upper), _shifts(means, upper), log_det, data.n_features)
+    log_norm, _, p = _normalise(dens + log_weights)
+    return log_norm, p
+
+
+def _local_m_step(data: PackedData, resp, reg_covar, bands: TimeBands | None):
+    """:func:`m_step` summing over each block's range of Gaussians only (the responsibilities
+    outside it are exactly 0.0, see :func:`_local_e_step`); :func:`m_step` when ``bands`` is None.
+
+    The second moments of a block are ``sum_n r_nk x_n x_n^T`` from the block's rows of ``X``
+    (one batched product per block, ``(r x)^T x``), not from the packed monomials: a narrow
+    band would still read every frame's ``d(d+1)/2`` monomials, which at large D' costs more
+    memory traffic than the products cost arithmetic.
+    """
+    if bands is None or data.n_features < _BAND_M_STEP_FROM:
+        return m_step(data, resp, reg_covar)
+    k, d = resp.shape[1], data.n_features
+    mass = resp.sum(axis=0) + _MASS_FLOOR
+    sum_x = np.zeros((k, d))
+    second = np.zeros((k, d, d))
+    p_sorted = bands.resp_sorted
+    for rows, a, b in bands.blocks(data.n_samples):
+        r = p_sorted[rows, a:b].T  # (Gaussians, frames)
+        x = data.X[rows]
+        sum_x[a:b] += r @ x
+        second[a:b] += np.swapaxes(r[:, :, None] * x, 1, 2) @ x
+    inverse = np.argsort(bands.order)
+    return _parameters(data, mass, sum_x[inverse], second[inverse][:, data.rows, data.cols], reg_covar)
 
 
 def time_based_responsibilities(t: np.ndarray, n_components: int) -> np.ndarray:
@@ -201,10 +428,21 @@ def kmeans_responsibilities(X: np.ndarray, n_components: int, random_state) -> n
 
 
 def initial_parameters(data: PackedData, n_components, *, init="time", reg_covar=1e-6, time_column=0,
-                       random_state=None):
-    """Initial weights, means (centred coordinates) and covariances (see the module docstring)."""
+                       random_state=None, time_local=False):
+    """Initial weights, means (centred coordinates) and covariances (see the module docstring).
+
+    With ``time_local`` and frames in time order, the equal-time-bin start is summed bin by bin
+    (:func:`_local_m_step`: every frame has one nonzero responsibility, its bin's).
+    """
     if init == "time":
-        resp = time_based_responsibilities(data.X[:, time_column], n_components)
+        t = data.X[:, time_column]
+        resp = time_based_responsibilities(t, n_components)
+        if time_local and data.n_features >= _BAND_M_STEP_FROM and np.all(np.diff(t) >= 0):
+            label = resp.argmax(axis=1)
+            starts = np.arange(0, data.n_samples, _BLOCK_FRAMES)
+            ends = np.append(starts[1:], data.n_samples) - 1
+            bands = TimeBands(np.arange(n_components), starts, label[starts], label[ends] + 1, resp)
+            return _local_m_step(data, resp, reg_covar, bands)
     elif init == "kmeans":
         resp = kmeans_responsibilities(data.X, n_components, random_state)
     else:
@@ -223,6 +461,7 @@ def fit_mixture(
     n_init: int = 1,
     random_state=None,
     time_column: int = 0,
+    time_local: bool = True,
 ) -> MixtureFit:
     """Fit a full-covariance Gaussian mixture by EM.
 
@@ -247,7 +486,11 @@ def fit_mixture(
         Seeds k-means (``init="kmeans"``); one stream is drawn from for all ``n_init`` runs,
         as scikit-learn does.
     time_column : int
-        Column of ``X`` holding time (for ``init="time"``).
+        Column of ``X`` holding time (for ``init="time"`` and the time-local E- and M-steps).
+    time_local : bool
+        Compute only the (frame, Gaussian) pairs whose responsibility can be nonzero
+        (:func:`_local_e_step`, :func:`_local_m_step`); the dense path where the bands are wide.
+        ``False`` is the dense reference: every pair at every iteration.
 
     Returns
     -------
@@ -266,24 +509,32 @@ def fit_mixture(
         raise ValueError(f"reg_covar must be >= 0, one number or one per feature ({data.n_features}), got {reg_covar}")
     reg_covar = float(reg) if reg.ndim == 0 else reg
     rng = check_random_state(random_state)
+    if time_local:
+        def e_step_of(*params):
+            return _local_e_step(*params, time_column=time_column)
+    else:
+        def e_step_of(*params):
+            log_norm, _, resp = _e_step(*params)
+            return log_norm, resp, None
     best = None
     for _ in range(max(1, int(n_init))):
         weights, means, covs = initial_parameters(
-            data, n_components, init=init, reg_covar=reg_covar, time_column=time_column, random_state=rng
+            data, n_components, init=init, reg_covar=reg_covar, time_column=time_column, random_state=rng,
+            time_local=time_local,
         )
         lower_bound, converged, n_iter = -np.inf, False, 0
         for n_iter in range(1, max_iter + 1):
             previous = lower_bound
-            log_norm, _, resp = _e_step(data, weights, means, covs)
+            log_norm, resp, bands = e_step_of(data, weights, means, covs)
             lower_bound = float(log_norm.mean())
-            weights, means, covs = m_step(data, resp, reg_covar)
+            weights, means, covs = _local_m_step(data, resp, reg_covar, bands)
             if abs(lower_bound - previous) < tol:
                 converged = True
                 break
         if best is None or lower_bound > best[0]:
             best = (lower_bound, weights, means, covs, n_iter, converged)
     _, weights, means, covs, n_iter, converged = best
-    log_norm, _, resp = _e_step(data, weights, means, covs)
+    log_norm, resp, _ = e_step_of(data, weights, means, covs)
     mean_loglik = float(log_norm.mean())
     return MixtureFit(
         weights=weights,
