@@ -104,10 +104,29 @@ def precision_cholesky(covariances: np.ndarray):
     the badly conditioned covariances of near-degenerate components (an explicit inverse does not).
     """
     lower = cholesky_factors(covariances)
-    # Batched LAPACK inverse of the factor (scipy's solve_triangular loops over the stack in Python).
-    upper = np.swapaxes(np.tril(np.linalg.inv(lower)), -1, -2)
+    upper = np.swapaxes(_triangular_inverses(lower), -1, -2)
     log_det = 2.0 * np.log(np.diagonal(lower, axis1=-2, axis2=-1)).sum(axis=-1)
     return upper, log_det
+
+
+#: From this many variables on, each factor is inverted as a triangle (LAPACK ``trtri``, ``d^3/3``
+#: flops) in a loop over the stack; below, numpy's batched general inverse (an LU solve, ``~8/3 d^3``
+#: flops) costs less than the loop's calls.
+_TRIANGULAR_INVERSE_FROM = 9
+
+
+def _triangular_inverses(lower: np.ndarray) -> np.ndarray:
+    """The inverses of a stack of lower-triangular factors (lower-triangular themselves)."""
+    if lower.shape[-1] < _TRIANGULAR_INVERSE_FROM:
+        return np.tril(np.linalg.inv(lower))  # batched LAPACK (scipy's triangular routines take one matrix)
+    from scipy.linalg.lapack import dtrtri
+
+    out = np.empty_like(lower)
+    for j, factor in enumerate(lower):
+        out[j], info = dtrtri(factor, lower=1)
+        if info != 0:  # a zero on the diagonal: cholesky_factors has already refused it
+            raise CovarianceError(f"component {j} has a singular Cholesky factor (LAPACK trtri info={info})")
+    return np.tril(out)
 
 
 def log_gaussian_density(data: PackedData, means: np.ndarray, covariances: np.ndarray) -> np.ndarray:
