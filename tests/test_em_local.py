@@ -82,10 +82,13 @@ def test_one_step_equals_the_dense_step(case):
     data, weights, means, covs = _parameters(case)
     dense_norm, _, dense_resp = em._e_step(data, weights, means, covs)
     local_norm, local_resp, bands = em._local_e_step(data, weights, means, covs)
-    if case in ("wide Gaussian", "out of time order"):  # every block sees (nearly) every Gaussian: dense
+    if case == "out of time order":  # every block sees (nearly) every Gaussian: dense
         assert bands is None
     else:
         assert bands is not None, "the time-local path was not taken: this case tests nothing"
+    if case == "wide Gaussian":  # in every block's range
+        position = int(np.flatnonzero(bands.order == 7)[0])
+        assert np.all((bands.first <= position) & (position < bands.last))
     _assert_close(local_norm, dense_norm)
     np.testing.assert_array_equal(local_resp == 0, dense_resp == 0)  # skipped exactly where 0.0
     _assert_close(local_resp, dense_resp, scale=np.ones_like(dense_resp))

@@ -233,12 +233,21 @@ _SKIP_BELOW = _EXP_ZERO_BELOW - _SKIP_MARGIN
 #: The first guess of a block's range also takes the Gaussians this many nats below the block's
 #: best bound, so that the range rarely has to be widened (it is widened when it has to).
 _BAND_GUESS = 64.0
-#: The dense path is taken when the bands would cover more than this share of the N x K pairs
-#: (the blocks' own overhead would eat the saving), or with fewer Gaussians than
-#: :data:`_BAND_MIN_COMPONENTS` (small K: nothing to skip); each (below, from
-#: :data:`_BAND_M_STEP_FROM` variables on, where a pair costs ``d^2`` and the overhead is small).
-_BAND_DENSE_SHARE = (0.35, 0.7)
-_BAND_MIN_COMPONENTS = (8, 3)
+#: The dense path is taken unless the pairs the bands skip save more than the blocks cost. On
+#: one core of the machine the sweep was profiled on, a pair of the dense path costs about
+#: ``0.1 d^2 + 15`` ns (the ``d x d`` products and the exponential, sums and divisions of its
+#: responsibility) and a block of the time-local path about 60 us (its calls), so with few
+#: Gaussians or few variables the dense path is faster and is taken; either way the results
+#: are the same (only the time differs).
+_PAIR_NS = (0.1, 15.0)
+_BLOCK_NS = 60_000.0
+
+
+def _bands_pay(pairs_skipped: float, n_features: int, n_blocks: int) -> bool:
+    """Whether skipping ``pairs_skipped`` pairs saves more than ``n_blocks`` blocks cost."""
+    return pairs_skipped * (_PAIR_NS[0] * n_features**2 + _PAIR_NS[1]) > n_blocks * _BLOCK_NS
+
+
 #: The M-step sums by block only from this many variables on: below, the dense M-step's one
 #: product over the packed monomials is cheaper than the blocks' many small ones.
 _BAND_M_STEP_FROM = 17
@@ -346,16 +355,15 @@ def _local_e_step(data: PackedData, weights, means, covariances, time_column=0):
     k = len(weights)
     upper, log_det = precision_cholesky(covariances)
     log_weights = np.log(weights)
-    many = int(d >= _BAND_M_STEP_FROM)
-    if k < _BAND_MIN_COMPONENTS[many]:
+    starts = np.arange(0, n, _BLOCK_FRAMES)
+    if not _bands_pay(n * k, d, len(starts)):  # not even if every pair were skipped
         return (*_dense_e_step(data, log_weights, means, upper, log_det), None)
     order = np.argsort(means[:, time_column], kind="stable")
-    starts = np.arange(0, n, _BLOCK_FRAMES)
     m = bound_variables(d) if time_column == 0 else 1  # the leading variables must hold time
     bound = _block_bounds(data, means, covariances, upper, log_det, log_weights, order, starts, m, time_column)
     first, last = _range_of(bound >= bound.max(axis=1, keepdims=True) + (_SKIP_BELOW - _BAND_GUESS))
     bands = TimeBands(order, starts, first, last)
-    if bands.area(n) > _BAND_DENSE_SHARE[many] * n * k:
+    if not _bands_pay(n * k - bands.area(n), d, len(starts)):
         return (*_dense_e_step(data, log_weights, means, upper, log_det), None)
     stacked, shift = _stacked(upper[order]), _shifts(means[order], upper[order])
     log_det_s, log_weights_s = log_det[order], log_weights[order]
