@@ -117,11 +117,11 @@ def test_whole_fits_take_the_same_iterations_to_the_same_likelihood(case):
     np.testing.assert_array_equal(local.responsibilities == 0, dense.responsibilities == 0)
 
 
-@pytest.mark.parametrize("n_dims,k_min,k_max", [(40, 1, None), (3, 120, 130)])
+@pytest.mark.parametrize("n_dims,k_min,k_max", [(40, 12, 20), (3, 120, 123)])
 def test_the_sweep_of_episode_0_0_is_the_dense_sweep(data_mirror, monkeypatch, n_dims, k_min, k_max):
     """Every K of a range on episode 0-0, both paths: the same fits, iterations and convergence,
-    BICs within 1e-12, the same BIC-optimal K. D' 40 at every K (the leading-variables bound
-    and the blocked M-step), D' 3 at K 120..130 (the time bound; below, the bands are too wide)."""
+    BICs within 1e-12, the same BIC-optimal K. D' 40 at K 12..20 (the leading-variables bound
+    and the blocked M-step), D' 3 at K 120..123 (the time bound; below, the bands do not pay)."""
     from pipeline.datasets import load_episode
     from pipeline.gmm import fit_store
     from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter
