@@ -7,6 +7,13 @@ fit started from the same initial parameters reaches the same fixed point; what 
 every component is handled at once with batched BLAS/LAPACK calls instead of a Python loop over
 components, which is what makes the many small fits of a BIC sweep cheap.
 
+By default the E- and M-steps are time-local (:func:`_local_e_step`, :func:`_local_m_step`): the
+Gaussians of ``[t, Psi']`` are local in time, and a (frame, Gaussian) pair whose density is
+provably too small to change the frame's sum in float64 is not computed (its responsibility
+would be exactly 0.0); ``fit_mixture(time_local=False)`` is the dense reference, which every
+result equals up to the order BLAS sums the products in (same iterations, log-likelihoods
+within 1e-12 relative; tests/test_em_local.py).
+
 Initialisations:
 
 - ``"time"``: equal time bins, as in Calinon's pbdlib (``init_GMM_timeBased``): the frames are
@@ -338,7 +345,8 @@ def _local_e_step(data: PackedData, weights, means, covariances, time_column=0):
 
     Returns ``(log_norm (N,), resp (N, K), bands)`` with ``bands`` a :class:`TimeBands` for
     :func:`_local_m_step`, or ``None`` when the dense path (:func:`_e_step`) was taken because
-    the bands would be wide (early iterations, k-means starts, wide Gaussians) or K small.
+    the bands would not pay (:func:`_bands_pay`: wide bands in early iterations or from a
+    k-means start, small K, few variables).
 
     A pair is skipped when the bound of :func:`_block_bounds` puts its weighted log-density more
     than ``-_SKIP_BELOW`` = 746 + :data:`_SKIP_MARGIN` nats below the frame's largest one,
