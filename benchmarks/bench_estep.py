@@ -4,8 +4,9 @@ The previous E-step (kept below as the baseline) summed the squared Mahalanobis 
 ``square(y).reshape(N, K, d).sum(axis=2)`` and took the exponential of every (frame, Gaussian)
 pair; the current one (:mod:`pipeline.gmm.em`) sums them with one ``einsum`` and skips the
 exponentials that are exactly 0 in float64. Both run the default sweep of TUM Kitchen 0-0 in
-this process, one after the other, with ``n_jobs=1``, BLAS limited to one thread and no store
-or cache. Prints, for each: fits, EM iterations, CPU and wall time, the selection; then the CPU
+this process, one after the other, with ``n_jobs=1``, BLAS limited to one thread, no store or
+cache, and EM on its dense path (``time_local=False``: the E-step compared is the dense one;
+``profile_sweep.py --dense`` compares the time-local path with it). Prints, for each: fits, EM iterations, CPU and wall time, the selection; then the CPU
 ratio (the load-robust number on a shared machine), whether the BIC-optimal K agrees at every D',
 and the largest relative difference of any BIC in the sweep table.
 
@@ -54,12 +55,21 @@ def previous_e_step(data, weights, means, covariances):
 
 
 def run(X, dims):
+    """The sweep on EM's dense path (``time_local=False``), whose E-step is ``em._e_step``."""
+    import functools
+
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(1):
-        cpu, wall = time.thread_time(), time.perf_counter()
-        seg = PcaBicGmmSegmenter(n_dims=dims, n_jobs=1, sweep_cache=None, fit_store=None).fit(X)
-        return seg, time.thread_time() - cpu, time.perf_counter() - wall
+    from pipeline.gmm import fit_store
+
+    saved, fit_store.fit_mixture = fit_store.fit_mixture, functools.partial(em.fit_mixture, time_local=False)
+    try:
+        with threadpool_limits(1):
+            cpu, wall = time.thread_time(), time.perf_counter()
+            seg = PcaBicGmmSegmenter(n_dims=dims, n_jobs=1, sweep_cache=None, fit_store=None).fit(X)
+            return seg, time.thread_time() - cpu, time.perf_counter() - wall
+    finally:
+        fit_store.fit_mixture = saved
 
 
 def describe(label, seg, cpu, wall):
