@@ -24,15 +24,20 @@ def _motion(n_frames=1200, n_vars=6, seed=0):
 def test_the_estimate_of_a_fit_bounds_what_it_holds_and_is_not_far_above(n, d, k):
     X = np.column_stack([np.arange(n, dtype=float), _motion(n, d - 1)])
     fit_mixture(X[:50], 2, max_iter=1)  # imports (scikit-learn's) are not the fit's memory
-    tracemalloc.start()
-    try:
-        base = tracemalloc.get_traced_memory()[0]
-        fit_mixture(X, k, max_iter=3, reg_covar=1e-3)
-        peak = tracemalloc.get_traced_memory()[1] - base
-    finally:
-        tracemalloc.stop()
+    peaks = {}
+    for time_local in (False, True):
+        tracemalloc.start()
+        try:
+            base = tracemalloc.get_traced_memory()[0]
+            fit_mixture(X, k, max_iter=3, reg_covar=1e-3, time_local=time_local)
+            peaks[time_local] = tracemalloc.get_traced_memory()[1] - base
+        finally:
+            tracemalloc.stop()
     estimate = fit_peak_bytes(n, d, k)
-    assert 0.6 * estimate <= peak <= estimate, (peak, estimate)
+    # The estimate is the dense path's peak (its N x K x d products), close to it; the time-local
+    # path, the default, holds less and is bounded by it too.
+    assert 0.6 * estimate <= peaks[False] <= estimate, (peaks, estimate)
+    assert peaks[True] <= estimate, (peaks, estimate)
 
 
 def test_a_sweep_that_cannot_fit_is_refused_before_any_fit_with_what_would_fit(monkeypatch):

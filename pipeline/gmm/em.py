@@ -497,8 +497,10 @@ def fit_peak_bytes(n_samples: int, n_features: int, n_components: int) -> int:
     The E-step's products ``X [U_1 ... U_K]`` are ``N x K x d`` float64 (the largest array of a
     fit), alive with :data:`_PEAK_NK_ARRAYS` arrays of ``N x K``; the :class:`PackedData` holds
     ``N x d`` centred samples and ``N x d(d+1)/2`` monomials; the parameters are ``K x d x d``
-    (covariances, their factors and inverses). Checked against measured peaks by
-    benchmarks/bench_memory.py.
+    (covariances, their factors and inverses). This is the dense path's peak; the time-local
+    path (the default) holds two ``N x K`` arrays and per-block products instead, less than this,
+    so the estimate bounds both. Checked against measured peaks by benchmarks/bench_memory.py and
+    tests/test_memory_bounds.py.
     """
     n, d, k = int(n_samples), int(n_features), int(n_components)
     per_sample = k * (d + _PEAK_NK_ARRAYS) + 2 * d + d * (d + 1) // 2
