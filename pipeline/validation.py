@@ -368,6 +368,7 @@ def _check_segmenter(cfg, dataset=None):
     # value comes per episode, so the parameter is left to its default for the checks here.
     from pipeline.episode import METADATA_PREFIX, metadata_references
 
+    search = seg_cfg.pop("search", None)  # the harness's search space, not a parameter (pipeline.search_space)
     declared = dict((dataset.manifest.meta.get("episode_metadata") or {}) if dataset is not None else {})
     for name, key in metadata_references(seg_cfg).items():
         if key not in declared:
@@ -404,7 +405,46 @@ def _check_segmenter(cfg, dataset=None):
         raise ConfigError(key, f"{name}: {text}") from None
     for message in messages:
         log.warning("%s", message)
+    if search is not None:
+        _check_search_space(cfg, segmenter)
     return segmenter
+
+
+def _check_search_space(cfg, segmenter) -> None:
+    """``segmenter.search`` (:mod:`pipeline.search_space`): a ``source`` text and a ``grid`` of
+    parameters of the segmenter's class, each a non-empty list or a range spec whose every value
+    the segmenter's own ``check_params`` accepts."""
+    import copy
+
+    from pipeline.search_space import SPACE_KEYS, expand_values
+
+    _check_mapping(cfg, "segmenter.search", what="a mapping with source (a text) and grid (parameter -> values)")
+    for key in _value(cfg, "segmenter.search"):
+        if key not in SPACE_KEYS:
+            raise ConfigError(f"segmenter.search.{key}", f"is not a key of a search space; its keys are "
+                              f"{', '.join(SPACE_KEYS)}")
+    check_text(cfg, "segmenter.search.source", what="where the space comes from (a paper, a benchmark's grid)")
+    _check_mapping(cfg, "segmenter.search.grid", optional=False, what="a mapping of parameter -> values")
+    params = segmenter.get_params(deep=False)
+    name = type(segmenter).__name__
+    for param in _value(cfg, "segmenter.search.grid"):
+        key = f"segmenter.search.grid.{param}"
+        if param not in params:
+            raise ConfigError(key, f"{param!r} is not a parameter of {name}; its parameters are {', '.join(params)}")
+        spec = _value(cfg, key)
+        if OmegaConf.is_dict(spec):  # a range spec: its one key is read (and so checked) here
+            spec = {name: _value(cfg, f"{key}.{name}") for name in spec}
+        try:
+            values = expand_values(key, spec)
+        except ValueError as exc:  # the message starts with the key at fault
+            at, _, text = str(exc).partition(": ")
+            raise ConfigError(at, text) from None
+        for i, v in enumerate(values):
+            trial = copy.copy(segmenter).set_params(**{param: v})
+            try:
+                trial.check_params()
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(f"{key}[{i}]", f"{v!r} is refused by {name}: {exc}") from None
 
 
 def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:

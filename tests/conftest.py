@@ -77,9 +77,12 @@ def compose_config(*overrides: str, return_hydra_config: bool = False):
 
 
 def segmenter_config(name: str) -> dict:
-    """conf/segmenter/<name>.yaml as the harness resolves it (``${seed}`` filled in)."""
+    """conf/segmenter/<name>.yaml as the harness resolves it (``${seed}`` filled in), without its
+    search space (pipeline.search_space: not a parameter)."""
     from omegaconf import OmegaConf
 
+    from pipeline.search_space import without_search
+
     # cache_dir names the Hydra job's cwd, which exists only inside a job: give it a plain path.
-    return OmegaConf.to_container(compose_config(f"segmenter={name}", "cache_dir=.cache/tumbench").segmenter,
-                                  resolve=True)
+    segmenter = compose_config(f"segmenter={name}", "cache_dir=.cache/tumbench").segmenter
+    return OmegaConf.to_container(without_search(segmenter), resolve=True)

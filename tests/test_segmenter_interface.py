@@ -15,6 +15,7 @@ from sklearn.base import clone
 
 from conftest import compose_config
 from pipeline import PROJECT_ROOT
+from pipeline.search_space import without_search
 from pipeline.segmenters.base import Segmenter
 
 SEGMENTER_CONFS = sorted(p.stem for p in (PROJECT_ROOT / "conf" / "segmenter").glob("*.yaml"))
@@ -22,7 +23,8 @@ SEGMENTER_CONFS = sorted(p.stem for p in (PROJECT_ROOT / "conf" / "segmenter").g
 
 def _composed(name):
     # cache_dir names the Hydra job's cwd, which exists only inside a job: give it a plain path.
-    return compose_config(f"segmenter={name}", "cache_dir=.cache/tumbench").segmenter
+    # The search space is the harness's (pipeline.search_space), not a parameter.
+    return without_search(compose_config(f"segmenter={name}", "cache_dir=.cache/tumbench").segmenter)
 
 
 @pytest.mark.parametrize("name", SEGMENTER_CONFS)

@@ -234,3 +234,37 @@ def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_
         assert "(job 1 of jobs 0-1: matching.reading=foo; no job was run)" in out.stderr, out.stderr[-2000:]
     assert set(tmp_path.iterdir()) == before, "a bad setting left files behind"
 
+
+
+# -- a segmenter's search space (pipeline.search_space) -------------------------------------
+@pytest.mark.parametrize("overrides, key, words", [
+    (["+segmenter.search.grid.n_segmnts=[2,3]", "segmenter=uniform"], "segmenter.search.grid.n_segmnts",
+     "not a parameter of UniformSegmenter"),
+    (["segmenter=pelt", "segmenter.search.grid.model=[]"], "segmenter.search.grid.model", "an empty list"),
+    (["segmenter=pelt", "segmenter.search.grid.model=[l2,l3]"], r"segmenter.search.grid.model\[1\]",
+     "'l3' is refused by PeltSegmenter"),
+    (["segmenter.search.grid.tol=[1e-3,abc]"], r"segmenter.search.grid.tol\[1\]", "tol must be a finite number"),
+    (["segmenter=pelt", "segmenter.search.grid.pen={logspace:[-3,3]}"], "segmenter.search.grid.pen.logspace",
+     "give three numbers"),
+    (["segmenter=pelt", "segmenter.search.grid.model=l2"], "segmenter.search.grid.model", "one range spec"),
+    (["segmenter=hmm", "+segmenter.search.grids={}"], "segmenter.search.grids", "not a key of a search space"),
+    (["segmenter=velocity", "segmenter.search.source=null"], "segmenter.search.source", "where the space comes"),
+])
+def test_a_bad_search_space_is_refused_naming_its_key(tmp_path, overrides, key, words):
+    """Every value of a space goes through the segmenter's own check_params, before any fit."""
+    with pytest.raises(ConfigError, match=f"{key}.*{words}"):
+        validate_config(_config(tmp_path, *overrides))
+
+
+@pytest.mark.parametrize("name", SEGMENTERS)
+def test_every_declared_search_space_passes_and_stays_out_of_the_segmenter(tmp_path, name):
+    from pipeline.search_space import space_grid
+
+    cfg = validate_config(_config(tmp_path, f"segmenter={name}"))
+    assert cfg.segmenter.search.source.strip()
+    grid = space_grid(cfg.segmenter.search)
+    assert all(values for values in grid.values())
+    from pipeline.validation import _check_segmenter
+
+    segmenter = _check_segmenter(cfg)
+    assert "search" not in segmenter.get_params()

@@ -23,3 +23,10 @@ tol: 0.01
 min_duration: 3
 # Seed of the k-means initialisation: the run's seed (top-level `seed`).
 random_state: ${seed}
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
+search:
+  source: "No benchmark grid exists for it: the choices this config states and the sources leave open (emission covariance, PCA variance ratio, shortest state run)"
+  grid:
+    covariance_type: [full, diag]
+    pca_components: [0.8, 0.9, 0.95]
+    min_duration: [1, 3, 10]

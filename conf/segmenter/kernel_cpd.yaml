@@ -18,3 +18,9 @@ pca_components: null
 # The old name of pca_components, renamed because n_components is K in the paper's segmenter:
 # a value given here is used as pca_components, with a warning before any work.
 n_components: renamed
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
+search:
+  source: "TCPDBench (van den Burg & Williams 2020, abed_conf.py): KCPA's penalties (cost) numpy.logspace(-3, 3, 101), here with both kernels of the class"
+  grid:
+    kernel: [rbf, linear]
+    pen: {logspace: [-3, 3, 101]}

@@ -58,3 +58,17 @@ max_memory_mb: null
 # D' candidates fitted in parallel (joblib; the class defaults to 1, this config asks for 2); results do not
 # depend on it. Use 1 inside a parallel sweep (hydra/launcher=joblib) to avoid oversubscription.
 n_jobs: 2
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class):
+# every factor of the reproduction study (conf/experiment/reproduction_study.yaml), jointly.
+search:
+  source: "The reproduction study's factors (conf/experiment/reproduction_study.yaml), jointly: every choice Lee et al. (2012) leave open"
+  grid:
+    reg_covar: [ppca_or_resolution, 1.0e-6, ppca, resolution]
+    time_reg_covar: [0.08333333333333333, null]
+    time_scale: [1.0, 0.04]
+    init: [time, kmeans]
+    tol: [1.0e-3, 1.0e-4]
+    max_iter: [100, 10]
+    standardize: [covariance, correlation]
+    k_max: [null, 50]
+    selection: [most_gaussians, lowest_bic]

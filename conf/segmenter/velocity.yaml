@@ -25,3 +25,10 @@ boundary_at: crossings
 zvc_min_dims: 0.25
 # zvc only: odd window width in frames in which those crossings must fall.
 zvc_window: 3
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
+search:
+  source: "No benchmark grid exists for it: the threshold the sources set by hand (Fod, Mataric & Jenkins 2002) on a log grid around the default, both detectors, and the filter on or off"
+  grid:
+    method: [msv, zvc]
+    threshold: [0.01, 0.03, 0.1, 0.3]
+    cutoff_hz: [6.0, null]

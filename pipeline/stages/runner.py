@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache
 from pipeline.hydra_context import config_choices, task_overrides
+from pipeline.search_space import without_search
 from pipeline.run_folder import (PROCESS_EXIT, exit_code, git_commit, open_run_folder, run_identity, status_counts,
                                  unfinished_ending, utc_now, write_status)
 from pipeline.stages import STAGES
@@ -102,7 +103,7 @@ def _run_episode(dataset, name: str, cfg: DictConfig, cache: StageCache, until: 
     base = {
         "dataset": dataset.name, "episode": name,
         "segmenter": _segmenter_label(seg_cfg),
-        "segmenter_params": OmegaConf.to_container(seg_cfg, resolve=True),
+        "segmenter_params": OmegaConf.to_container(without_search(seg_cfg), resolve=True),
         "matching": OmegaConf.to_container(cfg.matching, resolve=True),
         "overrides": list(task_overrides()),
         "variant": cfg.experiment.get("variant"),

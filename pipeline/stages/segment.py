@@ -31,6 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 from pipeline import PROJECT_ROOT
 from pipeline.cache import StageCache, library_versions, source_hash, stable_hash
 from pipeline.episode import Episode, metadata_references, resolve_metadata
+from pipeline.search_space import without_search
 
 log = logging.getLogger(__name__)
 
@@ -278,8 +279,9 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     A parameter whose value is ``episode:<key>`` is given the episode's metadata value first
     (:func:`pipeline.episode.resolve_metadata`): the segmenter, its record and the cache key see
     the value used. A key the episode lacks raises :class:`~pipeline.episode.MetadataError`.
+    The config's search space (:mod:`pipeline.search_space`) is not a parameter: it is left out.
     """
-    segmenter_cfg = with_episode_metadata(segmenter_cfg, episode)
+    segmenter_cfg = with_episode_metadata(without_search(segmenter_cfg), episode)
     params = {k: v for k, v in OmegaConf.to_container(segmenter_cfg, resolve=True).items()}
     segmenter = instantiate(segmenter_cfg, _convert_="all")
     oracle = bool(getattr(segmenter, "uses_reference", False))
