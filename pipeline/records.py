@@ -39,6 +39,9 @@ class RunRecord(TypedDict, total=False):
     matching: dict               # the resolved matching config
     overrides: list              # the command line's overrides
     variant: str | None          # the experiment's variant (experiment.variant), if any
+    setting_id: str              # experiment=tuning: the setting of the search space (pipeline.search_space)
+    setting_order: int           # its place in the grid, 0 the defaults
+    setting: dict                # its changes from the defaults, parameter -> value
     # how it ended
     status: str                  # one of STATUSES
     error: str | None

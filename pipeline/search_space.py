@@ -139,3 +139,29 @@ def select_settings(settings: list[dict], max_settings: int | None, seed: int) -
     rng = np.random.default_rng(seed)
     picked = np.sort(rng.choice(np.arange(1, len(settings)), size=max_settings - 1, replace=False))
     return [settings[0], *(settings[i] for i in picked)]
+
+
+def tuning_settings(cfg) -> list[tuple[int, str, dict]]:
+    """The settings one job of ``experiment=tuning`` evaluates, as ``(order, id, changes)``:
+    the grid of ``segmenter.search`` (:func:`grid_settings`, against the segmenter's configured
+    values), bounded by ``experiment.tuning.max_settings`` with ``experiment.tuning.seed``
+    (:func:`select_settings`). ``order`` is the setting's place in the whole grid (0: the
+    defaults), so the same setting has the same order whichever subset a bound keeps. A config
+    without ``experiment.tuning`` has one setting, its own: ``[(0, "default", {})]``."""
+    tuning = cfg.experiment.get("tuning") if "experiment" in cfg else None
+    if tuning is None:
+        return [(0, DEFAULT_ID, {})]
+    defaults = OmegaConf.to_container(without_search(cfg.segmenter), resolve=True)
+    every = grid_settings(space_grid(cfg.segmenter.get(SEARCH_KEY)), defaults)
+    order = {setting_id(s): i for i, s in enumerate(every)}
+    kept = select_settings(every, tuning.get("max_settings"), int(tuning.get("seed") or 0))
+    return [(order[setting_id(s)], setting_id(s), s) for s in kept]
+
+
+def with_setting(cfg, changes: dict):
+    """A copy of ``cfg`` whose segmenter has ``changes`` (parameter -> value) applied."""
+    out = copy.deepcopy(cfg)
+    with open_dict(out):
+        for key, value in changes.items():
+            OmegaConf.update(out, f"segmenter.{key}", value, merge=False)
+    return out

@@ -211,6 +211,8 @@ def _check_experiment(cfg) -> None:
         from pipeline.stages.aggregate import aggregate_kind
 
         aggregate_kind(cfg)
+    if _value(cfg, "experiment.tuning") is not None:
+        _check_tuning(cfg)
     if _value(cfg, "experiment.tssb") is not None:  # the TSSB report's methods and margin
         from pipeline.stages.tssb_report import methods_from_config
 
@@ -219,6 +221,28 @@ def _check_experiment(cfg) -> None:
         if margin is not None and (isinstance(margin, bool) or not isinstance(margin, (int, float))
                                    or not 0 <= margin < 1):
             raise ConfigError("experiment.tssb.margin", f"got {margin!r}; a covering difference in [0, 1), e.g. 0.02")
+
+
+def _check_tuning(cfg) -> None:
+    """``experiment.tuning`` (:mod:`pipeline.search_space`, :mod:`evaluation.tuning`): the bound on
+    the settings and its seed, the metrics a setting is chosen on (each with a direction), alpha."""
+    from evaluation.tuning import higher_is_better
+
+    check_int(cfg, "experiment.tuning.max_settings", minimum=1, optional=True,
+              what="settings per segmenter, the defaults included; null: the whole grid")
+    check_int(cfg, "experiment.tuning.seed", minimum=0, maximum=MAX_SEED, what="the seed of the random subset")
+    check_number(cfg, "experiment.tuning.alpha", low=0, high=1, open_low=True, open_high=True,
+                 what="the level of the Friedman test and the critical difference, e.g. 0.05")
+    metrics = _value(cfg, "experiment.tuning.metrics")
+    if not (OmegaConf.is_list(metrics) or isinstance(metrics, (list, tuple))) or not metrics:
+        raise ConfigError("experiment.tuning.metrics", f"got {metrics!r}; it must be a non-empty list of metrics, "
+                          "e.g. [similarity, covering]")
+    for i, name in enumerate(metrics):
+        try:
+            higher_is_better(name)
+        except ValueError as exc:
+            raise ConfigError(f"experiment.tuning.metrics[{i}]", f"{exc}; choose metrics with a direction, e.g. "
+                              "similarity, boundary_f1, covering, f1_tcpdbench, hausdorff") from None
 
 
 def _check_report(cfg) -> None:

@@ -172,3 +172,37 @@ def test_every_point_of_a_product_is_one_setting():
     grid = {"a": [1, 2, 3], "b": ["x", "y"]}
     got = grid_settings(grid, {"a": 0, "b": "z"})
     assert len(got) == 1 + len(list(itertools.product(*grid.values())))
+
+
+# -- experiment=tuning through the CLI --------------------------------------------------------
+@pytest.mark.slow
+def test_the_tuning_sweep_writes_the_three_way_tables_ranks_and_records_every_setting(tmp_path, data_mirror):
+    """Two short mocap6 episodes (leave one out needs two), the oracle floor (one setting) and the
+    velocity segmenter at its defaults and 2 settings drawn from its grid."""
+    from harness_utils import make_toy_project, run_tumbench, sweep_folder
+    from pipeline.records import job_records_paths, read_records
+
+    make_toy_project(tmp_path)
+    out = run_tumbench(tmp_path, ["-m", "experiment=tuning", "dataset=mocap6", "segmenter=uniform,velocity",
+                                  'dataset.episodes=["13_29","13_30"]', "experiment.tuning.max_settings=3",
+                                  "matching.chance.draws=20"], mirror=data_mirror)
+    root = sweep_folder(out)
+    records = [r for p in job_records_paths(root / "runs") for r in read_records(p)]
+    velocity = [r for r in records if r["segmenter"] == "velocity"]
+    assert len(velocity) == 2 * 3 and len([r for r in records if r["segmenter"] == "uniform"]) == 2
+    for r in velocity:  # each record carries its setting, and its parameters are the setting's
+        assert all(r["segmenter_params"][k] == v for k, v in r["setting"].items())
+        assert "search" not in r["segmenter_params"]
+    assert {r["setting_order"] for r in velocity} >= {0} and len({r["setting_id"] for r in velocity}) == 3
+    episodes = pd.read_csv(root / "tuning_episodes.csv")
+    assert set(episodes["metric"]) == {"similarity", "boundary_f1", "covering", "f1_tcpdbench"}
+    assert (episodes["held_out"] <= episodes["oracle"] + 1e-12).all()
+    assert (episodes["default"] <= episodes["oracle"] + 1e-12).all()
+    uniform = episodes[episodes["segmenter"] == "uniform"]
+    assert (uniform["default"] == uniform["oracle"]).all() and (uniform["default"] == uniform["held_out"]).all()
+    assert episodes.loc[episodes["metric"] == "similarity", "oracle_chance"].notna().all()
+    summary = pd.read_csv(root / "tuning.csv")
+    assert set(summary["segmenter"]) == {"uniform", "velocity"} and "gain" in summary
+    assert set(pd.read_csv(root / "ranks.csv")["selection"]) == {"default", "held_out", "oracle"}
+    index = (root / "index.md").read_text()
+    assert "oracle (upper bound, chosen with the labels)" in index and (root / "cd_mocap6.png").stat().st_size > 0

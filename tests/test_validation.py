@@ -151,6 +151,7 @@ COMPOSITIONS = [
     "experiment=ablation_tolerance segmenter=kernel_cpd",
     "segmenter=velocity",
     "segmenter=pelt",
+    "experiment=tuning dataset=mocap6 segmenter=velocity",
 ]
 
 
@@ -249,6 +250,9 @@ def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_
     (["segmenter=pelt", "segmenter.search.grid.model=l2"], "segmenter.search.grid.model", "one range spec"),
     (["segmenter=hmm", "+segmenter.search.grids={}"], "segmenter.search.grids", "not a key of a search space"),
     (["segmenter=velocity", "segmenter.search.source=null"], "segmenter.search.source", "where the space comes"),
+    (["experiment=tuning", "experiment.tuning.metrics=[similarity,n_segments]"], r"experiment.tuning.metrics\[1\]",
+     "no direction"),
+    (["experiment=tuning", "experiment.tuning.max_settings=0"], "experiment.tuning.max_settings", ">= 1"),
 ])
 def test_a_bad_search_space_is_refused_naming_its_key(tmp_path, overrides, key, words):
     """Every value of a space goes through the segmenter's own check_params, before any fit."""

@@ -8,6 +8,9 @@ Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction stud
     line per episode.
 ``tssb``
     The Time Series Segmentation Benchmark's published table beside ours (:mod:`pipeline.stages.tssb_report`).
+``tuning``
+    Default, held-out and oracle settings of every segmenter, ranks and the held-out gain
+    (:mod:`pipeline.stages.tuning_report`).
 ``leaderboard``
     Per dataset and segmenter: mean similarity at the configured tolerance beside its chance
     level (the uniform control, the random control's mean, the lift = similarity - random mean,
@@ -53,6 +56,10 @@ def load_sweep_records(jobs_dir: Path) -> pd.DataFrame:
     common = set.intersection(*(set(o) for o in overrides)) if overrides else set()
     frame["setting"] = [r.get("variant") or " ".join(o for o in ov if o not in common) or "default"
                         for r, ov in zip(rows, overrides)]
+    if any("setting_id" in r for r in rows):  # experiment=tuning: several settings per job, each named
+        frame["setting"] = [r.get("setting_id", s) for r, s in zip(rows, frame["setting"])]
+        frame["setting_id"] = [r.get("setting_id") for r in rows]
+        frame["setting_order"] = [r.get("setting_order") for r in rows]
     return frame
 
 
@@ -230,13 +237,21 @@ def _tssb_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[s
     return tssb_section(root, frame, config)
 
 
+def _tuning_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[str]:
+    """Default, held-out and oracle settings (:func:`pipeline.stages.tuning_report.tuning_section`)."""
+    from pipeline.stages.tuning_report import tuning_section
+
+    return tuning_section(root, frame, config)
+
+
 #: The aggregate kinds an experiment can name (``experiment.aggregate.kind``): name -> function
 #: ``(root, jobs_dir, config, *, sweep_id, wall_time_s) -> folder written, or None``. A sweep
 #: without ``experiment.aggregate`` (``tumbench -m ...``) is an ablation of what it varies.
 AGGREGATE_KINDS = {"ablation": _sweep_table(_ablation_section),
                    "leaderboard": _sweep_table(_leaderboard_section),
                    "study": _study,
-                   "tssb": _sweep_table(_tssb_section)}
+                   "tssb": _sweep_table(_tssb_section),
+                   "tuning": _sweep_table(_tuning_section)}
 DEFAULT_KIND = "ablation"
 
 

@@ -147,6 +147,8 @@ def write_report(result, cfg) -> Path:
     figures: dict[str, list[Path]] = {}
     for o in result.outcomes:
         ep_dir = out / "episodes" / f"{o.record['dataset']}_{o.record['episode']}"
+        if "setting_order" in o.record:  # experiment=tuning: one folder per setting of an episode
+            ep_dir = ep_dir.with_name(f"{ep_dir.name}_setting{o.record['setting_order']}")
         figures[o.record["episode"]] = _episode_files(o, ep_dir, dpi, figures=draw)
     if draw:
         from pipeline.stages.figures import plot_similarity_vs_tolerance

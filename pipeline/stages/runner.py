@@ -18,9 +18,9 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache
 from pipeline.hydra_context import config_choices, task_overrides
-from pipeline.search_space import without_search
 from pipeline.run_folder import (PROCESS_EXIT, exit_code, git_commit, open_run_folder, run_identity, status_counts,
                                  unfinished_ending, utc_now, write_status)
+from pipeline.search_space import tuning_settings, with_setting, without_search
 from pipeline.stages import STAGES
 from pipeline.stages.data import build_dataset
 from pipeline.stages.evaluate import check_matching_config, evaluate_segmentation, reference_columns
@@ -175,15 +175,22 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
         from pipeline import progress
 
         names = dataset.episode_names()
+        # One setting (the config's own) unless the experiment tunes (experiment.tuning): then
+        # every setting of the segmenter's search space on every episode, each record saying which.
+        settings = tuning_settings(cfg)
+        tuning = cfg.experiment.get("tuning") is not None
+        work = [(setting, name) for setting in settings for name in names]
         progress.configure(cfg.get("progress", True), nested=True)  # the fit's own bars go below this one
-        bar = tqdm(names, desc=f"{cfg.experiment.name}: episodes", unit="episode",
+        bar = tqdm(work, desc=f"{cfg.experiment.name}: episodes", unit="episode",
                    disable=not cfg.get("progress", True))
-        for name in bar:
-            bar.set_postfix_str(f"{dataset.name}/{name}")
-            outcome = run_episode(dataset, name, cfg, cache, until)
+        for (order, sid, changes), name in bar:
+            bar.set_postfix_str(f"{dataset.name}/{name}" + (f" {sid}" if tuning else ""))
+            outcome = run_episode(dataset, name, with_setting(cfg, changes) if changes else cfg, cache, until)
             rec = outcome.record
+            if tuning:
+                rec.update(setting_id=sid, setting_order=order, setting=changes)
             with progress.log_above_bars():  # a log line does not break the episode bar
-                log.info("%s/%s: %s%s", dataset.name, name, rec["status"],
+                log.info("%s/%s%s: %s%s", dataset.name, name, f" [{sid}]" if tuning else "", rec["status"],
                          "" if rec.get("similarity") is None else
                          f", {rec['n_similar']}/{rec['n_reference']} similar ({100 * rec['similarity']:.2f}%),"
                          f" {rec.get('n_segments')} segments, {rec.get('runtime_s', 0):.1f} s"
