@@ -251,6 +251,7 @@ def _check_report(cfg) -> None:
     check_bool(cfg, "report.figures")
     check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
     check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
+    check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv")
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
     if out == committed or committed in out.parents:

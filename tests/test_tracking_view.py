@@ -103,7 +103,8 @@ def test_run_params_leave_out_the_placeholders_of_renamed_keys(tmp_path):
     from pipeline.validation import apply_renamed_keys
 
     cfg = apply_renamed_keys(compose_config("segmenter=hmm", "segmenter.n_components=3", f"cache_dir={tmp_path}",
-                                            "tracking=none", f"report.dir={tmp_path}", f"report.study_results={tmp_path}"))
+                                            "tracking=none", f"report.dir={tmp_path}", f"report.study_results={tmp_path}",
+                                            f"report.tuning_results={tmp_path}"))
     params = track.run_params(cfg)
     assert params["segmenter.pca_components"] == 3
     assert "segmenter.n_components" not in params and "dataset.cache_dir" not in params

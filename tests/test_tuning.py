@@ -206,3 +206,60 @@ def test_the_tuning_sweep_writes_the_three_way_tables_ranks_and_records_every_se
     assert set(pd.read_csv(root / "ranks.csv")["selection"]) == {"default", "held_out", "oracle"}
     index = (root / "index.md").read_text()
     assert "oracle (upper bound, chosen with the labels)" in index and (root / "cd_mocap6.png").stat().st_size > 0
+
+
+# -- the Fig. 13 report's upper bound (pipeline.stages.upper_bound) ---------------------------
+def _tuning_results(path, values):
+    """A tuning sweep's sweep_results.csv: the paper's method on 0-0 and 0-2, one row per setting."""
+    from evaluation.controls import similarity_metric
+    from evaluation.matching import READINGS
+
+    rows = []
+    for ep, sims in values.items():
+        for order, sim in enumerate(sims):
+            row = {"dataset": "tum_kitchen", "episode": ep, "segmenter": "pca_bic_gmm", "status": "success",
+                   "setting_id": "default" if order == 0 else f"init=kmeans,tol={order}", "setting_order": order,
+                   "n_dims": 5 + order, "n_components": 20 + order, "similarity": sim,
+                   "random_similarity_mean": 0.3, "similarity_p_value": 0.01}
+            row.update({similarity_metric(r): sim / 2 for r in READINGS})
+            rows.append(row)
+    pd.DataFrame(rows).to_csv(path, index=False)
+    return path
+
+
+def test_the_upper_bound_names_the_best_setting_and_says_where_the_paper_lies(tmp_path):
+    from evaluation.tables import load_paper_fig13
+    from pipeline.stages.upper_bound import read_tuning_results, upper_bound_section
+
+    path = _tuning_results(tmp_path / "sweep_results.csv", {"0-0": [0.5, 0.91, 0.7], "0-2": [0.6, 0.4, 0.6]})
+    text = "\n".join(upper_bound_section(read_tuning_results(path), path, load_paper_fig13(), ["0-0", "0-2"]))
+    assert "upper bound, chosen with the labels" in text
+    assert "| 0-0 | configured | 91.00% | `init=kmeans,tol=1` | 6 | 21 | 30.00% | 0.01 | 90.54% |" in text
+    assert "the paper's 90.54% is **inside** the method's reach" in text
+    assert "**0-2**" in text and "reaches at most 60.00%" in text and "setting `default`" in text  # a tie: the defaults
+    assert "is **outside** the method's reach even when tuned on the labels" in text
+
+
+def test_the_upper_bound_without_a_sweep_says_how_to_make_one_and_refuses_a_foreign_table(tmp_path):
+    from evaluation.tables import load_paper_fig13
+    from pipeline.errors import DataFormatError
+    from pipeline.stages.upper_bound import read_tuning_results, upper_bound_section
+
+    missing = tmp_path / "none.csv"
+    assert "run `tumbench experiment=tuning`" in "\n".join(
+        upper_bound_section(read_tuning_results(missing), missing, load_paper_fig13(), ["0-0"]))
+    foreign = tmp_path / "study.csv"
+    foreign.write_text("setting,episode\ndefault,0-0\n")
+    with pytest.raises(DataFormatError, match="study.csv.*lacks the columns dataset"):
+        read_tuning_results(foreign)
+
+
+def test_each_setting_is_its_own_mlflow_run_with_its_values():
+    from pipeline.stages import tracking
+
+    rec = {"episode": "13_29", "segmenter": "velocity", "status": "success", "setting_id": "method=zvc,threshold=0.3",
+           "setting_order": 5, "setting": {"method": "zvc", "threshold": 0.3}}
+    assert tracking.setting_params(rec) == {"setting_id": "method=zvc,threshold=0.3", "segmenter.method": "zvc",
+                                            "segmenter.threshold": 0.3}
+    assert tracking.child_name(rec, ["segmenter=velocity"]) == "13_29 · velocity · method=zvc,threshold=0.3"
+    assert tracking.setting_params({"episode": "0-0"}) == {}

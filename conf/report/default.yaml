@@ -9,3 +9,6 @@ dpi: 120
 # The reproduction study whose measurements the Fig. 13 report's "why the numbers differ" section
 # quotes: the published one by default (a study of your own: its sweep folder's study.csv).
 study_results: ${hydra:runtime.cwd}/reports/reproduction_study/study.csv
+# The tuning sweep whose oracle of the paper's method the Fig. 13 report's "Upper bound over the
+# unstated choices" quotes: the published one by default (one of your own: its sweep_results.csv).
+tuning_results: ${hydra:runtime.cwd}/reports/tuning/sweep_results.csv

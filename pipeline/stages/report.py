@@ -124,6 +124,15 @@ def _write_episode_files(outcome, out_dir: Path, dpi: int, figures: bool) -> lis
     return paths
 
 
+def episode_dir(out: Path, rec: dict) -> Path:
+    """The folder of one record's files in the report ``out``: ``episodes/<dataset>_<episode>``,
+    and under experiment=tuning ``..._setting<order>``, one per setting of the episode."""
+    name = f"{rec['dataset']}_{rec['episode']}"
+    if "setting_order" in rec:
+        name += f"_setting{rec['setting_order']}"
+    return out / "episodes" / name
+
+
 def write_report(result, cfg) -> Path:
     """Write every table and figure of a run, and index.md tying them together."""
     out = result.report_dir
@@ -146,9 +155,7 @@ def write_report(result, cfg) -> Path:
     draw = bool(cfg.report.get("figures", True))
     figures: dict[str, list[Path]] = {}
     for o in result.outcomes:
-        ep_dir = out / "episodes" / f"{o.record['dataset']}_{o.record['episode']}"
-        if "setting_order" in o.record:  # experiment=tuning: one folder per setting of an episode
-            ep_dir = ep_dir.with_name(f"{ep_dir.name}_setting{o.record['setting_order']}")
+        ep_dir = episode_dir(out, o.record)
         figures[o.record["episode"]] = _episode_files(o, ep_dir, dpi, figures=draw)
     if draw:
         from pipeline.stages.figures import plot_similarity_vs_tolerance
@@ -241,7 +248,19 @@ def _why_numbers_differ(result, cfg) -> list[str]:
         # reports/fig13/ once published).
         copy = result.report_dir / STUDY_COPY
         atomic_write_bytes(copy, raw)
-    return explain_differences(result.records, study, path, load_paper_fig13(), _reading(cfg), copy=copy)
+    lines = explain_differences(result.records, study, path, load_paper_fig13(), _reading(cfg), copy=copy)
+    return lines + _upper_bound(result, cfg)
+
+
+def _upper_bound(result, cfg) -> list[str]:
+    """The section "Upper bound over the unstated choices" (:mod:`pipeline.stages.upper_bound`),
+    from the tuning sweep's table at ``report.tuning_results``, on this run's episodes with motion."""
+    from evaluation.tables import load_paper_fig13
+    from pipeline.stages.upper_bound import read_tuning_results, upper_bound_section
+
+    path = Path(str(cfg.report.tuning_results))
+    episodes = [r["episode"] for r in result.records if r.get("status") not in ("labels_only", "data_error")]
+    return upper_bound_section(read_tuning_results(path), path, load_paper_fig13(), episodes)
 
 
 def render_index(result, cfg, table, settings, results, curves, figures, explanation=()) -> str:

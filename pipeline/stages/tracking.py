@@ -15,6 +15,7 @@ from pipeline.hydra_context import SWEEP_KEYS_ENV, task_overrides
 from pipeline.mlflow_client import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
                                     Tracker, flatten)
 from pipeline.renamed import RENAMED
+from pipeline.stages.report import episode_dir
 from pipeline.run_folder import git_commit
 
 log = logging.getLogger("tumbench")
@@ -97,7 +98,7 @@ def child_name(rec: dict, overrides=()) -> str:
     for anything but a success, what happened."""
     parts = [f"{rec['episode']} · {rec['segmenter']}"]
     keys = [(o, o.split("=", 1)[0].lstrip("+~")) for o in overrides]
-    setting = rec.get("variant") or " ".join(o for o, key in keys if _shown_in_name(key) and key != "segmenter")
+    setting = rec.get("variant") or rec.get("setting_id") or " ".join(o for o, key in keys if _shown_in_name(key) and key != "segmenter")
     if setting:
         parts.append(str(setting))
     marker = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))[1]
@@ -143,6 +144,14 @@ def run_params(cfg: DictConfig) -> dict:
     keep.get("experiment", {}).pop("variants", None)
     # The old name of a renamed key holds a placeholder: its value is under the new name.
     return {k: v for k, v in flatten(keep).items() if not (isinstance(v, str) and v == RENAMED)}
+
+
+def setting_params(rec: dict) -> dict:
+    """The params of a record of experiment=tuning that differ from its job's config: the
+    setting's id and its segmenter values (``segmenter.<key>``); none for any other record."""
+    if "setting_id" not in rec:
+        return {}
+    return {"setting_id": rec["setting_id"], **flatten({"segmenter": dict(rec.get("setting") or {})})}
 
 
 class RunTracking:
@@ -200,9 +209,9 @@ class RunTracking:
                     values = {row["tolerance"]: row[column] for row in rows if row.get(column) is not None}
                     if values:
                         series[name] = values
-                self.tracker.log(run_id, params=params, series=series,
+                self.tracker.log(run_id, params={**params, **setting_params(rec)}, series=series,
                                  metrics={key: rec[f] for f, key in mlflow_keys().items() if rec.get(f) is not None})
-                ep_dir = result.report_dir / "episodes" / f"{rec['dataset']}_{rec['episode']}"
+                ep_dir = episode_dir(result.report_dir, rec)
                 self.tracker.log_artifact(run_id, ep_dir, "episode")
             finally:
                 self.tracker.end_run(run_id, status, end_time=rec.get("finished_at"))
