@@ -91,10 +91,11 @@ def rank_table(episodes: pd.DataFrame, alpha: float) -> tuple[pd.DataFrame, dict
     return pd.DataFrame(rows), results
 
 
-def plot_critical_difference(results: dict, path: Path, title: str, dpi: int = 120) -> Path:
+def plot_critical_difference(results: dict, path: Path, title: str, dpi: int = 120, marked=()) -> Path:
     """One critical-difference diagram (Demšar 2006, Fig. 1) per selection: the segmenters at
     their mean rank on an axis from 1 (best), the critical difference as a bar, and a thick line
-    joining each maximal group whose mean ranks lie within it (not told apart)."""
+    joining each maximal group whose mean ranks lie within it (not told apart). Segmenters in
+    ``marked`` read the reference segmentation and are labelled so."""
     from pipeline.plotting import plt, save_figure
 
     fig, axes = plt.subplots(len(results), 1, figsize=(9, 2.6 * len(results)), squeeze=False, layout="constrained")
@@ -110,14 +111,16 @@ def plot_critical_difference(results: dict, path: Path, title: str, dpi: int = 1
         ax.set_yticks([])
         for s in ("left", "right", "bottom", "top"):
             ax.spines[s].set_visible(False)
+        right = ax.get_xlim()[1] - 0.05
         for i, (name, rank) in enumerate(ranks.items()):
-            y = -0.5 - 0.25 * i
-            ax.plot([rank, rank], [0, y], color="0.3", lw=0.8)
-            ax.text(k + 0.45 if i >= k / 2 else 0.55, y, f"{name} ({rank:.2f})", va="center",
-                    ha="right" if i >= k / 2 else "left", fontsize="small")
+            y, x = -0.5 - 0.25 * i, (right if i >= k / 2 else 0.55)
+            ax.plot([rank, rank, x], [0, y, y], color="0.3", lw=0.8)
+            label = f"{name} (reads the reference)" if name in marked else str(name)
+            ax.text(x, y + 0.04, f"{label} ({rank:.2f})", va="bottom", ha="right" if i >= k / 2 else "left",
+                    fontsize="small")
         if np.isfinite(cd):
-            ax.plot([1, 1 + cd], [1.0, 1.0], color="tab:red", lw=2)
-            ax.text(1 + cd / 2, 1.15, f"CD = {cd:.2f} (Nemenyi, alpha {r['alpha']:g})", ha="center", fontsize="small")
+            ax.plot([1, 1 + cd], [0.6, 0.6], color="tab:red", lw=2)
+            ax.text(1 + cd / 2, 0.7, f"CD = {cd:.2f} (Nemenyi, alpha {r['alpha']:g})", ha="center", fontsize="small")
             values = ranks.to_numpy()
             groups = [(i, j) for i in range(k) for j in range(i + 1, k) if values[j] - values[i] < cd]
             maximal = [(i, j) for i, j in groups if not any(a <= i and j <= b and (a, b) != (i, j) for a, b in groups)]
@@ -188,6 +191,6 @@ def tuning_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[
         if all(len(r["ranks"]) >= 2 for r in picked.values()):
             name = f"cd_{dataset}.png"
             plot_critical_difference(picked, root / name, f"{dataset}: mean ranks by {metrics[0]}",
-                                     dpi=int(config.report.get("dpi", 120)))
+                                     dpi=int(config.report.get("dpi", 120)), marked=oracle_baselines)
             lines += [f"![critical-difference diagram, {dataset}]({name})", ""]
     return lines
