@@ -98,7 +98,8 @@ def child_name(rec: dict, overrides=()) -> str:
     for anything but a success, what happened."""
     parts = [f"{rec['episode']} · {rec['segmenter']}"]
     keys = [(o, o.split("=", 1)[0].lstrip("+~")) for o in overrides]
-    setting = rec.get("variant") or rec.get("setting_id") or " ".join(o for o, key in keys if _shown_in_name(key) and key != "segmenter")
+    setting = rec.get("variant") or rec.get("setting_id") or " ".join(
+        o for o, key in keys if _shown_in_name(key) and key != "segmenter")
     if setting:
         parts.append(str(setting))
     marker = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))[1]

@@ -181,9 +181,9 @@ def tuning_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[
         if metric != metrics[0]:
             continue
         p = r["friedman_p_value"]
+        test = "n/a (fewer than 3 segmenters or 2 episodes)" if not np.isfinite(p) else f"{p:.3g}"
         lines.append(f"- {dataset}, {metric}, {sel}: " + ", ".join(f"{s} {v:.2f}" for s, v in r["ranks"].items())
-                     + f"; Friedman p = {'n/a (fewer than 3 segmenters or 2 episodes)' if not np.isfinite(p) else f'{p:.3g}'}"
-                     + f", CD = {_fmt(r['critical_difference'], 2)}")
+                     + f"; Friedman p = {test}, CD = {_fmt(r['critical_difference'], 2)}")
     lines += ["", "All metrics: [ranks.csv](ranks.csv); per episode: [tuning_episodes.csv](tuning_episodes.csv); "
               "means: [tuning.csv](tuning.csv).", ""]
     for dataset in dict.fromkeys(summary["dataset"]):

@@ -83,7 +83,7 @@ def upper_bound_rows(frame: pd.DataFrame, episodes) -> pd.DataFrame:
 def upper_bound_section(frame: pd.DataFrame | None, path: Path, paper: pd.DataFrame, episodes) -> list[str]:
     """Markdown lines of the section: a table per episode and reading, and one generated
     sentence per Fig. 13 episode saying whether the paper's value is within the oracle's reach."""
-    lines = [f"## Upper bound over the unstated choices ({ORACLE_NOTE})", ""]
+    lines = ["## Upper bound over the unstated choices", ""]
     if frame is None:
         return lines + [f"No tuning sweep's results at {path}: run `tumbench experiment=tuning` (with "
                         f"`dataset=tum_kitchen segmenter={PAPER_SEGMENTER}`), publish it, or set "
@@ -92,9 +92,9 @@ def upper_bound_section(frame: pd.DataFrame | None, path: Path, paper: pd.DataFr
     if rows.empty:
         return lines + [f"{path} holds no successful run of {PAPER_SEGMENTER} on these episodes.", ""]
     n = int(rows["settings"].max())
-    lines += [f"The best similarity of the paper's method over {n} settings of its joint space of unstated "
-              "choices (`search` in conf/segmenter/pca_bic_gmm.yaml), chosen per episode and reading with the "
-              f"labels in hand: what no setting can exceed, not a result. From {path.name}.", "",
+    lines += [f"The oracle ({ORACLE_NOTE}): the best similarity of the paper's method over {n} settings of its "
+              "joint space of unstated choices (`search` in conf/segmenter/pca_bic_gmm.yaml), chosen per episode "
+              f"and reading with the labels in hand: what no setting tried exceeds, not a result. From {path}.", "",
               "| episode | reading | oracle similarity | setting | D' | K | chance | p-value | paper |",
               "|---|---|---|---|---|---|---|---|---|"]
     for r in rows.itertuples():
