@@ -12,6 +12,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import compose_config
+from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError
 from pipeline.validation import validate_config
 
@@ -260,11 +261,13 @@ def test_a_bad_search_space_is_refused_naming_its_key(tmp_path, overrides, key, 
         validate_config(_config(tmp_path, *overrides))
 
 
-@pytest.mark.parametrize("name", SEGMENTERS)
-def test_every_declared_search_space_passes_and_stays_out_of_the_segmenter(tmp_path, name):
+@pytest.mark.parametrize("name", sorted(p.stem for p in (PROJECT_ROOT / "conf" / "segmenter").glob("*.yaml")))
+def test_every_segmenter_declares_a_search_space_that_passes_and_stays_out_of_it(tmp_path, name):
+    """Every conf/segmenter/*.yaml has one (experiment=tuning tries it), with its source."""
     from pipeline.search_space import space_grid
 
     cfg = validate_config(_config(tmp_path, f"segmenter={name}"))
+    assert "search" in cfg.segmenter, f"conf/segmenter/{name}.yaml declares no search space (pipeline.search_space)"
     assert cfg.segmenter.search.source.strip()
     grid = space_grid(cfg.segmenter.search)
     assert all(values for values in grid.values())

@@ -94,7 +94,8 @@ def upper_bound_section(frame: pd.DataFrame | None, path: Path, paper: pd.DataFr
     n = int(rows["settings"].max())
     lines += [f"The oracle ({ORACLE_NOTE}): the best similarity of the paper's method over {n} settings of its "
               "joint space of unstated choices (`search` in conf/segmenter/pca_bic_gmm.yaml), chosen per episode "
-              f"and reading with the labels in hand: what no setting tried exceeds, not a result. From {path}.", "",
+              f"and reading with the labels in hand: what no setting tried exceeds, not a result. From "
+              f"{path.parent.name}/{path.name}.", "",
               "| episode | reading | oracle similarity | setting | D' | K | chance | p-value | paper |",
               "|---|---|---|---|---|---|---|---|---|"]
     for r in rows.itertuples():
