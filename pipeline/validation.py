@@ -469,7 +469,8 @@ def _check_search_space(cfg, segmenter) -> None:
             try:
                 trial.check_params()
             except (ValueError, TypeError) as exc:
-                raise ConfigError(f"{key}[{i}]", f"{v!r} is refused by {name}: {exc}") from None
+                raise ConfigError(f"{key}[{i}]", f"{v!r} is refused by {name}: "
+                                  f"{str(exc).removeprefix(f'{name}: ')}") from None
 
 
 def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:

@@ -223,6 +223,7 @@ CHEAP = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
     (["matching.reading=foo"], "matching.reading"),
     (["-m", "matching.reading=both_ends,foo"], "matching.reading"),  # job 1 of 2: no job runs
     (["report.dpi=100000"], "report.dpi"),  # was a MemoryError in the report stage
+    (["-m", "experiment=tuning", "+segmenter.search.grid.n_segments=[3,0]"], "segmenter.search.grid.n_segments[1]"),
 ])
 def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_mirror, args, key):
     from harness_utils import make_toy_project, run_tumbench
@@ -232,7 +233,7 @@ def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
     assert f"bad setting: {key}: " in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
-    if "-m" in args:
+    if "matching.reading=both_ends,foo" in args:
         assert "(job 1 of jobs 0-1: matching.reading=foo; no job was run)" in out.stderr, out.stderr[-2000:]
     assert set(tmp_path.iterdir()) == before, "a bad setting left files behind"
 
