@@ -211,6 +211,8 @@ def _check_experiment(cfg) -> None:
         from pipeline.stages.aggregate import aggregate_kind
 
         aggregate_kind(cfg)
+    if _value(cfg, "experiment.tuning") is not None:
+        _check_tuning(cfg)
     if _value(cfg, "experiment.tssb") is not None:  # the TSSB report's methods and margin
         from pipeline.stages.tssb_report import methods_from_config
 
@@ -221,12 +223,35 @@ def _check_experiment(cfg) -> None:
             raise ConfigError("experiment.tssb.margin", f"got {margin!r}; a covering difference in [0, 1), e.g. 0.02")
 
 
+def _check_tuning(cfg) -> None:
+    """``experiment.tuning`` (:mod:`pipeline.search_space`, :mod:`evaluation.tuning`): the bound on
+    the settings and its seed, the metrics a setting is chosen on (each with a direction), alpha."""
+    from evaluation.tuning import higher_is_better
+
+    check_int(cfg, "experiment.tuning.max_settings", minimum=1, optional=True,
+              what="settings per segmenter, the defaults included; null: the whole grid")
+    check_int(cfg, "experiment.tuning.seed", minimum=0, maximum=MAX_SEED, what="the seed of the random subset")
+    check_number(cfg, "experiment.tuning.alpha", low=0, high=1, open_low=True, open_high=True,
+                 what="the level of the Friedman test and the critical difference, e.g. 0.05")
+    metrics = _value(cfg, "experiment.tuning.metrics")
+    if not (OmegaConf.is_list(metrics) or isinstance(metrics, (list, tuple))) or not metrics:
+        raise ConfigError("experiment.tuning.metrics", f"got {metrics!r}; it must be a non-empty list of metrics, "
+                          "e.g. [similarity, covering]")
+    for i, name in enumerate(metrics):
+        try:
+            higher_is_better(name)
+        except ValueError as exc:
+            raise ConfigError(f"experiment.tuning.metrics[{i}]", f"{exc}; choose metrics with a direction, e.g. "
+                              "similarity, boundary_f1, covering, f1_tcpdbench, hausdorff") from None
+
+
 def _check_report(cfg) -> None:
     from pipeline.run_folder import check_report_dir
 
     check_bool(cfg, "report.figures")
     check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
     check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
+    check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv")
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
     if out == committed or committed in out.parents:
@@ -368,6 +393,7 @@ def _check_segmenter(cfg, dataset=None):
     # value comes per episode, so the parameter is left to its default for the checks here.
     from pipeline.episode import METADATA_PREFIX, metadata_references
 
+    search = seg_cfg.pop("search", None)  # the harness's search space, not a parameter (pipeline.search_space)
     declared = dict((dataset.manifest.meta.get("episode_metadata") or {}) if dataset is not None else {})
     for name, key in metadata_references(seg_cfg).items():
         if key not in declared:
@@ -404,7 +430,47 @@ def _check_segmenter(cfg, dataset=None):
         raise ConfigError(key, f"{name}: {text}") from None
     for message in messages:
         log.warning("%s", message)
+    if search is not None:
+        _check_search_space(cfg, segmenter)
     return segmenter
+
+
+def _check_search_space(cfg, segmenter) -> None:
+    """``segmenter.search`` (:mod:`pipeline.search_space`): a ``source`` text and a ``grid`` of
+    parameters of the segmenter's class, each a non-empty list or a range spec whose every value
+    the segmenter's own ``check_params`` accepts."""
+    import copy
+
+    from pipeline.search_space import SPACE_KEYS, expand_values
+
+    _check_mapping(cfg, "segmenter.search", what="a mapping with source (a text) and grid (parameter -> values)")
+    for key in _value(cfg, "segmenter.search"):
+        if key not in SPACE_KEYS:
+            raise ConfigError(f"segmenter.search.{key}", f"is not a key of a search space; its keys are "
+                              f"{', '.join(SPACE_KEYS)}")
+    check_text(cfg, "segmenter.search.source", what="where the space comes from (a paper, a benchmark's grid)")
+    _check_mapping(cfg, "segmenter.search.grid", optional=False, what="a mapping of parameter -> values")
+    params = segmenter.get_params(deep=False)
+    name = type(segmenter).__name__
+    for param in _value(cfg, "segmenter.search.grid"):
+        key = f"segmenter.search.grid.{param}"
+        if param not in params:
+            raise ConfigError(key, f"{param!r} is not a parameter of {name}; its parameters are {', '.join(params)}")
+        spec = _value(cfg, key)
+        if OmegaConf.is_dict(spec):  # a range spec: its one key is read (and so checked) here
+            spec = {name: _value(cfg, f"{key}.{name}") for name in spec}
+        try:
+            values = expand_values(key, spec)
+        except ValueError as exc:  # the message starts with the key at fault
+            at, _, text = str(exc).partition(": ")
+            raise ConfigError(at, text) from None
+        for i, v in enumerate(values):
+            trial = copy.copy(segmenter).set_params(**{param: v})
+            try:
+                trial.check_params()
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(f"{key}[{i}]", f"{v!r} is refused by {name}: "
+                                  f"{str(exc).removeprefix(f'{name}: ')}") from None
 
 
 def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import compose_config
+from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError
 from pipeline.validation import validate_config
 
@@ -151,6 +152,7 @@ COMPOSITIONS = [
     "experiment=ablation_tolerance segmenter=kernel_cpd",
     "segmenter=velocity",
     "segmenter=pelt",
+    "experiment=tuning dataset=mocap6 segmenter=velocity",
 ]
 
 
@@ -221,6 +223,7 @@ CHEAP = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
     (["matching.reading=foo"], "matching.reading"),
     (["-m", "matching.reading=both_ends,foo"], "matching.reading"),  # job 1 of 2: no job runs
     (["report.dpi=100000"], "report.dpi"),  # was a MemoryError in the report stage
+    (["-m", "experiment=tuning", "+segmenter.search.grid.n_segments=[3,0]"], "segmenter.search.grid.n_segments[1]"),
 ])
 def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_mirror, args, key):
     from harness_utils import make_toy_project, run_tumbench
@@ -230,7 +233,46 @@ def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
     assert f"bad setting: {key}: " in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
-    if "-m" in args:
+    if "matching.reading=both_ends,foo" in args:
         assert "(job 1 of jobs 0-1: matching.reading=foo; no job was run)" in out.stderr, out.stderr[-2000:]
     assert set(tmp_path.iterdir()) == before, "a bad setting left files behind"
 
+
+
+# -- a segmenter's search space (pipeline.search_space) -------------------------------------
+@pytest.mark.parametrize("overrides, key, words", [
+    (["+segmenter.search.grid.n_segmnts=[2,3]", "segmenter=uniform"], "segmenter.search.grid.n_segmnts",
+     "not a parameter of UniformSegmenter"),
+    (["segmenter=pelt", "segmenter.search.grid.model=[]"], "segmenter.search.grid.model", "an empty list"),
+    (["segmenter=pelt", "segmenter.search.grid.model=[l2,l3]"], r"segmenter.search.grid.model\[1\]",
+     "'l3' is refused by PeltSegmenter"),
+    (["segmenter.search.grid.tol=[1e-3,abc]"], r"segmenter.search.grid.tol\[1\]", "tol must be a finite number"),
+    (["segmenter=pelt", "segmenter.search.grid.pen={logspace:[-3,3]}"], "segmenter.search.grid.pen.logspace",
+     "give three numbers"),
+    (["segmenter=pelt", "segmenter.search.grid.model=l2"], "segmenter.search.grid.model", "one range spec"),
+    (["segmenter=hmm", "+segmenter.search.grids={}"], "segmenter.search.grids", "not a key of a search space"),
+    (["segmenter=velocity", "segmenter.search.source=null"], "segmenter.search.source", "where the space comes"),
+    (["experiment=tuning", "experiment.tuning.metrics=[similarity,n_segments]"], r"experiment.tuning.metrics\[1\]",
+     "no direction"),
+    (["experiment=tuning", "experiment.tuning.max_settings=0"], "experiment.tuning.max_settings", ">= 1"),
+])
+def test_a_bad_search_space_is_refused_naming_its_key(tmp_path, overrides, key, words):
+    """Every value of a space goes through the segmenter's own check_params, before any fit."""
+    with pytest.raises(ConfigError, match=f"{key}.*{words}"):
+        validate_config(_config(tmp_path, *overrides))
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (PROJECT_ROOT / "conf" / "segmenter").glob("*.yaml")))
+def test_every_segmenter_declares_a_search_space_that_passes_and_stays_out_of_it(tmp_path, name):
+    """Every conf/segmenter/*.yaml has one (experiment=tuning tries it), with its source."""
+    from pipeline.search_space import space_grid
+
+    cfg = validate_config(_config(tmp_path, f"segmenter={name}"))
+    assert "search" in cfg.segmenter, f"conf/segmenter/{name}.yaml declares no search space (pipeline.search_space)"
+    assert cfg.segmenter.search.source.strip()
+    grid = space_grid(cfg.segmenter.search)
+    assert all(values for values in grid.values())
+    from pipeline.validation import _check_segmenter
+
+    segmenter = _check_segmenter(cfg)
+    assert "search" not in segmenter.get_params()
