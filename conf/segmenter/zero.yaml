@@ -1,0 +1,3 @@
+# TCPDBench's zero baseline: no change point at all, one segment over the whole series, the
+# floor every segmenter must beat. See pipeline/segmenters/zero.py.
+_target_: pipeline.segmenters.zero.ZeroSegmenter

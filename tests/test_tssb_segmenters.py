@@ -1,0 +1,142 @@
+"""The segmenters of the TSSB reproduction: the zero baseline, ruptures' BinSeg and PELT with the
+ClaSP authors' settings, ClaSP through claspy, and the one-dimensional signal rule they share."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from evaluation.metrics.covering import segment_covering
+from evaluation.segments import Segments
+from pipeline.segmenters._univariate import univariate_signal
+from pipeline.segmenters.binseg import BinsegSegmenter, PeltArSegmenter
+from pipeline.segmenters.clasp import ClaspSegmenter
+from pipeline.segmenters.zero import ZeroSegmenter
+
+#: claspy installs only below Python 3.13 (its own pin); the test extra carries it there.
+needs_claspy = pytest.mark.skipif(sys.version_info >= (3, 13), reason="claspy 0.2.8 needs Python < 3.13")
+
+
+def ar_switch(n_left=300, n_right=300, seed=0):
+    """An AR(1) series whose coefficient flips sign at n_left: a change the ar cost must see."""
+    rng = np.random.default_rng(seed)
+    x = np.zeros(n_left + n_right)
+    for t in range(1, len(x)):
+        x[t] = (0.9 if t < n_left else -0.9) * x[t - 1] + rng.normal()
+    return x
+
+
+def test_zero_has_no_change_point_and_the_covering_its_definition_gives():
+    """TSSB's Adiac: change points 572, 1012, 1232 in 1408 values. One predicted segment covers
+    each reference segment A with Jaccard |A|/n, so covering = sum |A|^2 / n^2 exactly."""
+    n, cps = 1408, [572, 1012, 1232]
+    seg = ZeroSegmenter().fit(np.random.default_rng(0).normal(size=(n, 1)), 1.0)
+    assert seg.boundaries_.tolist() == [] and seg.run_summary() == {"n_segments": 1}
+    lengths = np.diff([0, *cps, n])
+    covering = segment_covering(Segments.from_boundaries(cps, n), seg.segments_)
+    assert covering == pytest.approx((lengths ** 2).sum() / n ** 2, abs=1e-15)
+    assert round(covering, 3) == 0.303  # the published sheets' BinSeg and PELT value for Adiac
+
+
+@pytest.mark.parametrize("case", ["one column", "two columns", "all"])
+def test_univariate_signal_rule(case):
+    """One column: as it is (not standardised). Several: the first principal component of the
+    standardised columns, so a column in large units does not decide the direction. "all": X."""
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=500)
+    seg = BinsegSegmenter()
+    if case == "one column":
+        X = (100 + 5 * a)[:, None]
+        assert univariate_signal(seg, X, "first_pc") is X
+        return
+    # Two correlated columns and one in large units that carries only noise.
+    X = np.c_[a + 0.1 * rng.normal(size=500), a + 0.1 * rng.normal(size=500), 1000 * rng.normal(size=500)]
+    if case == "all":
+        assert univariate_signal(seg, X, "all") is X
+        return
+    Z = univariate_signal(seg, X, "first_pc")
+    assert Z.shape == (500, 1)
+    assert abs(np.corrcoef(Z[:, 0], a)[0, 1]) > 0.99  # the shared direction, not the loud column
+    S = (X - X.mean(0)) / X.std(0)
+    top = np.linalg.svd(S, full_matrices=False)[2][0]
+    np.testing.assert_allclose(np.abs(Z[:, 0]), np.abs(S @ top), atol=1e-9)
+
+
+@pytest.mark.parametrize("cls", [BinsegSegmenter, PeltArSegmenter])
+def test_ruptures_ar_rule_finds_an_obvious_change(cls):
+    x = ar_switch()
+    seg = cls(window_size=10).fit(x[:, None], 1.0)
+    assert seg.min_size_ == 50 and seg.n_dims_ == 1
+    assert len(seg.boundaries_) >= 1 and np.min(np.abs(seg.boundaries_ - 300)) <= 15
+    # Without a window size the minimum segment is min_size frames (raised to the ar cost's 5).
+    assert cls(min_size=2).fit(x[:, None], 1.0).min_size_ == 5
+
+
+def test_binseg_given_number_of_segments_and_the_oracle_mark():
+    x = np.r_[ar_switch(seed=2), ar_switch(seed=3)]
+    ref = Segments.from_boundaries([300, 600, 900], 1200)
+    seg = BinsegSegmenter(n_segments="reference", window_size=10)
+    assert seg.uses_reference and not BinsegSegmenter().uses_reference
+    assert len(seg.fit(x[:, None], 1.0, reference=ref).boundaries_) == 3
+    assert len(BinsegSegmenter(n_segments=2).fit(x[:, None], 1.0).boundaries_) == 1
+    with pytest.raises(ValueError, match=r'n_segments="reference" needs the reference'):
+        seg.fit(x[:, None], 1.0)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: BinsegSegmenter(model="ar", signal="all").fit(np.zeros((100, 2)), 1.0), r"model='ar' takes one signal"),
+    (lambda: BinsegSegmenter(window_size="episode:window_size").check_params(), r"window_size must be null or an integer"),
+    (lambda: BinsegSegmenter(pen=0).check_params(), r"pen must be a finite number > 0"),
+    (lambda: BinsegSegmenter(n_segments=0).check_params(), r"n_segments must be null"),
+    (lambda: PeltArSegmenter(n_segments=3).check_params(), r"PELT's penalty decides"),
+    (lambda: ClaspSegmenter(window_size="mwf").check_params(), r"window_size must be one of \['acf', 'fft', 'suss'\]"),
+    (lambda: ClaspSegmenter(excl_radius=3, k_neighbours=3).check_params(), r"excl_radius \(3\) must exceed"),
+    (lambda: ClaspSegmenter(validation="none").check_params(), r"validation must be one of"),
+    (lambda: ClaspSegmenter(threshold=-1).check_params(), r'threshold must be "default"'),
+    (lambda: ClaspSegmenter(signal="mean").check_params(), r"signal must be one of \['all', 'first_pc'\]"),
+])
+def test_bad_parameters_are_named(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_missing_claspy_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "claspy", None)  # import claspy now raises ImportError
+    monkeypatch.setitem(sys.modules, "claspy.segmentation", None)
+    with pytest.raises(ImportError, match=r'pip install -e "\.\[clasp\]"'):
+        ClaspSegmenter().fit(np.zeros((100, 1)), 1.0)
+
+
+def test_clasp_module_imports_neither_claspy_nor_numba(monkeypatch):
+    """Runs of other segmenters pay nothing for ClaSP: claspy (and numba) load at the first fit.
+    The module's code is run afresh, under another name, with both imports made to fail."""
+    import importlib.util
+
+    from pipeline.segmenters import clasp
+
+    for name in ("claspy", "claspy.segmentation", "numba"):
+        monkeypatch.setitem(sys.modules, name, None)
+    spec = importlib.util.spec_from_file_location("_clasp_import_probe", clasp.__file__)
+    spec.loader.exec_module(importlib.util.module_from_spec(spec))  # raises if it imports either
+
+
+@needs_claspy
+@pytest.mark.slow  # numba compiles claspy's kernels in every new process (they take functions as arguments)
+def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random_alone():
+    rng = np.random.default_rng(4)
+    t = np.arange(1200)
+    x = np.where(t < 700, np.sin(2 * np.pi * t / 20), np.sign(np.sin(2 * np.pi * t / 50))) + 0.1 * rng.normal(size=1200)
+    np.random.seed(11)
+    before = np.random.get_state()[1].copy()
+    seg = ClaspSegmenter().fit(x[:, None], 1.0)
+    assert np.array_equal(np.random.get_state()[1], before)  # claspy seeds the global generator; restored
+    assert len(seg.boundaries_) == 1 and abs(int(seg.boundaries_[0]) - 700) <= 20
+    assert seg.n_segments_source_ == "learned" and seg.window_size_ >= 3
+    again = ClaspSegmenter(n_jobs=2).fit(x[:, None], 1.0)
+    assert again.boundaries_.tolist() == seg.boundaries_.tolist()  # n_jobs never changes the result
+    known = ClaspSegmenter(n_segments="reference", validation=None)
+    ref = Segments.from_boundaries([400, 700], 1200)
+    assert known.uses_reference and len(known.fit(x[:, None], 1.0, reference=ref).boundaries_) == 2
+    assert "the reference's (an oracle count)" in known.report_notes()[0]
