@@ -3,6 +3,7 @@ ClaSP authors' settings, ClaSP through claspy, and the one-dimensional signal ru
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
@@ -102,11 +103,22 @@ def test_bad_parameters_are_named(make, message):
         make()
 
 
-def test_missing_claspy_names_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "claspy", None)  # import claspy now raises ImportError
+def test_missing_claspy_names_the_extra_before_any_work(monkeypatch):
+    """Without claspy, the check a run makes while validating its settings (exit 2) names the
+    extra; a fit says the same."""
+    from omegaconf import OmegaConf
+
+    from conftest import compose_config
+    from pipeline.errors import ConfigError
+    from pipeline.validation import _check_segmenter
+
+    monkeypatch.setitem(sys.modules, "claspy", None)  # find_spec and import now find nothing
     monkeypatch.setitem(sys.modules, "claspy.segmentation", None)
-    with pytest.raises(ImportError, match=r'pip install -e "\.\[clasp\]"'):
+    with pytest.raises(ValueError, match=r'needs claspy, which is not installed: pip install -e "\.\[clasp\]"'):
         ClaspSegmenter().fit(np.zeros((100, 1)), 1.0)
+    cfg = OmegaConf.create({"segmenter": OmegaConf.to_container(compose_config("segmenter=clasp_known").segmenter)})
+    with pytest.raises(ConfigError, match=r'segmenter: .*pip install -e "\.\[clasp\]"'):
+        _check_segmenter(cfg)
 
 
 def test_clasp_module_imports_neither_claspy_nor_numba(monkeypatch):
@@ -140,3 +152,34 @@ def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random
     ref = Segments.from_boundaries([400, 700], 1200)
     assert known.uses_reference and len(known.fit(x[:, None], 1.0, reference=ref).boundaries_) == 2
     assert "the reference's (an oracle count)" in known.report_notes()[0]
+
+
+#: The processes in which PreparedInParent.prepare ran (a forked child inherits the list).
+_PREPARED_IN: list = []
+
+
+class PreparedInParent(ZeroSegmenter):
+    """A boundary at frame 10 exactly when prepare ran once, in the fitting process's parent."""
+
+    def prepare(self):
+        _PREPARED_IN.append(os.getpid())
+
+    def _fit(self, X, fps, *, reference=None):
+        self.boundaries_ = np.array([10] if _PREPARED_IN == [os.getppid()] else [], dtype=np.int64)
+
+
+def test_the_segment_stage_prepares_in_its_own_process_before_the_forked_fit(tmp_path):
+    """What prepare compiles (ClaSP: claspy's kernels) is inherited by the fit, not redone in it."""
+    import pandas as pd
+    from omegaconf import OmegaConf
+
+    from pipeline.cache import StageCache
+    from pipeline.episode import Episode
+    from pipeline.stages.segment import run_segment_stage
+
+    ep = Episode("toy", "e1", 1.0, labels=pd.DataFrame({"s": ["a"] * 50}), motion=pd.DataFrame({"v": np.zeros(50)}),
+                 provenance={"files": {"f": "sha256:0"}, "rows": {}})
+    _PREPARED_IN.clear()
+    rec = run_segment_stage(ep, OmegaConf.create({"_target_": f"{__name__}.PreparedInParent"}),
+                            StageCache(tmp_path, "segment"))
+    assert rec.status == "success" and list(rec.boundaries) == [10] and _PREPARED_IN == [os.getpid()]

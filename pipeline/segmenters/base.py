@@ -42,7 +42,9 @@ class Segmenter:
     - :attr:`result_invariant_params`: parameters that never change the result (left out of the
       stage cache's key);
     - :meth:`check_params`: the parameter checks that need no data, which a run makes before
-      any work.
+      any work;
+    - :meth:`prepare`: one-off work a fit would otherwise repeat in every forked child (e.g.
+      compiling), done once in the harness's own process before its first fit there.
 
     A parameter that is renamed keeps its old name for a while (:attr:`renamed_params`), so
     configs and scripts written with it keep working and say what to write instead.
@@ -114,6 +116,12 @@ class Segmenter:
         """Raise ValueError for a parameter value that cannot work whatever the data. A run calls
         it while validating its settings, before any work; checks that need the data (its
         length, its frame rate) stay in :meth:`fit`. Nothing to check by default."""
+
+    def prepare(self) -> None:
+        """Do, in this process, the one-off work every fit would otherwise repeat. The harness
+        fits in a forked child that ends with the fit, so what a fit compiles or loads is lost
+        with it; the harness calls this in its own process before forking, and the children
+        inherit the result. Must not change any result. Nothing by default."""
 
     # -- results ------------------------------------------------------------------------------
     @property

@@ -43,7 +43,8 @@ keeps the machine code in claspy's ``__pycache__`` beside its sources, or in ``N
 when that is set; later processes load it). benchmarks/bench_tssb.py reports the first call apart.
 
 claspy is imported inside :meth:`ClaspSegmenter.fit`, so runs of other segmenters never import
-it (nor numba); without it a fit raises ImportError naming the extra to install.
+it (nor numba). Without it, :meth:`ClaspSegmenter.check_params` (which a run calls while
+validating its settings, before any work) raises ValueError naming the extra to install.
 """
 
 from __future__ import annotations
@@ -62,6 +63,21 @@ WINDOW_SIZE_METHODS = frozenset({"suss", "fft", "acf"})
 DISTANCES = frozenset({"znormed_euclidean_distance", "cinvariant_euclidean_distance", "euclidean_distance"})
 SCORES = frozenset({"roc_auc", "f1"})
 VALIDATIONS = frozenset({"significance_test", "score_threshold"})
+#: The (distance, score) pairs whose kernels this process has compiled (:meth:`ClaspSegmenter.prepare`).
+_PREPARED: set = set()
+
+
+#: What a run without claspy says, before any work (check_params) and at a fit.
+MISSING_CLASPY = ("segmenter=clasp needs claspy, which is not installed: pip install -e \".[clasp]\" (the "
+                  "project's clasp extra, claspy 0.2.8; it needs Python < 3.13 and moves numpy, scipy, "
+                  "scikit-learn and pandas to the releases claspy allows)")
+
+
+def claspy_installed() -> bool:
+    """Whether claspy can be found, without importing it (nor numba)."""
+    import importlib.util
+
+    return importlib.util.find_spec("claspy") is not None
 
 
 def import_claspy():
@@ -69,11 +85,7 @@ def import_claspy():
     try:
         from claspy.segmentation import BinaryClaSPSegmentation
     except ImportError as exc:
-        raise ImportError(
-            "segmenter=clasp needs claspy, which is not installed: pip install -e \".[clasp]\" (the "
-            "project's clasp extra, claspy 0.2.8; it needs Python < 3.13 and moves numpy, scipy, "
-            f"scikit-learn and pandas to the releases claspy allows). The import said: {exc}"
-        ) from exc
+        raise ImportError(f"{MISSING_CLASPY}. The import said: {exc}") from exc
     return BinaryClaSPSegmentation
 
 
@@ -167,6 +179,8 @@ class ClaspSegmenter(Segmenter):
         return self.n_segments == "reference"
 
     def check_params(self) -> None:
+        if not claspy_installed():  # a run says so before any work (exit 2), naming the extra
+            raise ValueError(f"{type(self).__name__}: {MISSING_CLASPY}")
         check_n_segments(self, self.n_segments)
         if not (isinstance(self.window_size, str) and self.window_size in WINDOW_SIZE_METHODS):
             if isinstance(self.window_size, bool) or not isinstance(self.window_size, Integral) or self.window_size < 1:
@@ -221,6 +235,23 @@ class ClaspSegmenter(Segmenter):
         self.window_size_ = int(model.window_size)
         self.boundaries_ = np.asarray(model.change_points, dtype=np.int64)
         self.scores_ = np.asarray(model.scores, dtype=np.float64)
+
+    def prepare(self) -> None:
+        """Compile claspy's numba kernels in this process, once per distance and score.
+
+        numba cannot reuse its on-disk cache for claspy's parallel kernels, which take the
+        distance and score functions as arguments (numba/numba#9237): every new process compiles
+        them again (about a minute of one core). The harness calls this before it forks a fit,
+        so the fits inherit the compiled code. A fit of a synthetic series (a sine that turns
+        into a square wave) with this segmenter's distance and score compiles them.
+        """
+        key = (self.distance, self.score)
+        if key in _PREPARED or not claspy_installed():
+            return
+        t = np.arange(600)
+        x = np.where(t < 300, np.sin(2 * np.pi * t / 20), np.sign(np.sin(2 * np.pi * t / 20)))
+        ClaspSegmenter(window_size=10, distance=self.distance, score=self.score).fit(x[:, None], 1.0)
+        _PREPARED.add(key)
 
     def report_notes(self) -> list[str]:
         source = {"learned": "learned by claspy", "reference": "the reference's (an oracle count)",

@@ -247,6 +247,7 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     name = getattr(segmenter, "name", type(segmenter).__name__)
     t0 = time.perf_counter()
     try:
+        segmenter.prepare()  # in this process, so that every forked fit inherits it (e.g. compiled code)
         fitted = fit_with_timeout(segmenter, episode.X, episode.fps, reference, timeout_s)
     except TimeoutError as exc:
         return SegmentationRecord(key, name, params, "timeout", n_frames=episode.n_frames,
