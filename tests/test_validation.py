@@ -53,6 +53,9 @@ BAD_SETTINGS = [
     ("segmenter=velocity segmenter.zvc_window=4", "segmenter.zvc_window"),
     ("segmenter=kernel_cpd segmenter.pca_components=1.5", "segmenter.pca_components"),
     ("segmenter=uniform segmenter.n_segments=0", "segmenter.n_segments"),
+    ("segmenter=clasp segmenter.window_size=mwf", "segmenter.window_size"),
+    ("segmenter=binseg segmenter.jump=0", "segmenter.jump"),
+    ("segmenter=pelt_ar segmenter.n_segments=3", "segmenter.n_segments"),
 ]
 
 

@@ -19,4 +19,7 @@ hydra:
   sweeper:
     params:
       dataset: tum_kitchen,mocap6,robot_demos
-      segmenter: pca_bic_gmm,pca_bic_gmm_no_pca,pca_bic_gmm_fixed_k,pca_bic_gmm_fixed_dims,velocity,kernel_cpd,pelt,hmm,uniform
+      # clasp and binseg are univariate as published: on these multivariate data sets they segment
+      # the first principal component of the standardised variables (their `signal: first_pc`).
+      # clasp needs the clasp extra (pip install -e ".[clasp]"; the test extra carries it).
+      segmenter: pca_bic_gmm,pca_bic_gmm_no_pca,pca_bic_gmm_fixed_k,pca_bic_gmm_fixed_dims,velocity,kernel_cpd,pelt,hmm,clasp,binseg,uniform
