@@ -138,7 +138,7 @@ def main(argv=None) -> int:
         json.dump(worker(args.worker, mirror, names), sys.stdout)
         return 0
 
-    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores", flush=True)
     sheets = published_means(mirror)
     summary = []
     for method in args.methods.split(","):
@@ -164,6 +164,9 @@ def main(argv=None) -> int:
             line.update(published=pub.mean(), gap=line["mean_r3"] - pub.mean(),
                         same_r3=int((rows["covering"].round(3) == pub.round(3)).sum()))
         summary.append(line)
+        print(f"{method}: mean covering {line['mean']:.4f} over {len(rows)} series"
+              + (f" (published {line['published']:.4f})" if "published" in line else "")
+              + f", compile {line['compile_s']:.1f} s, fits {line['wall_s']:.1f} s", flush=True)
         if args.out:
             from pipeline.atomic import atomic_write_text
 

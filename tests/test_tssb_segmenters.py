@@ -7,17 +7,27 @@ import os
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 
 from evaluation.metrics.covering import segment_covering
 from evaluation.segments import Segments
+from pipeline.cache import StageCache
+from pipeline.episode import Episode
 from pipeline.segmenters._univariate import univariate_signal
 from pipeline.segmenters.binseg import BinsegSegmenter, PeltArSegmenter
 from pipeline.segmenters.clasp import ClaspSegmenter
 from pipeline.segmenters.zero import ZeroSegmenter
+from pipeline.stages.segment import run_segment_stage
 
 #: claspy installs only below Python 3.13 (its own pin); the test extra carries it there.
 needs_claspy = pytest.mark.skipif(sys.version_info >= (3, 13), reason="claspy 0.2.8 needs Python < 3.13")
+
+
+def _toy_episode(x):
+    return Episode("toy", "e1", 1.0, labels=pd.DataFrame({"s": ["a"] * len(x)}), motion=pd.DataFrame({"v": x}),
+                   provenance={"files": {"f": "sha256:0"}, "rows": {}})
 
 
 def ar_switch(n_left=300, n_right=300, seed=0):
@@ -106,8 +116,6 @@ def test_bad_parameters_are_named(make, message):
 def test_missing_claspy_names_the_extra_before_any_work(monkeypatch):
     """Without claspy, the check a run makes while validating its settings (exit 2) names the
     extra; a fit says the same."""
-    from omegaconf import OmegaConf
-
     from conftest import compose_config
     from pipeline.errors import ConfigError
     from pipeline.validation import _check_segmenter
@@ -136,7 +144,7 @@ def test_clasp_module_imports_neither_claspy_nor_numba(monkeypatch):
 
 @needs_claspy
 @pytest.mark.slow  # numba compiles claspy's kernels in every new process (they take functions as arguments)
-def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random_alone():
+def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random_alone(tmp_path):
     rng = np.random.default_rng(4)
     t = np.arange(1200)
     x = np.where(t < 700, np.sin(2 * np.pi * t / 20), np.sign(np.sin(2 * np.pi * t / 50))) + 0.1 * rng.normal(size=1200)
@@ -152,6 +160,12 @@ def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random
     ref = Segments.from_boundaries([400, 700], 1200)
     assert known.uses_reference and len(known.fit(x[:, None], 1.0, reference=ref).boundaries_) == 2
     assert "the reference's (an oracle count)" in known.report_notes()[0]
+    # Through the segment stage: the fit runs in a child forked from this process, which has run
+    # claspy's parallel kernels (numba's GNU OpenMP layer would kill that child).
+    rec = run_segment_stage(_toy_episode(x), OmegaConf.create({"_target_": "pipeline.segmenters.clasp.ClaspSegmenter"}),
+                            StageCache(tmp_path, "segment"))
+    assert rec.status == "success", rec.error
+    assert list(rec.boundaries) == seg.boundaries_.tolist()
 
 
 #: The processes in which PreparedInParent.prepare ran (a forked child inherits the list).
@@ -170,16 +184,7 @@ class PreparedInParent(ZeroSegmenter):
 
 def test_the_segment_stage_prepares_in_its_own_process_before_the_forked_fit(tmp_path):
     """What prepare compiles (ClaSP: claspy's kernels) is inherited by the fit, not redone in it."""
-    import pandas as pd
-    from omegaconf import OmegaConf
-
-    from pipeline.cache import StageCache
-    from pipeline.episode import Episode
-    from pipeline.stages.segment import run_segment_stage
-
-    ep = Episode("toy", "e1", 1.0, labels=pd.DataFrame({"s": ["a"] * 50}), motion=pd.DataFrame({"v": np.zeros(50)}),
-                 provenance={"files": {"f": "sha256:0"}, "rows": {}})
     _PREPARED_IN.clear()
-    rec = run_segment_stage(ep, OmegaConf.create({"_target_": f"{__name__}.PreparedInParent"}),
+    rec = run_segment_stage(_toy_episode(np.zeros(50)), OmegaConf.create({"_target_": f"{__name__}.PreparedInParent"}),
                             StageCache(tmp_path, "segment"))
     assert rec.status == "success" and list(rec.boundaries) == [10] and _PREPARED_IN == [os.getpid()]

@@ -49,6 +49,7 @@ validating its settings, before any work) raises ValueError naming the extra to 
 
 from __future__ import annotations
 
+import os
 import warnings
 from numbers import Integral, Real
 
@@ -81,8 +82,19 @@ def claspy_installed() -> bool:
 
 
 def import_claspy():
-    """claspy's ``BinaryClaSPSegmentation``, or ImportError saying how to install it."""
+    """claspy's ``BinaryClaSPSegmentation``, or ImportError saying how to install it.
+
+    numba's parallel kernels run on its ``workqueue`` threading layer here unless
+    ``NUMBA_THREADING_LAYER`` says otherwise: its default pick on Linux, GNU OpenMP, kills a
+    process forked after it ran ("fork() called from a process already using GNU OpenMP"), and
+    the harness forks every fit from a process that has compiled and run the kernels
+    (:meth:`ClaspSegmenter.prepare`). The layer only schedules the work: results are the same.
+    """
     try:
+        import numba
+
+        if "NUMBA_THREADING_LAYER" not in os.environ:
+            numba.config.THREADING_LAYER = "workqueue"
         from claspy.segmentation import BinaryClaSPSegmentation
     except ImportError as exc:
         raise ImportError(f"{MISSING_CLASPY}. The import said: {exc}") from exc
