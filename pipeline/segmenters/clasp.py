@@ -38,9 +38,13 @@ core); here ``n_jobs`` defaults to 1, because the harness runs episodes in paral
 launcher. The thread count partitions the work, never the result, so it stays out of the stage
 cache's key.
 
-Compilation: claspy's numba functions are compiled on first use in a process (``cache=True``
-keeps the machine code in claspy's ``__pycache__`` beside its sources, or in ``NUMBA_CACHE_DIR``
-when that is set; later processes load it). benchmarks/bench_tssb.py reports the first call apart.
+Compilation: claspy's numba functions are compiled on first use in a process. numba's disk cache
+(``cache=True`` in claspy; claspy's ``__pycache__`` or ``NUMBA_CACHE_DIR``) serves the small ones,
+but not the parallel kernels that take the distance and score functions as arguments
+(numba/numba#9237): those are compiled again in every new process (measured here: 170-200 s
+of wall time at load averages of 6-10 on a shared 2-core machine; not measured idle).
+:meth:`ClaspSegmenter.prepare` compiles them once in the harness's process, before it forks the
+fits. benchmarks/bench_tssb.py reports the first call apart.
 
 claspy is imported inside :meth:`ClaspSegmenter.fit`, so runs of other segmenters never import
 it (nor numba). Without it, :meth:`ClaspSegmenter.check_params` (which a run calls while
@@ -253,7 +257,7 @@ class ClaspSegmenter(Segmenter):
 
         numba cannot reuse its on-disk cache for claspy's parallel kernels, which take the
         distance and score functions as arguments (numba/numba#9237): every new process compiles
-        them again (about a minute of one core). The harness calls this before it forks a fit,
+        them again (minutes on a loaded 2-core machine). The harness calls this before it forks a fit,
         so the fits inherit the compiled code. A fit of a synthetic series (a sine that turns
         into a square wave) with this segmenter's distance and score compiles them.
         """
