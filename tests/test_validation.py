@@ -81,6 +81,9 @@ BAD_SETTINGS = [
     ("segmenter.random_state=99999999999999999999", "segmenter.random_state"),
     ("segmenter.sweep_cache=[a]", "segmenter.sweep_cache"),
     ("segmenter.max_memory_mb=0", "segmenter.max_memory_mb"),
+    ("segmenter=clasp segmenter.window_size=mwf", "segmenter.window_size"),
+    ("segmenter=binseg segmenter.jump=0", "segmenter.jump"),
+    ("segmenter=pelt_ar segmenter.n_segments=3", "segmenter.n_segments"),
 ]
 
 
