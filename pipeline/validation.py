@@ -441,6 +441,7 @@ def _check_search_space(cfg, segmenter) -> None:
     the segmenter's own ``check_params`` accepts."""
     import copy
 
+    from pipeline.renamed import RENAMED
     from pipeline.search_space import SPACE_KEYS, expand_values
 
     _check_mapping(cfg, "segmenter.search", what="a mapping with source (a text) and grid (parameter -> values)")
@@ -464,8 +465,11 @@ def _check_search_space(cfg, segmenter) -> None:
         except ValueError as exc:  # the message starts with the key at fault
             at, _, text = str(exc).partition(": ")
             raise ConfigError(at, text) from None
+        # A tuning run sets the parameter by its new name, so an old name of it is not given.
+        unset_old = {old: RENAMED for old, new in getattr(segmenter, "renamed_params", {}).items()
+                     if new == param and old in params}
         for i, v in enumerate(values):
-            trial = copy.copy(segmenter).set_params(**{param: v})
+            trial = copy.copy(segmenter).set_params(**{param: v}, **unset_old)
             try:
                 trial.check_params()
             except (ValueError, TypeError) as exc:

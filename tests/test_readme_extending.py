@@ -249,7 +249,8 @@ def test_a_run_writes_only_declared_record_fields(user_folder):
     write_section("dataset", user_folder)
     _make_steps_csv(user_folder)
     cfg = _user_dataset_config(user_folder, "segmenter=velocity", f"report.dir={user_folder / 'run'}",
-                               f"report.study_results={user_folder / 'none.csv'}", "progress=false",
+                               f"report.study_results={user_folder / 'none.csv'}",
+                               f"report.tuning_results={user_folder / 'none.csv'}", "progress=false",
                                "matching.chance.draws=20")
     result = run_stages(cfg)
     assert result.exit_code == 0 and [r["status"] for r in result.records] == ["success", "success"]

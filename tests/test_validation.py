@@ -270,12 +270,17 @@ def test_every_segmenter_declares_a_search_space_that_passes_and_stays_out_of_it
     """Every conf/segmenter/*.yaml has one (experiment=tuning tries it), with its source."""
     from pipeline.search_space import space_grid
 
-    cfg = validate_config(_config(tmp_path, f"segmenter={name}"))
+    # A segmenter that reads episode metadata (episode:<key>) is composed with a dataset that has it.
+    reads_metadata = "episode:" in (PROJECT_ROOT / "conf" / "segmenter" / f"{name}.yaml").read_text()
+    overrides = [f"segmenter={name}"] + (["dataset=tssb"] if reads_metadata else [])
+    cfg = validate_config(_config(tmp_path, *overrides))
     assert "search" in cfg.segmenter, f"conf/segmenter/{name}.yaml declares no search space (pipeline.search_space)"
     assert cfg.segmenter.search.source.strip()
     grid = space_grid(cfg.segmenter.search)
     assert all(values for values in grid.values())
     from pipeline.validation import _check_segmenter
 
-    segmenter = _check_segmenter(cfg)
+    from pipeline.validation import _check_dataset
+
+    segmenter = _check_segmenter(cfg, _check_dataset(cfg) if reads_metadata else None)
     assert "search" not in segmenter.get_params()

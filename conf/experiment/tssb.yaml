@@ -24,6 +24,7 @@ experiment:
       clasp: {sheet: unknown, published: ClaSP}
       clasp_known: {sheet: known, published: ClaSP}
       binseg_tssb: {sheet: unknown, published: BinSeg}
+      binseg_known: {sheet: known, published: BinSeg}
       pelt_tssb: {sheet: unknown, published: PELT}
       zero: {sheet: null, published: null}
 # The benchmark's evaluation: every reference segment counts (a segment may be short; the paper's
@@ -54,4 +55,8 @@ hydra:
       # sheets, so this is a stated rule, not a transcript, and nothing is tuned to the sheets. The
       # harness's own pelt (l2 cost, BIC penalty log n for one column, every sample a candidate) can
       # be added to the list; it is then shown as not published.
-      segmenter: clasp,clasp_known,binseg_tssb,pelt_tssb,zero
+      # pelt_tssb is left out of the default list: ruptures' PELT is pure Python, and with the ar
+      # cost it ran over 23 CPU-minutes on the long series (Crop: 20,700 samples) without finishing,
+      # past the experiment's 15-minute budget. Add it to run it:
+      #   'hydra.sweeper.params.segmenter=clasp,clasp_known,binseg_tssb,binseg_known,pelt_tssb,zero'
+      segmenter: clasp,clasp_known,binseg_tssb,binseg_known,zero

@@ -18,3 +18,9 @@ jump: 5
 # With several columns (motion data): first_pc (the first principal component of the
 # standardised columns) or all (for a multivariate model). One column is used as it is.
 signal: first_pc
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
+search:
+  source: "TCPDBench (van den Burg & Williams 2020, abed_conf.py): manual penalties numpy.logspace(-3, 3, 101), with ruptures' ar and l2 costs"
+  grid:
+    model: [ar, l2]
+    pen: {logspace: [-3, 3, 101]}

@@ -31,3 +31,8 @@ n_jobs: 1
 # With several columns (motion data): first_pc (the first principal component of the
 # standardised columns) or all (claspy's multivariate mode). One column is used as it is.
 signal: first_pc
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
+search:
+  source: "claspy's own window-size rules (Ermshaus, Schäfer & Leser 2023: SuSS, the dominant Fourier frequency, the autocorrelation's peak); ClaSP has no other setting its authors vary"
+  grid:
+    window_size: [suss, fft, acf]

@@ -12,3 +12,9 @@ min_size_windows: 5
 min_size: 5
 jump: 5
 signal: first_pc
+# The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
+search:
+  source: "TCPDBench (van den Burg & Williams 2020, abed_conf.py): manual penalties numpy.logspace(-3, 3, 101), with ruptures' ar and l2 costs"
+  grid:
+    model: [ar, l2]
+    pen: {logspace: [-3, 3, 101]}
