@@ -10,7 +10,17 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
 - the run folder is not one a run wrote, whole: its ``run.json`` lacks a field every finished run
   records, its report lacks ``index.md`` or a file ``index.md`` links to, or it holds a symbolic
   link or another file that is not a regular file (publishing copies regular files only and
-  follows no link, neither to a file nor to a folder; a run writes none);
+  follows no link, neither to a file nor to a folder; a run writes none), a hard link (a file
+  with another name elsewhere: its content is not the run's to publish), or a file larger than
+  :data:`MAX_FILE_BYTES`, or the report is larger than :data:`MAX_REPORT_BYTES` in total (checked
+  before anything is read or copied; every file is opened without following a link and without
+  blocking, and checked to be a regular file, so a FIFO is refused rather than waited on);
+- its ``run.json`` is malformed (a field of :data:`RUN_FIELDS` / :data:`SWEEP_FIELDS` /
+  :data:`OPTIONAL_FIELDS` of another type than the one stated there), or disagrees with what the
+  run itself wrote: its ``config.yaml`` (a sweep's ``multirun.yaml``: experiment name, its
+  datasets, sweep experiment or not, variant, dataset) and its ``records.jsonl`` (the datasets
+  the records name, the episode counts); a sweep's job count and episode counts must be those of
+  its jobs' folders, each checked as a run;
 - the ``experiment`` its ``run.json`` names is not one of the project's experiments (the names
   of ``conf/experiment/*.yaml``): the report goes to ``reports/<experiment>/`` of a known
   experiment, never to a path a record names (``/x``, ``..``, ``a/b``, ``""``);
@@ -33,6 +43,8 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import errno
+import json
 import os
 import re
 import shutil
@@ -44,7 +56,7 @@ from pathlib import Path
 
 from pipeline import PROJECT_ROOT
 from pipeline.locks import file_lock
-from pipeline.run_folder import BAD_STATUSES, RUN_STATUS, read_status
+from pipeline.run_folder import BAD_STATUSES, RUN_STATUS, status_counts
 
 
 class PublishRefused(Exception):
@@ -77,6 +89,130 @@ def check_git(run_commit: str | None) -> str:
     return head
 
 
+#: Size bounds, stated and checked before anything is read or copied. The committed reports
+#: measure at most 0.4 MB per file (a compare_segmenters job's records.jsonl) and 8.3 MB per report
+#: (compare_segmenters, 27 jobs): the bounds leave a factor of about 80 and 30 for larger studies.
+MAX_FILE_BYTES = 32 * 2**20
+MAX_REPORT_BYTES = 256 * 2**20
+
+
+def _mib(n: int) -> str:
+    return f"{n} bytes ({n / 2**20:.1f} MiB)"
+
+
+def _check_entry(info: os.stat_result, rel: str) -> None:
+    """A file publishing reads or copies: regular, one name, within :data:`MAX_FILE_BYTES`."""
+    if not stat.S_ISREG(info.st_mode):
+        raise PublishRefused(f"{rel} is not a regular file (a FIFO, device, socket or folder); a run writes none. "
+                             "Remove it (or rerun), then publish")
+    if info.st_nlink > 1:
+        raise PublishRefused(f"{rel} is a hard link ({info.st_nlink} names for one file): its content is not the "
+                             "run's own to publish, and a run writes none. Replace it by a copy or rerun, then publish")
+    if info.st_size > MAX_FILE_BYTES:
+        raise PublishRefused(f"{rel} is {_mib(info.st_size)}; a published file is at most {_mib(MAX_FILE_BYTES)} "
+                             "(MAX_FILE_BYTES of pipeline/publish.py). A run writes no such file: rerun, or leave the "
+                             "file out of the folder")
+
+
+def _open_regular(folder: Path, rel: str) -> int | None:
+    """A read-only descriptor of ``folder/rel`` (None when missing), opened following no link on
+    the way (each folder with ``O_NOFOLLOW`` relative to its parent) and without blocking (a FIFO
+    opens at once, then is refused), after :func:`_check_entry`."""
+    *parts, name = rel.split("/")
+    fds = [os.open(folder, os.O_RDONLY | os.O_DIRECTORY)]
+    try:
+        for part in parts:
+            fds.append(os.open(part, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=fds[-1]))
+        fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW, dir_fd=fds[-1])
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        if exc.errno in (errno.ELOOP, errno.ENOTDIR):
+            raise PublishRefused(f"{folder}/{rel}: a symbolic link or not a regular file on the way; publishing "
+                                 "follows no link and a run writes none: remove it (or rerun), then publish") from None
+        raise PublishRefused(f"{folder}/{rel} cannot be opened: {exc.strerror}") from None
+    finally:
+        for dfd in fds:
+            os.close(dfd)
+    try:
+        _check_entry(os.fstat(fd), f"{folder}/{rel}")
+        os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def _read_file(folder: Path, rel: str) -> bytes | None:
+    """The bytes of ``folder/rel`` (None when missing), at most :data:`MAX_FILE_BYTES` of them."""
+    fd = _open_regular(folder, rel)
+    if fd is None:
+        return None
+    with open(fd, "rb") as fh:
+        data = fh.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:  # grew since it was checked
+        raise PublishRefused(f"{folder}/{rel} is more than {_mib(MAX_FILE_BYTES)}, the bound of a published file")
+    return data
+
+
+def _read_status(folder: Path, rel: str = RUN_STATUS) -> dict | None:
+    data = _read_file(folder, rel)
+    try:
+        status = json.loads(data) if data is not None else None
+    except ValueError:
+        return None
+    return status if isinstance(status, dict) else None
+
+
+def _read_yaml(folder: Path, rel: str) -> dict:
+    import yaml
+
+    data = _read_file(folder, rel)
+    if data is None:
+        raise PublishRefused(f"{folder}/{rel} is missing: every run writes it, and publishing checks run.json "
+                             "against it; publish the folder as the run wrote it, or rerun")
+    try:
+        cfg = yaml.safe_load(data.decode("utf-8"))
+    except (ValueError, yaml.YAMLError) as exc:
+        raise PublishRefused(f"{folder}/{rel} is not readable YAML ({type(exc).__name__}); rerun") from None
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("experiment"), dict):
+        raise PublishRefused(f"{folder}/{rel} holds no experiment: section: it is not a config a run wrote; rerun")
+    return cfg
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+#: A field's type: (what it is, in words, for the message; its test).
+_STR = ("a string", lambda v: isinstance(v, str))
+_INT = ("an integer", _is_int)
+_BOOL = ("true or false", lambda v: isinstance(v, bool))
+_STRS = ("a list of strings", lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v))
+_OPT_STR = ("a string or null", lambda v: v is None or isinstance(v, str))
+_COUNTS = ("an object of episode counts ({status: count}, counts integers >= 0)",
+           lambda v: isinstance(v, dict) and all(isinstance(k, str) and _is_int(n) and n >= 0 for k, n in v.items()))
+
+#: The fields of run.json that every finished run (or sweep) has written, with their types.
+RUN_FIELDS = {"dataset": _STR, "episodes": _COUNTS, "exit_code": _INT, "experiment": _STR, "finished_utc": _STR,
+              "git_commit": _STR, "stage": _STR, "status": _STR, "experiment_datasets": _STRS,
+              "sweep_experiment": _BOOL, "in_sweep": _BOOL}
+SWEEP_FIELDS = {"episodes": _COUNTS, "exit_code": _INT, "experiment": _STR, "finished_utc": _STR, "git_commit": _STR,
+                "jobs": _INT, "kind": _STR, "status": _STR, "experiment_datasets": _STRS, "sweep_experiment": _BOOL}
+#: Fields checked when present.
+OPTIONAL_FIELDS = {"variant": _OPT_STR, "jobs_unfinished": _INT, "kind": _STR, "strict": _BOOL}
+
+
+def _check_types(status: dict, where: Path) -> None:
+    """Every field publishing reads has its stated type (before any is used)."""
+    schema = {**OPTIONAL_FIELDS, **RUN_FIELDS, **SWEEP_FIELDS}
+    bad = [f"{key} is {status[key]!r} ({type(status[key]).__name__}), expected {what}"
+           for key, (what, test) in schema.items() if key in status and not test(status[key])]
+    if bad:
+        raise PublishRefused(f"{where}/{RUN_STATUS} is malformed: {'; '.join(bad)}. A run writes these types: "
+                             "publish the folder as the run wrote it, or rerun")
+
+
 def _check_finished(status: dict, where: Path) -> None:
     if status.get("status") != "complete":
         raise PublishRefused(f"{where} did not finish (run.json says status {status.get('status')!r}: killed, "
@@ -89,23 +225,18 @@ def _check_finished(status: dict, where: Path) -> None:
 
 
 def _check_dataset(status: dict, where: Path) -> None:
-    own = status.get("experiment_datasets") or []
-    if own and status.get("dataset") not in own:
-        raise PublishRefused(f"{where} ran {status.get('experiment')!r} on {status.get('dataset')!r}, but that "
+    own = status["experiment_datasets"]
+    if own and status["dataset"] not in own:
+        raise PublishRefused(f"{where} ran {status['experiment']!r} on {status['dataset']!r}, but that "
                              f"experiment is defined on {', '.join(own)}; its report is not the experiment's "
                              "(define an experiment for this dataset to publish it)")
 
 
 def _check_failures(status: dict, where: Path, allow: bool) -> None:
-    bad = {k: v for k, v in (status.get("episodes") or {}).items() if k in BAD_STATUSES and v}
+    bad = {k: v for k, v in status["episodes"].items() if k in BAD_STATUSES and v}
     if bad and not allow:
         raise PublishRefused(f"{where} has {', '.join(f'{v} {k}' for k, v in bad.items())} episode(s); "
                              "fix them, or pass --allow-failures to publish a report that shows them")
-
-
-#: The fields of run.json that every finished run (or sweep) has written.
-RUN_FIELDS = ("dataset", "episodes", "exit_code", "experiment", "finished_utc", "git_commit", "stage", "status")
-SWEEP_FIELDS = ("episodes", "exit_code", "experiment", "finished_utc", "git_commit", "jobs", "kind", "status")
 
 
 def known_experiments(conf_dir: Path | None = None) -> list[str]:
@@ -132,74 +263,183 @@ def _check_record(status: dict, where: Path) -> None:
                              f"{'sweep' if status.get('kind') == 'sweep' else 'run'} records: it was not written by a "
                              "run (or was cut short); publish the folder a run wrote, or rerun it")
     exp, known = status["experiment"], known_experiments()
-    if not isinstance(exp, str) or exp not in known:
+    if exp not in known:
         raise PublishRefused(f"{where}/{RUN_STATUS} names the experiment {exp!r}, which is not one of the project's "
                              f"experiments ({', '.join(known)}: conf/experiment/*.yaml); a report is published only "
                              "to reports/<experiment>/ of one of them. Rerun the experiment, or commit its config in "
                              "conf/experiment/ first")
 
 
+def _disagree(where: Path, field: str, claimed, source: str, key: str, actual) -> PublishRefused:
+    return PublishRefused(f"{where}/{RUN_STATUS} says {field} is {claimed!r}, but the run's {source} says {key} is "
+                          f"{actual!r}: run.json was edited or belongs to another run. Publish the folder as the run "
+                          "wrote it, or rerun")
+
+
+def _check_config(status: dict, where: Path, cfg: dict, source: str) -> None:
+    """run.json's experiment fields are those of the config the run (or sweep) composed."""
+    exp = cfg["experiment"]
+    episodes = exp.get("episodes")
+    checks = [("experiment", "experiment.name", exp.get("name")),
+              ("experiment_datasets", "experiment.episodes' datasets",
+               sorted(episodes.keys()) if isinstance(episodes, dict) else []),
+              ("sweep_experiment", "experiment.aggregate (set or not)", bool(exp.get("aggregate")))]
+    if status.get("kind") != "sweep":
+        checks.append(("variant", "experiment.variant", exp.get("variant")))
+        manifest = (cfg.get("dataset") or {}).get("manifest") if isinstance(cfg.get("dataset"), dict) else None
+        if isinstance(manifest, str) and "/" not in manifest and not manifest.endswith((".yaml", ".yml")):
+            checks.append(("dataset", "dataset.manifest", manifest))  # a manifest's path: records.jsonl decides
+    for field, key, actual in checks:
+        if status.get(field) != actual:
+            raise _disagree(where, field, status.get(field), source, key, actual)
+
+
+def _check_records(status: dict, folder: Path, rel: str, where: Path) -> None:
+    """run.json's dataset and episode counts are those of the run's records.jsonl."""
+    data = _read_file(folder, rel)
+    if data is None:
+        raise PublishRefused(f"{where}/records.jsonl is missing: every run writes it, and publishing checks "
+                             "run.json against it; publish the folder as the run wrote it, or rerun")
+    records = []
+    for n, line in enumerate(data.decode("utf-8", errors="replace").splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except ValueError:
+            record = None
+        if not (isinstance(record, dict) and isinstance(record.get("dataset"), str)
+                and isinstance(record.get("status"), str)):
+            raise PublishRefused(f"{where}/records.jsonl line {n} is not a record (a JSON object with a dataset "
+                                 "and a status); rerun")
+        records.append(record)
+    named = sorted({r["dataset"] for r in records} - {status["dataset"]})
+    if named:
+        raise _disagree(where, "dataset", status["dataset"], "records.jsonl", "dataset", ", ".join(named))
+    counts = status_counts(records)
+    if counts != status["episodes"]:
+        raise _disagree(where, "episodes", status["episodes"], "records.jsonl", "the episodes' statuses", counts)
+
+
 #: A Markdown link or image: ``[text](target)`` (a target without spaces).
 _LINK = re.compile(r"\]\(([^()\s]+)\)")
 
 
-def _check_report(folder: Path) -> None:
-    """The report is whole: ``index.md`` and every file or folder it links to are in ``folder``."""
-    index = folder / "index.md"
-    if not index.is_file() or index.is_symlink():
-        raise PublishRefused(f"{folder}: its report is incomplete: index.md is missing or not a regular file (the "
+def _check_report(folder: Path, sub: str = "") -> None:
+    """The report is whole: ``index.md`` and every file or folder it links to are in the folder."""
+    where = folder / sub if sub else folder
+    text = _read_file(folder, sub + "index.md")
+    if text is None:
+        raise PublishRefused(f"{where}: its report is incomplete: index.md is missing or not a regular file (the "
                              "report stage writes it last); rerun with stage=all")
     missing = []
-    for target in dict.fromkeys(_LINK.findall(index.read_text(encoding="utf-8", errors="replace"))):
+    for target in dict.fromkeys(_LINK.findall(text.decode("utf-8", errors="replace"))):
         target = target.split("#", 1)[0]
         if not target or "://" in target or target.startswith("mailto:"):
             continue
-        path = folder / target
-        inside = folder.resolve() in path.resolve().parents
+        path = where / target
+        inside = where.resolve() in path.resolve().parents
         if not inside or not (path.is_dir() if target.endswith("/") else path.is_file()):
             missing.append(target)
     if missing:
         shown = ", ".join(missing[:10]) + (f" and {len(missing) - 10} more" if len(missing) > 10 else "")
-        raise PublishRefused(f"{folder}: its report is incomplete: index.md links to {shown}, which "
+        raise PublishRefused(f"{where}: its report is incomplete: index.md links to {shown}, which "
                              f"{'is' if len(missing) == 1 else 'are'} not in the folder; rerun it")
 
 
-def check_run(folder: Path, allow_failures: bool = False) -> dict:
-    """The run's status record, after every check of the module docstring (git and the files'
-    kinds aside: :func:`copy_regular_files` checks those as it copies)."""
-    status = read_status(folder)
-    if not isinstance(status, dict):
-        raise PublishRefused(f"{folder} has no readable {RUN_STATUS}: it is not a tumbench run or sweep folder "
+def _check_one(folder: Path, sub: str = "") -> dict:
+    """The checks of a run.json on its own: readable, typed, finished, whole, of a known experiment."""
+    where = folder / sub if sub else folder
+    status = _read_status(folder, sub + RUN_STATUS)
+    if status is None:
+        raise PublishRefused(f"{where} has no readable {RUN_STATUS}: it is not a tumbench run or sweep folder "
                              "(runs write to outputs/<experiment>/<run>/, sweeps to multirun/<experiment>/<sweep>/)")
-    _check_finished(status, folder)
-    _check_record(status, folder)
-    _check_report(folder)
+    _check_types(status, where)
+    _check_finished(status, where)
+    _check_record(status, where)
+    return status
+
+
+def _check_single(status: dict, folder: Path, sub: str, allow_failures: bool) -> None:
+    """A run (or a sweep's job) agrees with its records.jsonl, is whole and is the experiment's
+    (its agreement with config.yaml: :func:`_check_run_config`, checked first)."""
+    where = folder / sub if sub else folder
+    _check_records(status, folder, sub + "records.jsonl", where)
+    _check_report(folder, sub)
+    _check_dataset(status, where)
+    _check_failures(status, where, allow_failures)
+
+
+def _check_run_config(status: dict, folder: Path, sub: str = "") -> None:
+    _check_config(status, folder / sub if sub else folder, _read_yaml(folder, sub + "config.yaml"), "config.yaml")
+
+
+def _job_folders(folder: Path) -> list[str]:
+    """The names of ``folder/runs/*`` folders (no link followed), in job order."""
+    try:
+        fd = _open_dir(folder, "runs")
+    except FileNotFoundError:
+        return []
+    try:
+        names = [e.name for e in os.scandir(fd) if not e.name.startswith(".") and e.is_dir(follow_symlinks=False)]
+    finally:
+        os.close(fd)
+    return sorted(names, key=lambda n: (not n.isdigit(), int(n) if n.isdigit() else 0, n))
+
+
+def _open_dir(folder: Path, name: str) -> int:
+    base = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        return os.open(name, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=base)
+    except OSError as exc:
+        if exc.errno in (errno.ELOOP, errno.ENOTDIR):
+            raise PublishRefused(f"{folder}/{name} is not a folder (a symbolic link?); publishing follows no link "
+                                 "and a run writes none: rerun") from None
+        raise
+    finally:
+        os.close(base)
+
+
+def check_run(folder: Path, allow_failures: bool = False) -> dict:
+    """The run's status record, after every check of the module docstring (git aside; the kinds,
+    links and sizes of the files it does not read: :func:`copy_regular_files` checks those
+    before it copies)."""
+    status = _check_one(folder)
     exp = status["experiment"]
     if status.get("kind") == "sweep":
-        if not status.get("sweep_experiment"):
+        if not status["sweep_experiment"]:
             raise PublishRefused(f"{folder} is an ad-hoc sweep of {exp!r}, whose report is a single run; publish a "
                                  "single run of it, or define a sweep experiment")
-        jobs = sorted(p.parent for p in folder.glob(f"runs/*/{RUN_STATUS}"))
+        _check_config(status, folder, _read_yaml(folder, "multirun.yaml"), "multirun.yaml")
+        _check_report(folder)
+        jobs = _job_folders(folder)
         if not jobs:
             raise PublishRefused(f"{folder} holds no job folders (runs/*/{RUN_STATUS})")
-        for job in jobs:
-            job_status = read_status(job) or {}
-            if not isinstance(job_status, dict) or job_status.get("experiment") != exp:
-                raise PublishRefused(f"{job}/{RUN_STATUS} is not a job of this {exp!r} sweep (it names "
-                                     f"{(job_status or {}).get('experiment')!r}); rerun the sweep")
-            _check_finished(job_status, job)
-            _check_record(job_status, job)
-            _check_report(job)
-            _check_dataset(job_status, job)
-            _check_failures(job_status, job, allow_failures)
+        if status["jobs"] != len(jobs):
+            raise PublishRefused(f"{folder}/{RUN_STATUS} says the sweep ran {status['jobs']} jobs, but runs/ holds "
+                                 f"{len(jobs)} job folders: jobs are missing or were added; rerun the sweep")
+        counts: dict[str, int] = {}
+        for name in jobs:
+            sub = f"runs/{name}/"
+            job_status = _check_one(folder, sub)
+            _check_run_config(job_status, folder, sub)
+            if job_status["experiment"] != exp or not job_status["in_sweep"]:
+                raise PublishRefused(f"{folder / sub}{RUN_STATUS} is not a job of this {exp!r} sweep (it names "
+                                     f"{job_status['experiment']!r}, in_sweep {job_status['in_sweep']}); rerun the "
+                                     "sweep")
+            _check_single(job_status, folder, sub, allow_failures)
+            for k, v in job_status["episodes"].items():
+                counts[k] = counts.get(k, 0) + v
+        if counts != status["episodes"]:
+            raise _disagree(folder, "episodes", status["episodes"], "jobs' run.json files", "their episodes", counts)
     else:
-        if status.get("in_sweep"):
+        _check_run_config(status, folder)  # first: an edited run.json is named as such
+        if status["in_sweep"]:
             raise PublishRefused(f"{folder} is one job of a sweep; publish the sweep's folder ({folder.parent.parent})")
-        if status.get("sweep_experiment"):
+        if status["sweep_experiment"]:
             raise PublishRefused(f"{folder} is one setting ({status.get('variant')}) of the sweep experiment {exp!r}; "
                                  "publish a whole sweep of it")
-        _check_dataset(status, folder)
-        _check_failures(status, folder, allow_failures)
+        _check_single(status, folder, "", allow_failures)
     return status
 
 
@@ -211,55 +451,96 @@ def _published(name: str) -> bool:
     return not (name.startswith(".") or name.endswith(".log") or name in NOT_PUBLISHED)
 
 
+def _kind(mode: int) -> str:
+    return ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+            else "a device" if stat.S_ISBLK(mode) or stat.S_ISCHR(mode) else "not a regular file")
+
+
 def copy_regular_files(src: Path, dst: Path) -> list[str]:
     """Copy the regular files of ``src`` that a report publishes into the new folder ``dst``
     (hidden files and folders, logs and :data:`NOT_PUBLISHED` stay out), with their modes and
     times; returns their paths relative to ``src``.
 
-    No symbolic link is followed, neither to a file nor to a folder: every folder is opened
-    relative to its parent's descriptor and every file with ``O_NOFOLLOW``, so a link put in
-    place meanwhile is not followed either.
+    Everything is listed and checked first, then copied: no symbolic link is followed, neither
+    to a file nor to a folder (every folder is opened relative to its parent's descriptor and
+    every file with ``O_NOFOLLOW``, so a link put in place meanwhile is not followed either); no
+    FIFO is opened; no hard link is copied; no file beyond :data:`MAX_FILE_BYTES` and no report
+    beyond :data:`MAX_REPORT_BYTES` in total. Each file is checked again as it is copied.
 
     Raises
     ------
     PublishRefused
         Naming every symbolic link or other entry that is not a regular file or a folder (a run
-        writes none); ``dst`` may then hold part of the copy, for the caller to remove.
+        writes none), every hard link and every file over the bound, or the total; before
+        anything is copied (``dst`` is then not created), or, when a file changed since it was
+        checked, with ``dst`` holding part of the copy, for the caller to remove.
     """
-    copied: list[str] = []
+    files: list[tuple[Path, int]] = []
+    folders: list[Path] = []
     refused: list[str] = []
-    dst.mkdir()
-    for top, dirs, files, top_fd in os.fwalk(src, follow_symlinks=False):
+    linked: list[str] = []
+    large: list[str] = []
+    for top, dirs, names, top_fd in os.fwalk(src, follow_symlinks=False):
         rel = Path(top).relative_to(src)
-        for name in sorted([*dirs, *files]):
+        for name in sorted([*dirs, *names]):
             if not _published(name):
                 continue
             info = os.stat(name, dir_fd=top_fd, follow_symlinks=False)
             if stat.S_ISDIR(info.st_mode):
-                (dst / rel / name).mkdir()
-            elif stat.S_ISREG(info.st_mode):
-                _copy_file(name, top_fd, dst / rel / name)
-                copied.append(str(rel / name))
+                folders.append(rel / name)
+            elif not stat.S_ISREG(info.st_mode):
+                refused.append(str(rel / name) + (f" -> {os.readlink(name, dir_fd=top_fd)}"
+                                                  if stat.S_ISLNK(info.st_mode) else f" ({_kind(info.st_mode)})"))
+            elif info.st_nlink > 1:
+                linked.append(f"{rel / name} ({info.st_nlink} names)")
+            elif info.st_size > MAX_FILE_BYTES:
+                large.append(f"{rel / name} ({_mib(info.st_size)})")
             else:
-                refused.append(str(rel / name) + ("" if not stat.S_ISLNK(info.st_mode) else
-                                                  f" -> {os.readlink(name, dir_fd=top_fd)}"))
-        dirs[:] = [d for d in dirs if _published(d) and (dst / rel / d).is_dir() and not (dst / rel / d).is_symlink()]
+                files.append((rel / name, info.st_size))
+        dirs[:] = [d for d in dirs if _published(d) and rel / d in folders]
+
+    def shown(items: list[str]) -> str:
+        items = sorted(items)
+        return ", ".join(items[:10]) + (f" and {len(items) - 10} more" if len(items) > 10 else "")
+
     if refused:
-        refused.sort()
-        shown = ", ".join(refused[:10]) + (f" and {len(refused) - 10} more" if len(refused) > 10 else "")
         raise PublishRefused(f"{src} holds {len(refused)} symbolic link(s) or other entries that are not regular "
-                             f"files: {shown}. Publishing copies regular files only and follows no link, and a run "
-                             "writes none: remove them (or rerun), then publish")
-    return copied
+                             f"files: {shown(refused)}. Publishing copies regular files only and follows no link, and "
+                             "a run writes none: remove them (or rerun), then publish")
+    if linked:
+        raise PublishRefused(f"{src} holds {len(linked)} hard link(s) (a file with another name elsewhere, whose "
+                             f"content is not the run's own): {shown(linked)}. A run writes none: replace them by "
+                             "copies or rerun, then publish")
+    if large:
+        raise PublishRefused(f"{src} holds {len(large)} file(s) larger than a published file may be (at most "
+                             f"{_mib(MAX_FILE_BYTES)}, MAX_FILE_BYTES of pipeline/publish.py): {shown(large)}. A run "
+                             "writes none so large: rerun, or leave them out of the folder")
+    total = sum(size for _, size in files)
+    if total > MAX_REPORT_BYTES:
+        raise PublishRefused(f"{src} holds {_mib(total)} in total in {len(files)} files; a published report is at "
+                             f"most {MAX_REPORT_BYTES} bytes ({MAX_REPORT_BYTES / 2**20:.1f} MiB, MAX_REPORT_BYTES of "
+                             "pipeline/publish.py). Publish a smaller study, or leave files out of the folder")
+    dst.mkdir()
+    for rel in folders:
+        (dst / rel).mkdir()
+    for rel, _ in files:
+        _copy_file(src, str(rel), dst / rel)
+    return [str(rel) for rel, _ in files]
 
 
-def _copy_file(name: str, dir_fd: int, dst: Path) -> None:
-    fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW, dir_fd=dir_fd)
+def _copy_file(src: Path, rel: str, dst: Path) -> None:
+    """Copy ``src/rel`` (opened by :func:`_open_regular`, checked again) to the new file ``dst``."""
+    fd = _open_regular(src, rel)
+    if fd is None:
+        raise PublishRefused(f"{src}/{rel} disappeared while it was published; publish again")
     with open(fd, "rb") as fh, open(dst, "xb") as out:
         info = os.fstat(fh.fileno())
-        if not stat.S_ISREG(info.st_mode):  # replaced by a FIFO or device since it was listed
-            raise PublishRefused(f"{dst.name} is no longer a regular file; publish again")
-        shutil.copyfileobj(fh, out)
+        left = MAX_FILE_BYTES + 1
+        while left > 0 and (chunk := fh.read(min(left, 2**20))):
+            out.write(chunk)
+            left -= len(chunk)
+        if left <= 0:
+            raise PublishRefused(f"{src}/{rel} grew beyond {_mib(MAX_FILE_BYTES)} while it was published")
     os.chmod(dst, stat.S_IMODE(info.st_mode))
     os.utime(dst, ns=(info.st_atime_ns, info.st_mtime_ns))
 

@@ -297,7 +297,9 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
 
     named = {f"experiment {exp!r}": (variant(f"name{i}", {**status, "experiment": exp}),
                                      "not one of the project's experiments")
-             for i, exp in enumerate([str(victim), "", ".", "../rtvictim", "fig13/x", ["fig13"]])}
+             for i, exp in enumerate([str(victim), "", ".", "../rtvictim", "fig13/x"])}
+    named["experiment ['fig13']"] = (variant("name-list", {**status, "experiment": ["fig13"]}),
+                                     "is malformed: experiment is ['fig13'] (list), expected a string")
     linked = variant("links")
     (linked / "secret.csv").symlink_to(outside / "secret.csv")
     (linked / "episodes" / "elsewhere").symlink_to(outside / "folder", target_is_directory=True)
@@ -310,7 +312,7 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
         "no report": (unreported, "ran only up to stage=segment"),
         "not a run": (repo / "conf", "no readable run.json"),
         **named,
-        "only run.json": (variant("bare", files=False), "its report is incomplete: index.md is missing or not a regular file"),
+        "only run.json": (variant("bare", files=False), "config.yaml is missing: every run writes it"),
         "a bare record": (variant("record", {"status": "complete", "experiment": "fig13"}, files=False),
                           "run.json lacks dataset, episodes, exit_code, finished_utc, git_commit, stage"),
         "links": (linked, f"not regular files: episodes/elsewhere -> {outside / 'folder'}, "

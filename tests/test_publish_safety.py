@@ -1,0 +1,182 @@
+"""Publishing believes only what it can check: run.json's fields have their types, agree with the
+run's own config.yaml (multirun.yaml for a sweep) and records.jsonl; no hard link, FIFO or other
+non-regular file is read or copied; every file and the whole report have a stated size bound.
+
+The fast tests call publish() on copies of the committed reports (real run and sweep folders) in
+tmp_path, with reports_root in tmp_path and the git check stubbed (its own test is in test_runs.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+from pathlib import Path
+
+import pytest
+
+from pipeline import PROJECT_ROOT
+
+RUN = PROJECT_ROOT / "reports" / "fig13"
+SWEEP = PROJECT_ROOT / "reports" / "ablation_pca_range"
+
+
+@pytest.fixture
+def pub(tmp_path, monkeypatch):
+    """publish() into tmp_path/reports, with no git check; a hang fails after 10 s instead."""
+    import pipeline.publish as publish_mod
+
+    monkeypatch.setattr(publish_mod, "check_git", lambda commit: "HEAD")
+    reports = tmp_path / "reports"
+
+    def alarm(*_):
+        raise TimeoutError("publish hung")
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(10)
+
+    def run(folder: Path):
+        return publish_mod.publish(folder, reports_root=reports)
+
+    yield run, reports
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+def _copy(src: Path, dst: Path, **fields) -> Path:
+    shutil.copytree(src, dst)
+    for job in dst.glob("runs/*/index.md"):  # the committed jobs' figures are not published: no links
+        job.write_text("# a job of the sweep\n")
+    if fields:
+        status = json.loads((dst / "run.json").read_text())
+        (dst / "run.json").write_text(json.dumps({**status, **fields}))
+    return dst
+
+
+def _refused(run, folder: Path, *reasons: str) -> str:
+    from pipeline.publish import PublishRefused
+
+    with pytest.raises(PublishRefused) as exc:
+        run(folder)
+    for reason in reasons:
+        assert reason in str(exc.value), str(exc.value)
+    return str(exc.value)
+
+
+def test_the_committed_reports_pass_every_check(pub, tmp_path):
+    run, reports = pub
+    assert run(_copy(RUN, tmp_path / "run")) == reports / "fig13"
+    assert run(_copy(SWEEP, tmp_path / "sweep")) == reports / "ablation_pca_range"
+    assert (reports / "ablation_pca_range" / "runs" / "0" / "run.json").is_file()
+
+
+# -- run.json: a schema of types -------------------------------------------------------------------
+@pytest.mark.parametrize("field, value, expected", [
+    ("exit_code", "0", "an integer"),
+    ("exit_code", True, "an integer"),
+    ("episodes", "x", "an object of episode counts"),
+    ("episodes", ["failed"], "an object of episode counts"),
+    ("episodes", {"failed": "1"}, "an object of episode counts"),
+    ("dataset", 3, "a string"),
+    ("experiment_datasets", "tum_kitchen_x", "a list of strings"),
+    ("sweep_experiment", "false", "true or false"),
+    ("in_sweep", 0, "true or false"),
+    ("status", ["complete"], "a string"),
+])
+def test_a_field_of_the_wrong_type_is_malformed_naming_field_and_type(pub, tmp_path, field, value, expected):
+    run, reports = pub
+    _refused(run, _copy(RUN, tmp_path / "run", **{field: value}), "malformed", field, expected)
+    assert not reports.exists() or not any(reports.iterdir())
+
+
+def test_a_sweeps_fields_are_typed_too(pub, tmp_path):
+    run, _ = pub
+    _refused(run, _copy(SWEEP, tmp_path / "sweep", jobs="12"), "malformed", "jobs", "an integer")
+    job = tmp_path / "sweep2"
+    _copy(SWEEP, job)
+    status = json.loads((job / "runs" / "3" / "run.json").read_text())
+    (job / "runs" / "3" / "run.json").write_text(json.dumps({**status, "episodes": "x"}))
+    _refused(run, job, "runs/3/run.json", "malformed", "episodes")
+
+
+# -- run.json against the run's own config and records -----------------------------------------
+@pytest.mark.parametrize("fields, reason", [
+    ({"experiment": "ablation_tolerance", "sweep_experiment": False, "experiment_datasets": []},
+     "config.yaml says experiment.name is 'fig13'"),
+    ({"dataset": "mocap6", "experiment_datasets": ["mocap6"]}, "config.yaml says"),
+    ({"experiment_datasets": []}, "experiment_datasets"),
+    ({"experiment_datasets": ["tum_kitchen", "mocap6"]}, "experiment_datasets"),
+    ({"episodes": {"success": 4}}, "records.jsonl"),
+    ({"sweep_experiment": True}, "sweep_experiment"),
+])
+def test_an_edited_run_json_cannot_pass_a_run_off_as_another(pub, tmp_path, fields, reason):
+    run, reports = pub
+    _refused(run, _copy(RUN, tmp_path / "run", **fields), reason)
+    assert not reports.exists() or not any(reports.iterdir())
+
+
+def test_the_records_name_the_dataset_and_the_config_must_be_there(pub, tmp_path):
+    run, _ = pub
+    other = _copy(RUN, tmp_path / "other")
+    lines = (other / "records.jsonl").read_text().splitlines()
+    first = json.loads(lines[0])
+    lines[0] = json.dumps({**first, "dataset": "mocap6"})
+    (other / "records.jsonl").write_text("\n".join(lines) + "\n")
+    _refused(run, other, "records.jsonl", "mocap6")
+    bare = _copy(RUN, tmp_path / "bare")
+    (bare / "config.yaml").unlink()
+    _refused(run, bare, "config.yaml", "missing")
+
+
+def test_a_sweep_is_checked_against_its_multirun_yaml_and_its_jobs(pub, tmp_path):
+    run, _ = pub
+    renamed = _copy(SWEEP, tmp_path / "renamed", experiment="compare_segmenters")
+    _refused(run, renamed, "multirun.yaml")
+    fewer = _copy(SWEEP, tmp_path / "fewer")
+    shutil.rmtree(fewer / "runs" / "11")
+    _refused(run, fewer, "12 jobs", "11")
+    hidden = _copy(SWEEP, tmp_path / "hidden", episodes={"success": 1})
+    _refused(run, hidden, "episodes")
+
+
+# -- files: regular, one link, bounded ----------------------------------------------------------
+def test_a_hard_link_is_refused(pub, tmp_path):
+    run, reports = pub
+    secret = tmp_path / "secret.txt"
+    secret.write_text("secret\n")
+    secret.chmod(0o600)
+    folder = _copy(RUN, tmp_path / "run")
+    os.link(secret, folder / "notes.txt")
+    with open(folder / "index.md", "a") as fh:
+        fh.write("\n[notes](notes.txt)\n")
+    _refused(run, folder, "notes.txt", "hard link")
+    assert not (reports / "fig13").exists()
+
+
+@pytest.mark.parametrize("name", ["run.json", "index.md", "config.yaml", "records.jsonl", "episodes/x.csv"])
+def test_a_fifo_is_refused_without_hanging(pub, tmp_path, name):
+    run, reports = pub
+    folder = _copy(RUN, tmp_path / "run")
+    (folder / name).unlink(missing_ok=True)
+    os.mkfifo(folder / name)
+    _refused(run, folder, name, "regular file")
+    assert not (reports / "fig13").exists()
+
+
+def test_sizes_are_bounded_per_file_and_in_total_before_copying(pub, tmp_path, monkeypatch):
+    import pipeline.publish as publish_mod
+
+    run, reports = pub
+    big = _copy(RUN, tmp_path / "big")
+    with open(big / "huge.csv", "wb") as fh:  # sparse: costs no disk
+        fh.truncate(publish_mod.MAX_FILE_BYTES + 1)
+    _refused(run, big, "huge.csv", f"{publish_mod.MAX_FILE_BYTES + 1} bytes", "at most")
+    assert not (reports / "fig13").exists()
+    index = _copy(RUN, tmp_path / "index")
+    with open(index / "index.md", "ab") as fh:
+        fh.truncate(2 * publish_mod.MAX_FILE_BYTES)
+    _refused(run, index, "index.md", "at most")
+    monkeypatch.setattr(publish_mod, "MAX_REPORT_BYTES", 100_000)
+    _refused(run, _copy(RUN, tmp_path / "total"), "in total", "at most 100000 bytes")
+    assert not (reports / "fig13").exists()
