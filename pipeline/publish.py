@@ -103,8 +103,8 @@ def _mib(n: int) -> str:
 def _check_entry(info: os.stat_result, rel: str) -> None:
     """A file publishing reads or copies: regular, one name, within :data:`MAX_FILE_BYTES`."""
     if not stat.S_ISREG(info.st_mode):
-        raise PublishRefused(f"{rel} is not a regular file (a FIFO, device, socket or folder); a run writes none. "
-                             "Remove it (or rerun), then publish")
+        raise PublishRefused(f"{rel} is {_kind(info.st_mode)}, not a regular file; a run writes none, and "
+                             "publishing reads and copies regular files only. Remove it (or rerun), then publish")
     if info.st_nlink > 1:
         raise PublishRefused(f"{rel} is a hard link ({info.st_nlink} names for one file): its content is not the "
                              "run's own to publish, and a run writes none. Replace it by a copy or rerun, then publish")
@@ -401,9 +401,11 @@ def _open_dir(folder: Path, name: str) -> int:
 
 
 def check_run(folder: Path, allow_failures: bool = False) -> dict:
-    """The run's status record, after every check of the module docstring (git aside; the kinds,
-    links and sizes of the files it does not read: :func:`copy_regular_files` checks those
-    before it copies)."""
+    """The run's status record, after every check of the module docstring (git aside); the
+    kinds, links and sizes of the folder's files first of all, before any file is read
+    (:func:`list_regular_files`; :func:`copy_regular_files` checks them again as it copies)."""
+    if _read_status(folder) is not None:  # a run's folder (not, say, /): its whole tree is listed
+        list_regular_files(folder)
     status = _check_one(folder)
     exp = status["experiment"]
     if status.get("kind") == "sweep":
@@ -453,7 +455,8 @@ def _published(name: str) -> bool:
 
 def _kind(mode: int) -> str:
     return ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
-            else "a device" if stat.S_ISBLK(mode) or stat.S_ISCHR(mode) else "not a regular file")
+            else "a device" if stat.S_ISBLK(mode) or stat.S_ISCHR(mode)
+            else "a folder" if stat.S_ISDIR(mode) else "a symbolic link" if stat.S_ISLNK(mode) else "a special file")
 
 
 def copy_regular_files(src: Path, dst: Path) -> list[str]:
@@ -475,6 +478,18 @@ def copy_regular_files(src: Path, dst: Path) -> list[str]:
         anything is copied (``dst`` is then not created), or, when a file changed since it was
         checked, with ``dst`` holding part of the copy, for the caller to remove.
     """
+    folders, files = list_regular_files(src)
+    dst.mkdir()
+    for rel in folders:
+        (dst / rel).mkdir()
+    for rel, _ in files:
+        _copy_file(src, str(rel), dst / rel)
+    return [str(rel) for rel, _ in files]
+
+
+def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
+    """The folders and (file, size) pairs of ``src`` that a report publishes, after the checks
+    of :func:`copy_regular_files` (its Raises), which read no file."""
     files: list[tuple[Path, int]] = []
     folders: list[Path] = []
     refused: list[str] = []
@@ -512,20 +527,15 @@ def copy_regular_files(src: Path, dst: Path) -> list[str]:
                              f"content is not the run's own): {shown(linked)}. A run writes none: replace them by "
                              "copies or rerun, then publish")
     if large:
-        raise PublishRefused(f"{src} holds {len(large)} file(s) larger than a published file may be (at most "
-                             f"{_mib(MAX_FILE_BYTES)}, MAX_FILE_BYTES of pipeline/publish.py): {shown(large)}. A run "
-                             "writes none so large: rerun, or leave them out of the folder")
+        raise PublishRefused(f"{src} holds {len(large)} file(s) over the bound: {shown(large)}; a published file "
+                             f"is at most {_mib(MAX_FILE_BYTES)} (MAX_FILE_BYTES of pipeline/publish.py). A run writes "
+                             "none so large: rerun, or leave them out of the folder")
     total = sum(size for _, size in files)
     if total > MAX_REPORT_BYTES:
         raise PublishRefused(f"{src} holds {_mib(total)} in total in {len(files)} files; a published report is at "
                              f"most {MAX_REPORT_BYTES} bytes ({MAX_REPORT_BYTES / 2**20:.1f} MiB, MAX_REPORT_BYTES of "
                              "pipeline/publish.py). Publish a smaller study, or leave files out of the folder")
-    dst.mkdir()
-    for rel in folders:
-        (dst / rel).mkdir()
-    for rel, _ in files:
-        _copy_file(src, str(rel), dst / rel)
-    return [str(rel) for rel, _ in files]
+    return folders, files
 
 
 def _copy_file(src: Path, rel: str, dst: Path) -> None:

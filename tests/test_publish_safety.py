@@ -180,3 +180,53 @@ def test_sizes_are_bounded_per_file_and_in_total_before_copying(pub, tmp_path, m
     monkeypatch.setattr(publish_mod, "MAX_REPORT_BYTES", 100_000)
     _refused(run, _copy(RUN, tmp_path / "total"), "in total", "at most 100000 bytes")
     assert not (reports / "fig13").exists()
+
+
+# -- through the CLI -------------------------------------------------------------------------------
+CHEAP = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
+
+
+@pytest.fixture(scope="module")
+def cheap_run(tmp_path_factory, data_mirror):
+    from harness_utils import run_folder, run_tumbench
+
+    return run_folder(run_tumbench(tmp_path_factory.mktemp("cheap"), CHEAP, mirror=data_mirror))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", ["another experiment", "a substring of a string", "exit code as a string",
+                                  "episodes as a list", "a FIFO as run.json", "a hard link", "a sparse 2 GiB file"])
+def test_tumbench_publish_refuses_what_it_cannot_check_with_exit_2(cheap_run, tmp_path, case):
+    """The walk-through's commands on a real run folder: exit 2, no traceback, no hang, reports/ untouched."""
+    import subprocess
+    import sys
+
+    folder = tmp_path / "crafted"
+    edits, reason = {
+        "another experiment": ({"experiment": "ablation_tolerance", "sweep_experiment": False,
+                                "experiment_datasets": []}, "config.yaml says experiment.name is 'fig13'"),
+        "a substring of a string": ({"dataset": "kitchen", "experiment_datasets": "tum_kitchen_x"},
+                                    "experiment_datasets is 'tum_kitchen_x' (str), expected a list of strings"),
+        "exit code as a string": ({"exit_code": "0"}, "exit_code is '0' (str), expected an integer"),
+        "episodes as a list": ({"episodes": ["failed"]}, "episodes is ['failed'] (list), expected an object"),
+        "a FIFO as run.json": ({}, "run.json is a FIFO, not a regular file"),
+        "a hard link": ({}, "hard link"),
+        "a sparse 2 GiB file": ({}, "results_big.csv (2147483648 bytes (2048.0 MiB)); a published file is at most"),
+    }[case]
+    _copy(cheap_run, folder, **edits)
+    if case == "a FIFO as run.json":
+        (folder / "run.json").unlink()
+        os.mkfifo(folder / "run.json")
+    elif case == "a hard link":
+        (tmp_path / "secret.txt").write_text("secret\n")
+        os.link(tmp_path / "secret.txt", folder / "notes.txt")
+    elif case == "a sparse 2 GiB file":
+        with open(folder / "results_big.csv", "wb") as fh:
+            fh.truncate(2 * 2**30)
+    reports = PROJECT_ROOT / "reports"
+    before = sorted((p.name, p.stat().st_mtime_ns) for p in reports.iterdir())
+    out = subprocess.run([sys.executable, "-m", "pipeline.publish", str(folder)], capture_output=True, text=True,
+                         timeout=60, cwd=tmp_path)
+    assert out.returncode == 2 and reason in out.stderr, (case, out.stderr)
+    assert "Traceback" not in out.stderr, out.stderr
+    assert sorted((p.name, p.stat().st_mtime_ns) for p in reports.iterdir()) == before
