@@ -12,9 +12,11 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
   link or another file that is not a regular file (publishing copies regular files only and
   follows no link, neither to a file nor to a folder; a run writes none), a hard link (a file
   with another name elsewhere: its content is not the run's to publish), or a file larger than
-  :data:`MAX_FILE_BYTES`, or the report is larger than :data:`MAX_REPORT_BYTES` in total (checked
-  before anything is read or copied; every file is opened without following a link and without
-  blocking, and checked to be a regular file, so a FIFO is refused rather than waited on);
+  :data:`MAX_FILE_BYTES` (a config it parses than :data:`MAX_CONFIG_BYTES`), or the report is
+  larger than :data:`MAX_REPORT_BYTES` in total or holds more than :data:`MAX_REPORT_FILES` files
+  (checked before anything but run.json is read, and before anything is copied; every file is
+  opened without following a link and without blocking, and checked to be a regular file, so a
+  FIFO is refused rather than waited on);
 - its ``run.json`` is malformed (a field of :data:`RUN_FIELDS` / :data:`SWEEP_FIELDS` /
   :data:`OPTIONAL_FIELDS` of another type than the one stated there), or disagrees with what the
   run itself wrote: its ``config.yaml`` (a sweep's ``multirun.yaml``: experiment name, its
@@ -90,31 +92,38 @@ def check_git(run_commit: str | None) -> str:
 
 
 #: Size bounds, stated and checked before anything is read or copied. The committed reports
-#: measure at most 0.4 MB per file (a compare_segmenters job's records.jsonl) and 8.3 MB per report
-#: (compare_segmenters, 27 jobs): the bounds leave a factor of about 80 and 30 for larger studies.
+#: measure at most 0.4 MB per file (a compare_segmenters job's records.jsonl), 8.3 MB and 222
+#: files per report (compare_segmenters, 27 jobs) and 8.3 kB per config (a sweep's multirun.yaml):
+#: the bounds leave a factor of about 80, 30, 45 and 120 for larger studies.
 MAX_FILE_BYTES = 32 * 2**20
 MAX_REPORT_BYTES = 256 * 2**20
+MAX_REPORT_FILES = 10_000
+#: config.yaml and multirun.yaml, which publishing parses as YAML.
+MAX_CONFIG_BYTES = 2**20
 
 
 def _mib(n: int) -> str:
     return f"{n} bytes ({n / 2**20:.1f} MiB)"
 
 
-def _check_entry(info: os.stat_result, rel: str) -> None:
-    """A file publishing reads or copies: regular, one name, within :data:`MAX_FILE_BYTES`."""
+def _check_entry(info: os.stat_result, rel: str, limit: int | None = None) -> None:
+    """A file publishing reads or copies: regular, one name, within ``limit`` bytes
+    (:data:`MAX_FILE_BYTES` unless a smaller bound is given)."""
     if not stat.S_ISREG(info.st_mode):
         raise PublishRefused(f"{rel} is {_kind(info.st_mode)}, not a regular file; a run writes none, and "
                              "publishing reads and copies regular files only. Remove it (or rerun), then publish")
     if info.st_nlink > 1:
         raise PublishRefused(f"{rel} is a hard link ({info.st_nlink} names for one file): its content is not the "
                              "run's own to publish, and a run writes none. Replace it by a copy or rerun, then publish")
-    if info.st_size > MAX_FILE_BYTES:
-        raise PublishRefused(f"{rel} is {_mib(info.st_size)}; a published file is at most {_mib(MAX_FILE_BYTES)} "
-                             "(MAX_FILE_BYTES of pipeline/publish.py). A run writes no such file: rerun, or leave the "
+    name = "MAX_FILE_BYTES" if limit is None else "MAX_CONFIG_BYTES"
+    limit = MAX_FILE_BYTES if limit is None else limit
+    if info.st_size > limit:
+        raise PublishRefused(f"{rel} is {_mib(info.st_size)}; such a file is at most {_mib(limit)} "
+                             f"({name} of pipeline/publish.py). A run writes no such file: rerun, or leave the "
                              "file out of the folder")
 
 
-def _open_regular(folder: Path, rel: str) -> int | None:
+def _open_regular(folder: Path, rel: str, limit: int | None = None) -> int | None:
     """A read-only descriptor of ``folder/rel`` (None when missing), opened following no link on
     the way (each folder with ``O_NOFOLLOW`` relative to its parent) and without blocking (a FIFO
     opens at once, then is refused), after :func:`_check_entry`."""
@@ -135,7 +144,7 @@ def _open_regular(folder: Path, rel: str) -> int | None:
         for dfd in fds:
             os.close(dfd)
     try:
-        _check_entry(os.fstat(fd), f"{folder}/{rel}")
+        _check_entry(os.fstat(fd), f"{folder}/{rel}", limit)
         os.set_blocking(fd, True)
     except BaseException:
         os.close(fd)
@@ -143,15 +152,16 @@ def _open_regular(folder: Path, rel: str) -> int | None:
     return fd
 
 
-def _read_file(folder: Path, rel: str) -> bytes | None:
-    """The bytes of ``folder/rel`` (None when missing), at most :data:`MAX_FILE_BYTES` of them."""
-    fd = _open_regular(folder, rel)
+def _read_file(folder: Path, rel: str, limit: int | None = None) -> bytes | None:
+    """The bytes of ``folder/rel`` (None when missing), at most ``limit`` (:data:`MAX_FILE_BYTES`)."""
+    fd = _open_regular(folder, rel, limit)
     if fd is None:
         return None
+    limit = MAX_FILE_BYTES if limit is None else limit
     with open(fd, "rb") as fh:
-        data = fh.read(MAX_FILE_BYTES + 1)
-    if len(data) > MAX_FILE_BYTES:  # grew since it was checked
-        raise PublishRefused(f"{folder}/{rel} is more than {_mib(MAX_FILE_BYTES)}, the bound of a published file")
+        data = fh.read(limit + 1)
+    if len(data) > limit:  # grew since it was checked
+        raise PublishRefused(f"{folder}/{rel} grew beyond {_mib(limit)}, its bound, while it was read; publish again")
     return data
 
 
@@ -167,7 +177,7 @@ def _read_status(folder: Path, rel: str = RUN_STATUS) -> dict | None:
 def _read_yaml(folder: Path, rel: str) -> dict:
     import yaml
 
-    data = _read_file(folder, rel)
+    data = _read_file(folder, rel, MAX_CONFIG_BYTES)
     if data is None:
         raise PublishRefused(f"{folder}/{rel} is missing: every run writes it, and publishing checks run.json "
                              "against it; publish the folder as the run wrote it, or rerun")
@@ -492,6 +502,7 @@ def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
     of :func:`copy_regular_files` (its Raises), which read no file."""
     files: list[tuple[Path, int]] = []
     folders: list[Path] = []
+    seen: set[Path] = set()
     refused: list[str] = []
     linked: list[str] = []
     large: list[str] = []
@@ -503,6 +514,7 @@ def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
             info = os.stat(name, dir_fd=top_fd, follow_symlinks=False)
             if stat.S_ISDIR(info.st_mode):
                 folders.append(rel / name)
+                seen.add(rel / name)
             elif not stat.S_ISREG(info.st_mode):
                 refused.append(str(rel / name) + (f" -> {os.readlink(name, dir_fd=top_fd)}"
                                                   if stat.S_ISLNK(info.st_mode) else f" ({_kind(info.st_mode)})"))
@@ -512,7 +524,9 @@ def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
                 large.append(f"{rel / name} ({_mib(info.st_size)})")
             else:
                 files.append((rel / name, info.st_size))
-        dirs[:] = [d for d in dirs if _published(d) and rel / d in folders]
+        dirs[:] = [d for d in dirs if _published(d) and rel / d in seen]
+        if len(files) > MAX_REPORT_FILES:
+            break  # refused below: no need to list more
 
     def shown(items: list[str]) -> str:
         items = sorted(items)
@@ -530,6 +544,11 @@ def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
         raise PublishRefused(f"{src} holds {len(large)} file(s) over the bound: {shown(large)}; a published file "
                              f"is at most {_mib(MAX_FILE_BYTES)} (MAX_FILE_BYTES of pipeline/publish.py). A run writes "
                              "none so large: rerun, or leave them out of the folder")
+    if len(files) > MAX_REPORT_FILES:
+        raise PublishRefused(f"{src} holds more than {MAX_REPORT_FILES} files (at least {len(files)}, counting "
+                             "stopped there); a published report is at most "
+                             f"{MAX_REPORT_FILES} files (MAX_REPORT_FILES of pipeline/publish.py). Publish a smaller "
+                             "study, or leave files out of the folder")
     total = sum(size for _, size in files)
     if total > MAX_REPORT_BYTES:
         raise PublishRefused(f"{src} holds {_mib(total)} in total in {len(files)} files; a published report is at "

@@ -230,3 +230,18 @@ def test_tumbench_publish_refuses_what_it_cannot_check_with_exit_2(cheap_run, tm
     assert out.returncode == 2 and reason in out.stderr, (case, out.stderr)
     assert "Traceback" not in out.stderr, out.stderr
     assert sorted((p.name, p.stat().st_mtime_ns) for p in reports.iterdir()) == before
+
+
+def test_the_number_of_files_and_the_size_of_a_config_are_bounded(pub, tmp_path, monkeypatch):
+    import pipeline.publish as publish_mod
+
+    run, reports = pub
+    monkeypatch.setattr(publish_mod, "MAX_REPORT_FILES", 5)
+    _refused(run, _copy(RUN, tmp_path / "many"), "more than 5 files (at least", "at most 5 files")
+    monkeypatch.undo()
+    monkeypatch.setattr(publish_mod, "check_git", lambda commit: "HEAD")
+    padded = _copy(RUN, tmp_path / "padded")
+    with open(padded / "config.yaml", "a") as fh:
+        fh.write("#" * (publish_mod.MAX_CONFIG_BYTES + 1) + "\n")
+    _refused(run, padded, "config.yaml", "at most", "MAX_CONFIG_BYTES")
+    assert not (reports / "fig13").exists()
