@@ -128,8 +128,12 @@ def _open_regular(folder: Path, rel: str, limit: int | None = None) -> int | Non
     the way (each folder with ``O_NOFOLLOW`` relative to its parent) and without blocking (a FIFO
     opens at once, then is refused), after :func:`_check_entry`."""
     *parts, name = rel.split("/")
-    fds = [os.open(folder, os.O_RDONLY | os.O_DIRECTORY)]
+    fds: list[int] = []
     try:
+        try:
+            fds.append(os.open(folder, os.O_RDONLY | os.O_DIRECTORY))
+        except NotADirectoryError:
+            return None  # no folder: no run.json in it
         for part in parts:
             fds.append(os.open(part, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=fds[-1]))
         fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW, dir_fd=fds[-1])

@@ -245,3 +245,10 @@ def test_the_number_of_files_and_the_size_of_a_config_are_bounded(pub, tmp_path,
         fh.write("#" * (publish_mod.MAX_CONFIG_BYTES + 1) + "\n")
     _refused(run, padded, "config.yaml", "at most", "MAX_CONFIG_BYTES")
     assert not (reports / "fig13").exists()
+
+
+def test_a_file_or_a_missing_path_is_no_run_folder(pub, tmp_path):
+    run, _ = pub
+    (tmp_path / "file.txt").write_text("x\n")
+    for path in (tmp_path / "file.txt", tmp_path / "missing"):
+        _refused(run, path, "has no readable run.json")
