@@ -173,7 +173,7 @@ def _read_status(folder: Path, rel: str = RUN_STATUS) -> dict | None:
     data = _read_file(folder, rel)
     try:
         status = json.loads(data) if data is not None else None
-    except ValueError:
+    except (ValueError, RecursionError):  # not JSON, or nested beyond the parser's depth
         return None
     return status if isinstance(status, dict) else None
 
@@ -187,7 +187,7 @@ def _read_yaml(folder: Path, rel: str) -> dict:
                              "against it; publish the folder as the run wrote it, or rerun")
     try:
         cfg = yaml.safe_load(data.decode("utf-8"))
-    except (ValueError, yaml.YAMLError) as exc:
+    except (ValueError, RecursionError, yaml.YAMLError) as exc:
         raise PublishRefused(f"{folder}/{rel} is not readable YAML ({type(exc).__name__}); rerun") from None
     if not isinstance(cfg, dict) or not isinstance(cfg.get("experiment"), dict):
         raise PublishRefused(f"{folder}/{rel} holds no experiment: section: it is not a config a run wrote; rerun")
@@ -296,7 +296,7 @@ def _check_config(status: dict, where: Path, cfg: dict, source: str) -> None:
     episodes = exp.get("episodes")
     checks = [("experiment", "experiment.name", exp.get("name")),
               ("experiment_datasets", "experiment.episodes' datasets",
-               sorted(episodes.keys()) if isinstance(episodes, dict) else []),
+               sorted(str(k) for k in episodes) if isinstance(episodes, dict) else []),
               ("sweep_experiment", "experiment.aggregate (set or not)", bool(exp.get("aggregate")))]
     if status.get("kind") != "sweep":
         checks.append(("variant", "experiment.variant", exp.get("variant")))
@@ -320,7 +320,7 @@ def _check_records(status: dict, folder: Path, rel: str, where: Path) -> None:
             continue
         try:
             record = json.loads(line)
-        except ValueError:
+        except (ValueError, RecursionError):
             record = None
         if not (isinstance(record, dict) and isinstance(record.get("dataset"), str)
                 and isinstance(record.get("status"), str)):

@@ -118,6 +118,12 @@ def test_an_edited_run_json_cannot_pass_a_run_off_as_another(pub, tmp_path, fiel
 
 def test_the_records_name_the_dataset_and_the_config_must_be_there(pub, tmp_path):
     run, _ = pub
+    deep = _copy(RUN, tmp_path / "deep")
+    (deep / "run.json").write_text("[" * 100_000 + "]" * 100_000)  # nested beyond the JSON parser's depth
+    _refused(run, deep, "has no readable run.json")
+    (deep / "run.json").write_text((RUN / "run.json").read_text())
+    (deep / "config.yaml").write_text("experiment: " + "[" * 10_000 + "]" * 10_000 + "\n")
+    _refused(run, deep, "config.yaml")
     other = _copy(RUN, tmp_path / "other")
     lines = (other / "records.jsonl").read_text().splitlines()
     first = json.loads(lines[0])
