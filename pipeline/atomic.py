@@ -3,6 +3,17 @@
 A reader never sees half a file, a write killed midway leaves no partial file under the final
 name, and the file gets the mode ``open()`` would give it (``tempfile.mkstemp`` alone would make
 it 0600). Every file tumbench writes (reports, caches, figures, run.json) goes through here.
+
+A run's folders are *guarded* (:func:`guard_folder`): opened once, ``O_DIRECTORY | O_NOFOLLOW``,
+when the run takes them as its own, and every later write below one goes through that descriptor
+(each folder on the way opened ``O_NOFOLLOW`` relative to it, the temporary file made and renamed
+with ``dir_fd``), never through the path again. A folder moved away and replaced by a symbolic
+link (or by another folder) after the check is therefore not written through: the run's files
+keep going into the folder it opened, wherever it now is; a sub-folder replaced by a link is an
+error, nothing written. What this does not cover: the window between the own-folder check and
+the opening (closed by :func:`guard_folder` refusing a link, and by the caller's check that the
+opened folder holds nothing unexpected), Hydra's own files (``.hydra/``, the job log), which Hydra
+writes by path, and reads: a file read back by path after a swap is read from the new target.
 """
 
 from __future__ import annotations
@@ -45,6 +56,95 @@ def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
     return fd, tmp
 
 
+#: The guarded folders, by role (``report``: the running job's report.dir; ``sweep``: a sweep's
+#: folder): (its absolute paths, as the run names it and with its links resolved, descriptor
+#: opened by :func:`guard_folder`).
+_GUARDS: dict[str, tuple[tuple[Path, ...], int]] = {}
+_DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0)
+
+
+def guard_folder(folder: Path | str, role: str = "report") -> int:
+    """Open ``folder`` once (``O_DIRECTORY | O_NOFOLLOW``: a symbolic link is refused with
+    ``OSError``) and write every later file below it through that descriptor (module docstring).
+    Replaces the folder guarded before in the same ``role`` (the previous job of a sweep). Returns
+    the descriptor (owned by this module: :func:`release_guard` closes it)."""
+    path = Path(os.path.abspath(Path(folder).expanduser()))
+    fd = os.open(path, _DIR_FLAGS)
+    release_guard(role)
+    _GUARDS[role] = (tuple(dict.fromkeys((path, Path(os.path.realpath(path))))), fd)
+    return fd
+
+
+def release_guard(role: str = "report") -> None:
+    """Write below the folder guarded in ``role`` by path again (and close its descriptor)."""
+    old = _GUARDS.pop(role, None)
+    if old is not None:
+        os.close(old[1])
+
+
+def _guard_for(path: Path) -> tuple[int, tuple[str, ...]] | None:
+    """(descriptor of the innermost guarded folder above ``path``, ``path``'s parts below it)."""
+    best: tuple[Path, int] | None = None
+    for folders, fd in _GUARDS.values():
+        for folder in folders:
+            if folder in path.parents and (best is None or len(folder.parts) > len(best[0].parts)):
+                best = (folder, fd)
+    return None if best is None else (best[1], path.relative_to(best[0]).parts)
+
+
+def _open_folder_below(fd: int, parts: tuple[str, ...], path: Path) -> int:
+    """A new descriptor of the folder ``parts`` below descriptor ``fd``, made where missing, each
+    step ``O_NOFOLLOW``: a step that is a link (or not a folder) raises ``OSError`` naming ``path``."""
+    current = os.dup(fd)
+    try:
+        for part in parts:
+            if part in ("", ".", ".."):
+                raise OSError(f"{path}: '{part}' in a path below a run's folder")
+            try:
+                os.mkdir(part, dir_fd=current)
+            except FileExistsError:
+                pass
+            try:
+                step = os.open(part, _DIR_FLAGS, dir_fd=current)
+            except OSError as exc:
+                raise OSError(exc.errno, f"{path}: {part} below the run's folder is a link or not a folder "
+                              "(was it replaced after the run took the folder?); nothing written") from None
+            os.close(current)
+            current = step
+    except BaseException:
+        os.close(current)
+        raise
+    return current
+
+
+def _write_below(fd: int, parts: tuple[str, ...], path: Path, data: bytes) -> None:
+    folder = _open_folder_below(fd, parts[:-1], path)
+    name = parts[-1]
+    try:
+        while True:
+            tmp = f".{name}.{os.urandom(6).hex()}.tmp"
+            try:  # mode 0666 less the umask, as open() gives
+                out = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0),
+                              0o666, dir_fd=folder)
+                break
+            except FileExistsError:
+                continue
+        try:
+            with os.fdopen(out, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, name, src_dir_fd=folder, dst_dir_fd=folder)
+        except BaseException:
+            try:
+                os.unlink(tmp, dir_fd=folder)
+            except FileNotFoundError:
+                pass
+            raise
+    finally:
+        os.close(folder)
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same directory, then rename.
 
@@ -52,6 +152,10 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     0600 of :func:`tempfile.mkstemp` (see :func:`make_temp_file`).
     """
     path = Path(path)
+    guard = _guard_for(Path(os.path.abspath(path)))
+    if guard is not None:  # below a run's folder: through its descriptor, never the path
+        _write_below(*guard, path, data)
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = make_temp_file(path)
     try:

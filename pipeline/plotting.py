@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import os
+import io
 from pathlib import Path
 
 import matplotlib
@@ -10,21 +10,18 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from pipeline.atomic import make_temp_file  # noqa: E402
+from pipeline.atomic import atomic_write_bytes  # noqa: E402
 
 
 def save_figure(fig, path, dpi: int = 120) -> Path:
-    """Save ``fig`` to a temporary name in the target directory, then rename; close the figure.
-    A figure interrupted mid-write never replaces a good one."""
+    """Render ``fig`` and write it with :func:`~pipeline.atomic.atomic_write_bytes` (a temporary
+    name, then a rename; below a run's folder through its descriptor); close the figure. A figure
+    interrupted mid-write never replaces a good one."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = make_temp_file(path, suffix=path.suffix or ".png")
-    os.close(fd)
+    buffer = io.BytesIO()
     try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.replace(tmp, path)
+        fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", dpi=dpi, bbox_inches="tight")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    atomic_write_bytes(path, buffer.getvalue())
     return path
