@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pipeline.hydra_context import SWEEP_ENV, SWEEP_KEYS_ENV
 from pipeline.mlflow_client import PARENT_ENV
@@ -77,7 +77,7 @@ def validate_jobs(config: DictConfig) -> int:
     from omegaconf import open_dict
 
     from pipeline.errors import ConfigError
-    from pipeline.run_folder import check_own_folder
+    from pipeline.run_folder import check_hydra_paths, check_own_folder
     from pipeline.stages.runner import apply_variant
     from pipeline.validation import validate_config
 
@@ -91,16 +91,27 @@ def validate_jobs(config: DictConfig) -> int:
     tumbench_log = logging.getLogger("tumbench")
     level = tumbench_log.level
     tumbench_log.setLevel(logging.ERROR)  # each job warns (appended keys, renamed keys) when it runs
+    job_folders: dict[Path, int] = {}  # every job's folder and report.dir: whose it is
     try:
         for num, overrides in enumerate(jobs):
             job = loader.load_sweep_config(config, list(overrides))
             with open_dict(job):
                 job.hydra.job.num = num
                 job.hydra.job.id = num
-                job.hydra.runtime.output_dir = str(Path(str(job.hydra.sweep.dir)) / str(job.hydra.sweep.subdir))
-            HydraConfig.instance().set_config(job)
             try:
-                check_own_folder("hydra.sweep.subdir", job.hydra.runtime.output_dir)
+                job_dir = check_job_folder(job, num)
+                with open_dict(job):
+                    job.hydra.runtime.output_dir = str(job_dir)
+                HydraConfig.instance().set_config(job)  # makes job.hydra read-only
+                check_own_folder("hydra.sweep.subdir", job_dir)
+                check_hydra_paths(job, job_dir)
+                for key, folder in (("hydra.sweep.subdir", job_dir), ("report.dir", _report_dir(job, job_dir))):
+                    other = job_folders.setdefault(folder, num)
+                    if other != num:
+                        raise ConfigError(key, f"{folder} is also job {other}'s folder: each job of a sweep writes "
+                                          "into a folder of its own. Leave report.dir at its default (each job's "
+                                          "folder) or make it depend on the job, e.g. "
+                                          "'report.dir=<folder>/${hydra.job.num}'")
                 with open_dict(job):
                     del job["hydra"]
                 try:
@@ -133,25 +144,74 @@ def check_run_folders(config: DictConfig) -> None:
     from omegaconf import open_dict, read_write
 
     from pipeline.errors import ConfigError
-    from pipeline.run_folder import check_own_folder, record_own_folder
+    from pipeline.run_folder import check_hydra_paths, check_own_folder, record_own_folder
 
     try:
         run_dir = Path(os.path.abspath(str(config.hydra.run.dir)))
-        record_own_folder("hydra.run.dir", run_dir)
+        record_own_folder("hydra.run.dir", str(config.hydra.run.dir))  # as written: 'lnk/..' is not abspath's
         # report.dir as the job will read it: Hydra sets runtime.output_dir (to this value) when it
         # makes the folder, after this callback.
         with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
             config.hydra.runtime.output_dir = str(run_dir)
         _enable_hydra_resolver(config, force=True)
-        try:
-            report_dir = Path(os.path.abspath(Path(str(config.report.dir)).expanduser()))
-        except Exception:  # an interpolation that does not resolve: validation names it
-            report_dir = run_dir
+        check_hydra_paths(config, run_dir)
+        report_dir = _report_dir(config, run_dir)
         if report_dir != run_dir:
             check_own_folder("report.dir", report_dir)
     except ConfigError as exc:
         print(f"tumbench: bad setting: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def _report_dir(config: DictConfig, job_dir: Path) -> Path:
+    """``report.dir`` of a job whose folder is ``job_dir`` (Hydra's ``runtime.output_dir`` set to
+    it), absolute; ``job_dir`` when it does not resolve (validation then names the key)."""
+    from pipeline.errors import ConfigError
+
+    try:
+        value = config.report.dir
+    except Exception:  # an interpolation that does not resolve: validation names it
+        return job_dir
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError("report.dir", f"got {value!r}; it must be the path of a folder for the run's report "
+                          "(leave it at its default, the run's own folder)")
+    return Path(os.path.abspath(Path(value).expanduser()))
+
+
+#: The folder below a sweep's folder whose sub-folders the aggregate reads as its jobs' folders.
+JOBS_FOLDER = "runs"
+
+
+_SUBDIR_EXAMPLE = f"'hydra.sweep.subdir={JOBS_FOLDER}/${{hydra.job.num}}' (the default)"
+
+
+def check_subdir_names_the_job(config: DictConfig) -> str:
+    """``hydra.sweep.subdir`` as written holds the job's number (``${hydra.job.num}``): else every
+    job would share one folder. Returns it as written; raises ConfigError."""
+    from pipeline.errors import ConfigError
+
+    raw = str(OmegaConf.to_container(config.hydra.sweep, resolve=False).get("subdir"))
+    if "hydra.job.num" not in raw:
+        raise ConfigError("hydra.sweep.subdir", f"got {raw!r}, which does not hold the job's number: jobs would "
+                          f"share a folder and overwrite each other's report. Use e.g. {_SUBDIR_EXAMPLE}")
+    return raw
+
+
+def check_job_folder(config: DictConfig, num: int) -> Path:
+    """The folder of job ``num`` of a sweep (``hydra.sweep.dir``/``hydra.sweep.subdir``, as Hydra
+    makes it), which must be ``runs/<name>`` inside the sweep's folder (where the aggregate reads
+    jobs), with the job's number in ``<name>`` so that every job has a folder of its own. Raises
+    ConfigError naming ``hydra.sweep.subdir``."""
+    from pipeline.errors import ConfigError
+
+    raw = check_subdir_names_the_job(config)
+    subdir = str(config.hydra.sweep.subdir)
+    parts = Path(os.path.normpath(subdir)).parts
+    if ".." in Path(subdir).parts or Path(subdir).is_absolute() or len(parts) != 2 or parts[0] != JOBS_FOLDER:
+        raise ConfigError("hydra.sweep.subdir", f"got {raw!r} (job {num}: {subdir}); a job's folder must be one "
+                          f"folder below {JOBS_FOLDER}/ of the sweep's folder, where the aggregate reads the jobs, "
+                          f"without '..'. Use e.g. {_SUBDIR_EXAMPLE}")
+    return Path(os.path.abspath(Path(str(config.hydra.sweep.dir)).expanduser())) / subdir
 
 
 class SweepCallback(Callback):
@@ -181,7 +241,8 @@ class SweepCallback(Callback):
         from pipeline.run_folder import check_own_folder
 
         try:  # before any job runs: a sweep whose aggregate cannot exist, or with a bad job, does no work
-            check_own_folder("hydra.sweep.dir", _sweep_dir(config))
+            check_own_folder("hydra.sweep.dir", str(config.hydra.sweep.dir))
+            check_subdir_names_the_job(config)  # for every sweeper; the basic one's jobs in full below
             import_user_modules(config)  # the aggregate (in this process) reads their metrics
             aggregate_kind(config)
             validate_jobs(config)
@@ -205,6 +266,7 @@ class SweepCallback(Callback):
             traceback.print_exc()
             print(f"tumbench: the sweep's settings could not be checked: {type(exc).__name__}: {exc}", file=sys.stderr)
             raise SystemExit(1) from None
+        from pipeline.atomic import guard_folder
         from pipeline.run_folder import git_commit, utc_now, write_status
 
         self.t0 = time.perf_counter()
@@ -214,6 +276,8 @@ class SweepCallback(Callback):
         os.environ[SWEEP_ENV] = sweep_id
         os.environ[SWEEP_KEYS_ENV] = ",".join(swept_keys(config))
         exp = config.experiment
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        guard_folder(sweep_dir, role="sweep")  # the aggregate's writes go through this descriptor
         write_status(sweep_dir, kind="sweep", experiment=str(exp.name), sweep_experiment=bool(exp.get("aggregate")),
                      experiment_datasets=sorted((exp.get("episodes") or {}).keys()), git_commit=commit,
                      strict=bool(config.get("strict", False)), status="running", started_utc=utc_now())

@@ -86,16 +86,31 @@ def check_own_folder(key: str, folder: Path | str) -> list[Path]:
     from pipeline import PROJECT_ROOT
     from pipeline.errors import ConfigError
 
-    path = Path(os.path.abspath(Path(folder).expanduser()))
-    resolved, root = path.resolve(), PROJECT_ROOT.resolve()
+    raw = os.path.join(os.getcwd(), os.path.expanduser(str(folder)))
+    path = Path(os.path.abspath(raw))
+    root = PROJECT_ROOT.resolve()
+    # The system resolves ``lnk/..`` as the folder above the link's target, not as the folder
+    # holding ``lnk``; refuse a path that reads as one folder and is another.
+    resolved = Path(os.path.realpath(raw))
+    if resolved != path.resolve():
+        raise ConfigError(key, f"{folder} names {resolved}, not {path} as it reads: a '..' follows a symbolic "
+                          "link. Give the folder without '..'")
     if resolved == root or root in resolved.parents:
         parts = resolved.relative_to(root).parts
         if len(parts) < 2 or parts[0] not in RUN_ROOTS:
+            cwd = Path.cwd().resolve()
+            if not Path(str(folder)).expanduser().is_absolute() and root in cwd.parents \
+                    and cwd.relative_to(root).parts[0] not in RUN_ROOTS:
+                hint = (f"tumbench was started in {cwd}, a subfolder of the checkout, where a relative folder "
+                        "(the default's outputs/ or multirun/) lands among the project's files: run it from the "
+                        "checkout's root or from outside the checkout, or give an absolute folder below "
+                        f"{root / 'outputs'} or outside the checkout")
+            else:
+                hint = ("Leave the key at its default, or give a new folder below outputs/ or outside the checkout; "
+                        "`tumbench-publish <run folder>` copies a finished run into reports/")
             raise ConfigError(key, f"{path} is inside the project checkout ({root}), outside its "
                               f"{' and '.join(r + '/' for r in RUN_ROOTS)}: a run never writes among the project's "
-                              "files (conf/, reports/, the code). Leave the key at its default, or give a new folder "
-                              "below outputs/ or outside the checkout; `tumbench-publish <run folder>` copies a "
-                              "finished run into reports/")
+                              f"files (conf/, reports/, the code). {hint}")
     if os.path.lexists(path) and not path.is_dir():
         what = "a broken symbolic link" if not path.exists() else "a file"
         raise ConfigError(key, f"{path} is {what}, not a folder. Give a new folder for the run's files")
@@ -125,6 +140,76 @@ def check_report_dir(folder: Path | str) -> None:
     job_folder = output_dir()
     if job_folder is None or Path(folder).expanduser().resolve() != job_folder.resolve():
         check_own_folder("report.dir", folder)
+
+
+def check_inside(key: str, target: str | Path, folder: Path | str, what: str, base: Path | str | None = None) -> Path:
+    """``target`` lies strictly inside ``folder`` (the run's own, checked new or empty by
+    :func:`check_own_folder`, so nothing in it can be a link yet); a relative ``target`` is taken
+    from ``base`` (default: ``folder``), as its writer takes it. Returns its absolute path.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key``, when ``target`` holds ``..`` or lies outside ``folder``.
+    """
+    from pipeline.errors import ConfigError
+
+    text = os.path.expanduser(str(target))
+    folder = Path(os.path.normpath(os.path.abspath(folder)))
+    full = Path(os.path.normpath(os.path.join(base if base is not None else folder, text)))
+    if ".." in Path(text).parts or folder not in full.parents:
+        raise ConfigError(key, f"{what} would go to {full}, outside the run's own folder {folder}: a run writes "
+                          "only into the folder it made. Leave the key at its default, or give a path inside the "
+                          "run's folder without '..'")
+    return full
+
+
+def check_hydra_paths(config, run_dir: Path | str) -> None:
+    """What Hydra writes for a run besides making its folder, both inside ``run_dir``:
+    ``hydra.output_subdir`` (its copy of the config and overrides; null: none) and every file of
+    the job's log (``hydra.job_logging.handlers.<name>.filename``, whatever ``hydra/job_logging``
+    composed), resolved as Hydra resolves them when it starts the job. Raises ConfigError."""
+    from omegaconf import OmegaConf
+
+    from pipeline.errors import ConfigError
+
+    hydra = config.hydra
+    subdir = hydra.get("output_subdir")
+    if subdir is not None:
+        check_inside("hydra.output_subdir", subdir, run_dir, "Hydra's copy of the config (.hydra/)")
+    if hydra.get("job_logging") is None:
+        return
+    try:
+        logging_cfg = OmegaConf.to_container(hydra.job_logging, resolve=True)
+    except Exception as exc:  # Hydra would fail on it as it starts the job
+        raise ConfigError("hydra.job_logging", f"cannot be resolved ({type(exc).__name__}: {exc}). Leave "
+                          "hydra/job_logging at its default") from None
+    handlers = logging_cfg.get("handlers") if isinstance(logging_cfg, dict) else None
+    for name, handler in (handlers or {}).items():
+        if isinstance(handler, dict) and handler.get("filename") is not None:
+            # logging opens a relative file name from the working directory, not the run's folder
+            check_inside(f"hydra.job_logging.handlers.{name}.filename", handler["filename"], run_dir,
+                         "the job's log", base=os.getcwd())
+
+
+#: Inside the checkout, caches live only below this folder of it (the default cache_dir's).
+CACHE_ROOT = ".cache"
+
+
+def check_cache_dir(folder: Path | str) -> None:
+    """``cache_dir`` is outside the checkout, or below its (ignored) ``.cache/``: caches write
+    many files and never among the project's own (conf/, reports/, the code) nor into run folders.
+    Raises ConfigError."""
+    from pipeline import PROJECT_ROOT
+    from pipeline.errors import ConfigError
+
+    resolved = Path(os.path.realpath(os.path.join(os.getcwd(), os.path.expanduser(str(folder)))))
+    root = PROJECT_ROOT.resolve()
+    if (resolved == root or root in resolved.parents) and resolved.relative_to(root).parts[:1] != (CACHE_ROOT,):
+        raise ConfigError("cache_dir", f"{resolved} is inside the project checkout ({root}), outside its "
+                          f"{CACHE_ROOT}/: caches never write among the project's files (conf/, reports/, the code) "
+                          f"nor into run folders. Leave cache_dir at its default ({root / CACHE_ROOT / 'tumbench'}) "
+                          "or give a folder outside the checkout")
 
 
 def record_own_folder(key: str, folder: Path | str) -> None:
@@ -226,12 +311,27 @@ def write_status(folder: Path, **fields) -> dict:
 
 
 def open_run_folder(folder: Path, **fields) -> dict:
-    """Write a run's first ``run.json``: the run's first write into its folder. A folder that
+    """Write a run's first ``run.json``: the run's first write into its folder, which is opened
+    once then and written through that descriptor from then on
+    (:func:`pipeline.atomic.guard_folder`: swapped for a link after the check, it is not written
+    through); a folder that holds files by then is refused. A folder that
     cannot be made or written is a bad ``report.dir`` (exit code 2, before any work), also where
     validation could not tell in advance (a pseudo file system such as /proc)."""
+    from pipeline.atomic import guard_folder, release_guard
     from pipeline.errors import ConfigError
+    from pipeline.hydra_context import output_dir
 
+    folder = Path(folder)
     try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = guard_folder(folder)  # every later write below it goes through this descriptor
+        job_folder = output_dir()
+        own = job_folder is not None and folder.resolve() == Path(job_folder).resolve()
+        held = sorted(os.listdir(fd))
+        if held and not own:
+            release_guard()
+            raise ConfigError("report.dir", f"{folder} holds files now ({', '.join(held[:5])}) though it was new or "
+                              "empty when the run checked it: something else writes there. Give a new folder")
         return write_status(folder, **fields)
     except OSError as exc:
         raise ConfigError("report.dir", f"cannot write the run's folder {folder}: {exc.strerror or exc}. "

@@ -186,6 +186,9 @@ def _check_top_level(cfg) -> None:
     _module_names(cfg)
     check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
     _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve())
+    from pipeline.run_folder import check_cache_dir
+
+    check_cache_dir(_value(cfg, "cache_dir"))
 
 
 def _check_experiment(cfg) -> None:
@@ -252,6 +255,7 @@ def _check_report(cfg) -> None:
     check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
     check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
     check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv")
+    check_text(cfg, "report.dir", what="the path of a folder for the run's report (default: the run's own folder)")
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
     if out == committed or committed in out.parents:

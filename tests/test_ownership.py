@@ -81,6 +81,161 @@ def test_a_run_folder_is_new_or_empty_and_not_among_the_projects_files(tmp_path,
     assert (tmp_path / "full" / "server.log").read_text() == "x\n"
 
 
+def test_a_folder_named_through_a_link_and_dotdot_is_the_folder_the_system_opens(tmp_path):
+    """``lnk/../conf`` with ``lnk`` pointing into the checkout is the checkout's conf/ to the
+    system (Hydra made it its run folder and failed inside its logging); it reads as another."""
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_own_folder
+
+    (tmp_path / "lnk").symlink_to(PROJECT_ROOT / "pipeline", target_is_directory=True)
+    with pytest.raises(ConfigError, match="follows a symbolic link") as err:
+        check_own_folder("hydra.run.dir", tmp_path / "lnk" / ".." / "conf")
+    assert str(PROJECT_ROOT.resolve() / "conf") in err.value.message
+
+
+def test_started_in_a_subfolder_of_the_checkout_the_message_says_where_to_run_from(monkeypatch):
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_own_folder
+
+    monkeypatch.chdir(PROJECT_ROOT / "pipeline")
+    with pytest.raises(ConfigError) as err:
+        check_own_folder("hydra.run.dir", "outputs/fig13/a-run")
+    assert "subfolder of the checkout" in err.value.message and "Leave the key at its default" not in err.value.message
+
+
+def _hydra_cfg(run_dir: Path, output_subdir=".hydra", log="{run}/_task.log", **sweep):
+    from omegaconf import OmegaConf
+
+    handlers = {"console": {"class": "logging.StreamHandler"}}
+    if log is not None:
+        handlers["file"] = {"class": "logging.FileHandler", "filename": log.format(run=run_dir)}
+    return OmegaConf.create({"hydra": {"output_subdir": output_subdir, "job": {"num": 3},
+                                       "job_logging": {"version": 1, "handlers": handlers}, "sweep": sweep}})
+
+
+@pytest.mark.parametrize("key, value, allowed", [
+    ("hydra.output_subdir", ".hydra", True),
+    ("hydra.output_subdir", "meta/config", True),
+    ("hydra.output_subdir", None, True),                  # Hydra writes no copy of the config
+    ("hydra.output_subdir", "../../conf", False),         # overwrote the tracked conf/config.yaml
+    ("hydra.output_subdir", "/tmp/victim5", False),       # replaced the user's config.yaml there
+    ("hydra.output_subdir", "meta/../../x", False),
+    ("hydra.job_logging.handlers.file.filename", "{run}/_task.log", True),
+    ("hydra.job_logging.handlers.file.filename", None, True),  # hydra/job_logging=stdout: no file
+    ("hydra.job_logging.handlers.file.filename", "/tmp/victim6/notes.txt", False),  # the user's text replaced
+    ("hydra.job_logging.handlers.file.filename", "{run}/../notes.txt", False),
+    ("hydra.job_logging.handlers.file.filename", "notes.txt", False),  # from the working directory
+])
+def test_what_hydra_writes_for_a_run_lies_inside_the_run_folder(tmp_path, key, value, allowed):
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_hydra_paths
+
+    run = tmp_path / "outputs" / "a-run"
+    cfg = _hydra_cfg(run, output_subdir=value) if key == "hydra.output_subdir" else _hydra_cfg(run, log=value)
+    if allowed:
+        check_hydra_paths(cfg, run)
+    else:
+        with pytest.raises(ConfigError) as err:
+            check_hydra_paths(cfg, run)
+        assert err.value.key == key and str(run) in err.value.message
+
+
+@pytest.mark.parametrize("where, allowed", [
+    ("checkout/.cache/tumbench", True),   # the default
+    ("elsewhere/cache", True),
+    ("checkout/conf", False),             # untracked conf/segment/*.npz made the tree dirty
+    ("checkout/reports", False),
+    ("checkout/outputs/cache", False),    # run folders are the runs'
+    ("checkout", False),
+])
+def test_the_cache_stays_out_of_the_checkout_but_for_its_cache_folder(tmp_path, where, allowed):
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_cache_dir
+
+    folder = PROJECT_ROOT / where.removeprefix("checkout").lstrip("/") if where.startswith("checkout") else tmp_path / where
+    if allowed:
+        check_cache_dir(folder)
+    else:
+        with pytest.raises(ConfigError) as err:
+            check_cache_dir(folder)
+        assert err.value.key == "cache_dir" and "outside the checkout" in err.value.message
+
+
+@pytest.mark.parametrize("subdir, allowed", [
+    ("runs/${hydra.job.num}", True),                # the default
+    ("runs/job_${hydra.job.num}", True),
+    ("job_${hydra.job.num}", False),                # not under runs/: the aggregate found no job
+    ("same", False),                                # every job in one folder: job 1 overwrote job 0
+    ("runs/same", False),
+    ("../victim4/${hydra.job.num}", False),         # outside the sweep's folder
+    ("runs/../${hydra.job.num}", False),
+    ("runs/${hydra.job.num}/deeper", False),
+])
+def test_every_job_of_a_sweep_has_its_own_folder_where_the_aggregate_reads(tmp_path, subdir, allowed):
+    from pipeline.errors import ConfigError
+    from pipeline.hydra_callbacks import check_job_folder
+
+    cfg = _hydra_cfg(tmp_path, dir=str(tmp_path / "sweep"), subdir=subdir)
+    if allowed:
+        assert check_job_folder(cfg, 3) == tmp_path / "sweep" / str(cfg.hydra.sweep.subdir)
+    else:
+        with pytest.raises(ConfigError) as err:
+            check_job_folder(cfg, 3)
+        assert err.value.key == "hydra.sweep.subdir" and "runs/${hydra.job.num}" in err.value.message
+
+
+@pytest.fixture()
+def guarded():
+    from pipeline.atomic import release_guard
+
+    yield
+    release_guard("report")
+
+
+def test_a_run_folder_swapped_for_a_link_after_the_check_is_not_written_through(tmp_path, guarded):
+    """The report's writes go through the folder opened when the run took it: a folder moved
+    away and replaced by a link to the user's folder is not written through (the run's files go
+    on into the folder it opened); a sub-folder replaced by a link is an error, nothing written."""
+    from pipeline.atomic import atomic_write_text
+    from pipeline.plotting import plt, save_figure
+    from pipeline.run_folder import open_run_folder, write_status
+
+    report, victim = tmp_path / "rd", tmp_path / "victim"
+    victim.mkdir()
+    for name in ("config.yaml", "index.md", "run.json"):
+        (victim / name).write_text("the user's\n")
+    open_run_folder(report, status="running")
+    atomic_write_text(report / "episodes" / "e1" / "segments.csv", "1\n")
+    (tmp_path / "rd").rename(tmp_path / "rd.moved")
+    report.symlink_to(victim, target_is_directory=True)
+    atomic_write_text(report / "config.yaml", "run's\n")
+    atomic_write_text(report / "episodes" / "e2" / "segments.csv", "2\n")
+    save_figure(plt.figure(), report / "fig.png")
+    write_status(report, status="complete")
+    assert _tree(victim) == {name: b"the user's\n" for name in ("config.yaml", "index.md", "run.json")}
+    moved = tmp_path / "rd.moved"
+    assert (moved / "config.yaml").read_text() == "run's\n" and (moved / "episodes" / "e2" / "segments.csv").exists()
+    assert (moved / "fig.png").read_bytes()[:4] == b"\x89PNG" and '"complete"' in (moved / "run.json").read_text()
+    assert not [p for p in moved.rglob("*") if p.name.endswith(".tmp")]
+
+    shutil.rmtree(moved / "episodes")
+    (moved / "episodes").symlink_to(victim, target_is_directory=True)
+    with pytest.raises(OSError, match="link or not a folder"):
+        atomic_write_text(report / "episodes" / "index.md", "run's\n")
+    assert (victim / "index.md").read_text() == "the user's\n"
+
+
+def test_a_report_folder_that_holds_files_when_the_run_opens_it_is_refused(tmp_path, guarded):
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import open_run_folder
+
+    (tmp_path / "rd").mkdir()
+    (tmp_path / "rd" / "index.md").write_text("the user's\n")  # after the check, before the run opened it
+    with pytest.raises(ConfigError, match="holds files now") as err:
+        open_run_folder(tmp_path / "rd", status="running")
+    assert err.value.key == "report.dir" and (tmp_path / "rd" / "index.md").read_text() == "the user's\n"
+
+
 @pytest.mark.parametrize("extra", [None, "results.csv"])
 def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extra):
     """Hydra's files, the run folder and the folders made on the way go; the (empty) folder that
@@ -106,7 +261,9 @@ def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extr
 @pytest.mark.slow
 @pytest.mark.parametrize("case", ["user's folder", "empty folder", "conf as report.dir", "conf as run dir",
                                   "committed report as run dir", "user's folder as sweep dir",
-                                  "user's folder as a job's folder"])
+                                  "user's folder as a job's folder", "Hydra's config copy into conf",
+                                  "job log into the user's file", "cache in conf", "report.dir null",
+                                  "jobs outside runs/", "jobs in one folder", "report.dir shared by a sweep"])
 def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, data_mirror, checkout_folders,
                                                                        case):
     """The issue's commands: each exits 2 naming the key, and every folder is as it was."""
@@ -128,13 +285,29 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
         "user's folder as sweep dir": (["-m", f"hydra.sweep.dir={mylogs}", "seed=0,1"], "hydra.sweep.dir"),
         "user's folder as a job's folder": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
                                              "hydra.sweep.subdir=../mylogs", "seed=0,1"], "hydra.sweep.subdir"),
+        # The tracked conf/config.yaml was overwritten, conf/hydra.yaml and overrides.yaml added.
+        "Hydra's config copy into conf": ([f"hydra.run.dir={tmp_path / 'outputs' / 'x1'}",
+                                           "hydra.output_subdir=../../conf"], "hydra.output_subdir"),
+        "job log into the user's file": ([f"hydra.job_logging.handlers.file.filename={mylogs / 'server.log'}",
+                                          "+hydra.job_logging.handlers.file.mode=w"],
+                                         "hydra.job_logging.handlers.file.filename"),
+        "cache in conf": ([f"cache_dir={PROJECT_ROOT / 'conf'}"], "cache_dir"),
+        "report.dir null": (["report.dir=null"], "report.dir"),
+        # Both jobs ran, then "aggregated report (no job records)", exit 1.
+        "jobs outside runs/": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", "hydra.sweep.subdir=job_${hydra.job.num}",
+                                "seed=0,1"], "hydra.sweep.subdir"),
+        "jobs in one folder": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", "hydra.sweep.subdir=same",
+                                "seed=0,1"], "hydra.sweep.subdir"),
+        # Job 0 ran, then job 1 found the folder holding job 0's files.
+        "report.dir shared by a sweep": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+                                          f"report.dir={tmp_path / 'report'}", "seed=0,1"], "report.dir"),
     }[case]
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stdout[-2000:], out.stderr[-3000:])
     assert f"bad setting: {key}" in out.stderr and "Traceback" not in out.stderr, out.stderr[-3000:]
     assert _tree(mylogs) == {"server.log": b"x\n"}
     assert empty.is_dir() and _tree(empty) == {}
-    for name in ("outputs", "multirun", ".cache", "sweep"):
+    for name in ("outputs", "multirun", ".cache", "sweep", "report"):
         assert not (tmp_path / name).exists(), name
 
 
