@@ -67,17 +67,19 @@ def run(cfg: DictConfig):
 
 def _discard_run_folder(folder: Path | None) -> None:
     """Remove what a run that failed validation made, and nothing else: the files Hydra wrote in
-    its folder (``.hydra/``, the job's log), then that folder and the folders above it that did
-    not exist before the run (:func:`pipeline.run_folder.folders_made`, recorded before Hydra
-    made them). A folder that existed (empty) is kept, emptied again; one that was not recorded,
-    or holds anything besides Hydra's files, is left as it is."""
-    from pipeline.run_folder import folders_made
+    its folder (``hydra.output_subdir``, the job's log: :func:`pipeline.run_folder.hydra_files`),
+    then that folder and the folders above it that did not exist before the run
+    (:func:`pipeline.run_folder.folders_made`, recorded before Hydra made them). A folder that
+    existed (empty) is kept, emptied again; one that was not recorded, or holds anything besides
+    Hydra's files, is left as it is."""
+    from pipeline.run_folder import folders_made, hydra_files
 
     made = folders_made(folder) if folder is not None else None
     if made is None or not folder.is_dir():
         return
     contents = list(folder.iterdir())
-    if not all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
+    hydras = hydra_files(folder)
+    if not all(p.name in hydras for p in contents):
         return
     _close_logs_in(folder)  # the job's log file lives there
     for path in contents:

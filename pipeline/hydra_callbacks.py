@@ -144,7 +144,7 @@ def check_run_folders(config: DictConfig) -> None:
     from omegaconf import open_dict, read_write
 
     from pipeline.errors import ConfigError
-    from pipeline.run_folder import check_hydra_paths, check_own_folder, record_own_folder
+    from pipeline.run_folder import check_hydra_paths, check_own_folder, record_hydra_files, record_own_folder
 
     try:
         run_dir = Path(os.path.abspath(str(config.hydra.run.dir)))
@@ -154,7 +154,7 @@ def check_run_folders(config: DictConfig) -> None:
         with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
             config.hydra.runtime.output_dir = str(run_dir)
         _enable_hydra_resolver(config, force=True)
-        check_hydra_paths(config, run_dir)
+        record_hydra_files(check_hydra_paths(config, run_dir))
         report_dir = _report_dir(config, run_dir)
         if report_dir != run_dir:
             check_own_folder("report.dir", report_dir)

@@ -164,21 +164,23 @@ def check_inside(key: str, target: str | Path, folder: Path | str, what: str, ba
     return full
 
 
-def check_hydra_paths(config, run_dir: Path | str) -> None:
+def check_hydra_paths(config, run_dir: Path | str) -> list[Path]:
     """What Hydra writes for a run besides making its folder, both inside ``run_dir``:
     ``hydra.output_subdir`` (its copy of the config and overrides; null: none) and every file of
     the job's log (``hydra.job_logging.handlers.<name>.filename``, whatever ``hydra/job_logging``
-    composed), resolved as Hydra resolves them when it starts the job. Raises ConfigError."""
+    composed), resolved as Hydra resolves them when it starts the job. Returns their absolute
+    paths (for :func:`record_hydra_files`); raises ConfigError."""
     from omegaconf import OmegaConf
 
     from pipeline.errors import ConfigError
 
     hydra = config.hydra
+    written: list[Path] = []
     subdir = hydra.get("output_subdir")
     if subdir is not None:
-        check_inside("hydra.output_subdir", subdir, run_dir, "Hydra's copy of the config (.hydra/)")
+        written.append(check_inside("hydra.output_subdir", subdir, run_dir, "Hydra's copy of the config (.hydra/)"))
     if hydra.get("job_logging") is None:
-        return
+        return written
     try:
         logging_cfg = OmegaConf.to_container(hydra.job_logging, resolve=True)
     except Exception as exc:  # Hydra would fail on it as it starts the job
@@ -188,8 +190,9 @@ def check_hydra_paths(config, run_dir: Path | str) -> None:
     for name, handler in (handlers or {}).items():
         if isinstance(handler, dict) and handler.get("filename") is not None:
             # logging opens a relative file name from the working directory, not the run's folder
-            check_inside(f"hydra.job_logging.handlers.{name}.filename", handler["filename"], run_dir,
-                         "the job's log", base=os.getcwd())
+            written.append(check_inside(f"hydra.job_logging.handlers.{name}.filename", handler["filename"], run_dir,
+                                        "the job's log", base=os.getcwd()))
+    return written
 
 
 #: Inside the checkout, caches live only below this folder of it (the default cache_dir's).
@@ -216,8 +219,25 @@ def record_own_folder(key: str, folder: Path | str) -> None:
     """:func:`check_own_folder`, then remember ``folder`` and what making it creates, for
     :func:`folders_made`: called before the folder is made."""
     made = check_own_folder(key, folder)
-    _OWN_FOLDER.clear()
+    _OWN_FOLDER.clear()  # (what Hydra writes there: record_hydra_files)
     _OWN_FOLDER.update(folder=Path(os.path.abspath(Path(folder).expanduser())), made=made)
+
+
+def record_hydra_files(paths: list[Path]) -> None:
+    """Remember what Hydra writes in the recorded run folder (:func:`check_hydra_paths`), so that
+    :func:`hydra_files` names it for a run stopped by a bad setting. Called after
+    :func:`record_own_folder`."""
+    _OWN_FOLDER["hydra"] = [Path(p) for p in paths]
+
+
+def hydra_files(folder: Path | str) -> set[str]:
+    """The names of the entries of ``folder`` that Hydra writes there: the first folder of
+    ``hydra.output_subdir`` and the job log's files as :func:`record_hydra_files` recorded them for
+    the recorded run folder; Hydra's defaults (``.hydra``, ``<job>.log``) otherwise."""
+    folder = Path(os.path.abspath(Path(folder).expanduser()))
+    if _OWN_FOLDER.get("folder") != folder or "hydra" not in _OWN_FOLDER:
+        return {".hydra"} | {p.name for p in folder.glob("*.log")}
+    return {p.relative_to(folder).parts[0] for p in _OWN_FOLDER["hydra"] if folder in p.parents}
 
 
 def folders_made(folder: Path | str) -> list[Path] | None:

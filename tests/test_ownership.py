@@ -236,25 +236,28 @@ def test_a_report_folder_that_holds_files_when_the_run_opens_it_is_refused(tmp_p
     assert err.value.key == "report.dir" and (tmp_path / "rd" / "index.md").read_text() == "the user's\n"
 
 
-@pytest.mark.parametrize("extra", [None, "results.csv"])
-def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extra):
-    """Hydra's files, the run folder and the folders made on the way go; the (empty) folder that
-    existed above them stays; a folder holding anything else is left whole."""
+@pytest.mark.parametrize("extra, subdir, log", [(None, ".hydra", "app.log"), ("results.csv", ".hydra", "app.log"),
+                                                 (None, "meta/hydra", "job.txt")])
+def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extra, subdir, log):
+    """Hydra's files (wherever hydra.output_subdir and the job log put them in the run folder),
+    the run folder and the folders made on the way go; the (empty) folder that existed above them
+    stays; a folder holding anything else is left whole."""
     from pipeline.app import _discard_run_folder
-    from pipeline.run_folder import folders_made, record_own_folder
+    from pipeline.run_folder import check_hydra_paths, folders_made, record_hydra_files, record_own_folder
 
     (tmp_path / "outputs").mkdir()  # made by the user, empty
     run = tmp_path / "outputs" / "fig13" / "a-run"
     record_own_folder("hydra.run.dir", run)
+    record_hydra_files(check_hydra_paths(_hydra_cfg(run, output_subdir=subdir, log="{run}/" + log), run))
     assert folders_made(run) == [run, run.parent] and folders_made(tmp_path / "other") is None
-    (run / ".hydra").mkdir(parents=True)  # what Hydra writes
-    (run / ".hydra" / "config.yaml").write_text("x")
-    (run / "app.log").write_text("x")
+    (run / subdir).mkdir(parents=True)  # what Hydra writes
+    (run / subdir / "config.yaml").write_text("x")
+    (run / log).write_text("x")
     if extra:
         (run / extra).write_text("x")
     _discard_run_folder(run)
     assert (tmp_path / "outputs").is_dir()
-    assert (run / extra).exists() and (run / "app.log").exists() if extra else not (tmp_path / "outputs" / "fig13").exists()
+    assert (run / extra).exists() and (run / log).exists() if extra else not (tmp_path / "outputs" / "fig13").exists()
 
 
 # -- through the CLI -------------------------------------------------------------------------------
@@ -263,7 +266,8 @@ def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extr
                                   "committed report as run dir", "user's folder as sweep dir",
                                   "user's folder as a job's folder", "Hydra's config copy into conf",
                                   "job log into the user's file", "cache in conf", "report.dir null",
-                                  "jobs outside runs/", "jobs in one folder", "report.dir shared by a sweep"])
+                                  "jobs outside runs/", "jobs in one folder", "report.dir shared by a sweep",
+                                  "Hydra's files renamed, then a bad setting"])
 def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, data_mirror, checkout_folders,
                                                                        case):
     """The issue's commands: each exits 2 naming the key, and every folder is as it was."""
@@ -299,6 +303,10 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
         "jobs in one folder": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", "hydra.sweep.subdir=same",
                                 "seed=0,1"], "hydra.sweep.subdir"),
         # Job 0 ran, then job 1 found the folder holding job 0's files.
+        # What Hydra wrote under other names is removed as its .hydra/ and app.log are.
+        "Hydra's files renamed, then a bad setting": ([f"hydra.run.dir={empty}", "hydra.output_subdir=meta",
+                                                       f"hydra.job_logging.handlers.file.filename={empty / 'job.txt'}",
+                                                       "matching.tolerance=abc"], "matching.tolerance"),
         "report.dir shared by a sweep": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
                                           f"report.dir={tmp_path / 'report'}", "seed=0,1"], "report.dir"),
     }[case]
