@@ -1,7 +1,9 @@
 """Hydra callback of every invocation. Before Hydra makes a run's folder (and writes ``.hydra/``
 and the job's log there), it checks that the folder and ``report.dir`` may be the run's own
-(:func:`pipeline.run_folder.check_own_folder`: new or empty, not among the project's files).
-For sweeps (``tumbench -m ...``): the same for the sweep's folder and every job's, one MLflow
+(:func:`pipeline.run_folder.check_own_folder`: new or empty, not among the project's files), and
+that what Hydra writes there (``hydra.output_subdir``, the job's log) stays inside it.
+For sweeps (``tumbench -m ...``): the same for the sweep's folder and every job's (each
+``runs/<job number>``, none sharing its folder or ``report.dir`` with another), one MLflow
 parent run for the whole sweep, created before any job launches, and one aggregated report after
 all jobs end, in the sweep's own folder (``hydra.sweep.dir``: ``multirun/<experiment>/<sweep
 id>/``, jobs under ``runs/``).

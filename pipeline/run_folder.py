@@ -14,6 +14,16 @@ A run takes as its own only a folder that is new or empty, outside the checkout 
 records which folders on the way did not exist yet (:func:`record_own_folder`), so that a run
 stopped by a bad setting removes what it made and nothing else (:func:`folders_made`).
 
+The same rule holds for every other path Hydra or a run writes: ``hydra.output_subdir`` and the
+job log's files lie inside the run folder (:func:`check_hydra_paths`); ``cache_dir`` lies outside
+the checkout but for its ignored ``.cache/`` (:func:`check_cache_dir`); each job of a sweep has a
+folder of its own, ``runs/<job number ...>`` inside the sweep's, and no two jobs share a
+``report.dir`` (:func:`pipeline.hydra_callbacks.validate_jobs`, before any job). A path with
+``..`` after a symbolic link, which names another folder than it reads as, is refused. The report
+folder is opened once when the run first writes there and written through that descriptor
+(:func:`open_run_folder`, :func:`pipeline.atomic.guard_folder`), so a folder swapped for a link
+after the check is not written through.
+
 Each run folder holds ``run.json``: what ran (experiment, dataset, overrides, git commit read
 before anything was written) and how it ended (``running``, ``complete`` or ``failed``, with the
 exit code and the count of each episode status). A run killed before it ends keeps ``running``,

@@ -2,7 +2,10 @@
 
 An existing ``hydra.run.dir`` (a sweep's ``hydra.sweep.dir``, a job's folder) or ``report.dir``
 that already holds files, or that lies inside the checkout outside outputs/ and multirun/, is a
-bad setting: exit code 2, named, before Hydra writes its files there. A run stopped by a bad
+bad setting: exit code 2, named, before Hydra writes its files there; so are Hydra's own files
+outside the run folder (hydra.output_subdir, the job log), a cache_dir among the project's files,
+and sweep jobs sharing a folder or outside runs/. A report folder swapped for a link after the
+check is not written through. A run stopped by a bad
 setting removes the files Hydra wrote and the folders that did not exist before it, nothing else.
 The fast tests call :func:`pipeline.run_folder.check_own_folder` directly; the CLI tests start
 ``tumbench`` once per place the user meets the rule.
@@ -47,6 +50,12 @@ def checkout_folders():
     assert not damaged, f"the run wrote into the checkout: {damaged}"
 
 
+def _place(tmp_path: Path, where: str) -> Path:
+    """``checkout/<rel>``: that path of the project checkout; else ``<rel>`` below ``tmp_path``."""
+    inside = where.startswith("checkout")
+    return PROJECT_ROOT / where.removeprefix("checkout").lstrip("/") if inside else tmp_path / where
+
+
 # -- the rule, called directly -------------------------------------------------------------------
 @pytest.mark.parametrize("where, allowed", [
     ("new", True),                      # a folder that does not exist yet: the run makes it
@@ -71,7 +80,7 @@ def test_a_run_folder_is_new_or_empty_and_not_among_the_projects_files(tmp_path,
     (tmp_path / "full" / "server.log").write_text("x\n")
     (tmp_path / "file").write_text("x\n")
     (tmp_path / "link_to_full").symlink_to(tmp_path / "full")
-    folder = PROJECT_ROOT / where.removeprefix("checkout").lstrip("/") if where.startswith("checkout") else tmp_path / where
+    folder = _place(tmp_path, where)
     if allowed:
         check_own_folder("hydra.run.dir", folder)
     else:
@@ -152,7 +161,7 @@ def test_the_cache_stays_out_of_the_checkout_but_for_its_cache_folder(tmp_path, 
     from pipeline.errors import ConfigError
     from pipeline.run_folder import check_cache_dir
 
-    folder = PROJECT_ROOT / where.removeprefix("checkout").lstrip("/") if where.startswith("checkout") else tmp_path / where
+    folder = _place(tmp_path, where)
     if allowed:
         check_cache_dir(folder)
     else:
@@ -298,8 +307,8 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
         "cache in conf": ([f"cache_dir={PROJECT_ROOT / 'conf'}"], "cache_dir"),
         "report.dir null": (["report.dir=null"], "report.dir"),
         # Both jobs ran, then "aggregated report (no job records)", exit 1.
-        "jobs outside runs/": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", "hydra.sweep.subdir=job_${hydra.job.num}",
-                                "seed=0,1"], "hydra.sweep.subdir"),
+        "jobs outside runs/": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+                                "hydra.sweep.subdir=job_${hydra.job.num}", "seed=0,1"], "hydra.sweep.subdir"),
         "jobs in one folder": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}", "hydra.sweep.subdir=same",
                                 "seed=0,1"], "hydra.sweep.subdir"),
         # Job 0 ran, then job 1 found the folder holding job 0's files.
