@@ -333,6 +333,7 @@ class SweepCallback(Callback):
 
     def _finish(self, sweep_dir: Path, aggregated: bool, strict: bool) -> None:
         """The sweep's run.json and exit code, from its jobs' run.json files."""
+        from pipeline.atomic import release_guard
         from pipeline.run_folder import PROCESS_EXIT, exit_code, read_status, utc_now, write_status
 
         jobs = [read_status(p.parent) or {} for p in sorted(sweep_dir.glob("runs/*/.hydra"))]
@@ -346,6 +347,7 @@ class SweepCallback(Callback):
         write_status(sweep_dir, status="complete" if aggregated and not unfinished else "failed",
                      finished_utc=utc_now(), exit_code=code, episodes=counts, jobs=len(jobs),
                      jobs_unfinished=unfinished, wall_time_s=round(time.perf_counter() - self.t0, 3))
+        release_guard("sweep")
         self.sweep_dir = None
         PROCESS_EXIT["code"] = max(PROCESS_EXIT["code"], code)
 
