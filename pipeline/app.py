@@ -4,10 +4,10 @@ Exit codes: 0 when the run did its work; 1 when every episode failed (``failed``
 or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found before
 any work: by Hydra (a key or option the config does not have), by the check of the run's
 folders before Hydra makes them (:mod:`pipeline.hydra_callbacks`: a folder holding files, or among
-the project's own), by :mod:`pipeline.validation` (nothing is left then: the files and folders
-Hydra made for the run are removed again, and only those), or, for a
-basic sweep, by validating every job before the first (:mod:`pipeline.hydra_callbacks`). With
-another sweeper a bad job is found when it starts: its folder keeps a run.json that says why,
+the project's own, and Hydra's own files or a sweep's job folders outside the run's folder), by
+:mod:`pipeline.validation` (nothing is left then: the files and folders Hydra made for the run are
+removed again, and only those), or, for a basic sweep, by validating every job before the first
+(:mod:`pipeline.hydra_callbacks`). With another sweeper a bad job is found when it starts: its folder keeps a run.json that says why,
 and the other jobs go on. 130 after Ctrl-C (the run.json says ``interrupted``).
 """
 
@@ -67,17 +67,19 @@ def run(cfg: DictConfig):
 
 def _discard_run_folder(folder: Path | None) -> None:
     """Remove what a run that failed validation made, and nothing else: the files Hydra wrote in
-    its folder (``.hydra/``, the job's log), then that folder and the folders above it that did
-    not exist before the run (:func:`pipeline.run_folder.folders_made`, recorded before Hydra
-    made them). A folder that existed (empty) is kept, emptied again; one that was not recorded,
-    or holds anything besides Hydra's files, is left as it is."""
-    from pipeline.run_folder import folders_made
+    its folder (``hydra.output_subdir``, the job's log: :func:`pipeline.run_folder.hydra_files`),
+    then that folder and the folders above it that did not exist before the run
+    (:func:`pipeline.run_folder.folders_made`, recorded before Hydra made them). A folder that
+    existed (empty) is kept, emptied again; one that was not recorded, or holds anything besides
+    Hydra's files, is left as it is."""
+    from pipeline.run_folder import folders_made, hydra_files
 
     made = folders_made(folder) if folder is not None else None
     if made is None or not folder.is_dir():
         return
     contents = list(folder.iterdir())
-    if not all(p.name == ".hydra" or p.suffix == ".log" for p in contents):
+    hydras = hydra_files(folder)
+    if not all(p.name in hydras for p in contents):
         return
     _close_logs_in(folder)  # the job's log file lives there
     for path in contents:

@@ -14,6 +14,16 @@ A run takes as its own only a folder that is new or empty, outside the checkout 
 records which folders on the way did not exist yet (:func:`record_own_folder`), so that a run
 stopped by a bad setting removes what it made and nothing else (:func:`folders_made`).
 
+The same rule holds for every other path Hydra or a run writes: ``hydra.output_subdir`` and the
+job log's files lie inside the run folder (:func:`check_hydra_paths`); ``cache_dir`` lies outside
+the checkout but for its ignored ``.cache/`` (:func:`check_cache_dir`); each job of a sweep has a
+folder of its own, ``runs/<job number ...>`` inside the sweep's, and no two jobs share a
+``report.dir`` (:func:`pipeline.hydra_callbacks.validate_jobs`, before any job). A path with
+``..`` after a symbolic link, which names another folder than it reads as, is refused. The report
+folder is opened once when the run first writes there and written through that descriptor
+(:func:`open_run_folder`, :func:`pipeline.atomic.guard_folder`), so a folder swapped for a link
+after the check is not written through.
+
 Each run folder holds ``run.json``: what ran (experiment, dataset, overrides, git commit read
 before anything was written) and how it ended (``running``, ``complete`` or ``failed``, with the
 exit code and the count of each episode status). A run killed before it ends keeps ``running``,
@@ -86,16 +96,31 @@ def check_own_folder(key: str, folder: Path | str) -> list[Path]:
     from pipeline import PROJECT_ROOT
     from pipeline.errors import ConfigError
 
-    path = Path(os.path.abspath(Path(folder).expanduser()))
-    resolved, root = path.resolve(), PROJECT_ROOT.resolve()
+    raw = os.path.join(os.getcwd(), os.path.expanduser(str(folder)))
+    path = Path(os.path.abspath(raw))
+    root = PROJECT_ROOT.resolve()
+    # The system resolves ``lnk/..`` as the folder above the link's target, not as the folder
+    # holding ``lnk``; refuse a path that reads as one folder and is another.
+    resolved = Path(os.path.realpath(raw))
+    if resolved != path.resolve():
+        raise ConfigError(key, f"{folder} names {resolved}, not {path} as it reads: a '..' follows a symbolic "
+                          "link. Give the folder without '..'")
     if resolved == root or root in resolved.parents:
         parts = resolved.relative_to(root).parts
         if len(parts) < 2 or parts[0] not in RUN_ROOTS:
+            cwd = Path.cwd().resolve()
+            if not Path(str(folder)).expanduser().is_absolute() and root in cwd.parents \
+                    and cwd.relative_to(root).parts[0] not in RUN_ROOTS:
+                hint = (f"tumbench was started in {cwd}, a subfolder of the checkout, where a relative folder "
+                        "(the default's outputs/ or multirun/) lands among the project's files: run it from the "
+                        "checkout's root or from outside the checkout, or give an absolute folder below "
+                        f"{root / 'outputs'} or outside the checkout")
+            else:
+                hint = ("Leave the key at its default, or give a new folder below outputs/ or outside the checkout; "
+                        "`tumbench-publish <run folder>` copies a finished run into reports/")
             raise ConfigError(key, f"{path} is inside the project checkout ({root}), outside its "
                               f"{' and '.join(r + '/' for r in RUN_ROOTS)}: a run never writes among the project's "
-                              "files (conf/, reports/, the code). Leave the key at its default, or give a new folder "
-                              "below outputs/ or outside the checkout; `tumbench-publish <run folder>` copies a "
-                              "finished run into reports/")
+                              f"files (conf/, reports/, the code). {hint}")
     if os.path.lexists(path) and not path.is_dir():
         what = "a broken symbolic link" if not path.exists() else "a file"
         raise ConfigError(key, f"{path} is {what}, not a folder. Give a new folder for the run's files")
@@ -127,12 +152,102 @@ def check_report_dir(folder: Path | str) -> None:
         check_own_folder("report.dir", folder)
 
 
+def check_inside(key: str, target: str | Path, folder: Path | str, what: str, base: Path | str | None = None) -> Path:
+    """``target`` lies strictly inside ``folder`` (the run's own, checked new or empty by
+    :func:`check_own_folder`, so nothing in it can be a link yet); a relative ``target`` is taken
+    from ``base`` (default: ``folder``), as its writer takes it. Returns its absolute path.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key``, when ``target`` holds ``..`` or lies outside ``folder``.
+    """
+    from pipeline.errors import ConfigError
+
+    text = os.path.expanduser(str(target))
+    folder = Path(os.path.normpath(os.path.abspath(folder)))
+    full = Path(os.path.normpath(os.path.join(base if base is not None else folder, text)))
+    if ".." in Path(text).parts or folder not in full.parents:
+        raise ConfigError(key, f"{what} would go to {full}, outside the run's own folder {folder}: a run writes "
+                          "only into the folder it made. Leave the key at its default, or give a path inside the "
+                          "run's folder without '..'")
+    return full
+
+
+def check_hydra_paths(config, run_dir: Path | str) -> list[Path]:
+    """What Hydra writes for a run besides making its folder, both inside ``run_dir``:
+    ``hydra.output_subdir`` (its copy of the config and overrides; null: none) and every file of
+    the job's log (``hydra.job_logging.handlers.<name>.filename``, whatever ``hydra/job_logging``
+    composed), resolved as Hydra resolves them when it starts the job. Returns their absolute
+    paths (for :func:`record_hydra_files`); raises ConfigError."""
+    from omegaconf import OmegaConf
+
+    from pipeline.errors import ConfigError
+
+    hydra = config.hydra
+    written: list[Path] = []
+    subdir = hydra.get("output_subdir")
+    if subdir is not None:
+        written.append(check_inside("hydra.output_subdir", subdir, run_dir, "Hydra's copy of the config (.hydra/)"))
+    if hydra.get("job_logging") is None:
+        return written
+    try:
+        logging_cfg = OmegaConf.to_container(hydra.job_logging, resolve=True)
+    except Exception as exc:  # Hydra would fail on it as it starts the job
+        raise ConfigError("hydra.job_logging", f"cannot be resolved ({type(exc).__name__}: {exc}). Leave "
+                          "hydra/job_logging at its default") from None
+    handlers = logging_cfg.get("handlers") if isinstance(logging_cfg, dict) else None
+    for name, handler in (handlers or {}).items():
+        if isinstance(handler, dict) and handler.get("filename") is not None:
+            # logging opens a relative file name from the working directory, not the run's folder
+            written.append(check_inside(f"hydra.job_logging.handlers.{name}.filename", handler["filename"], run_dir,
+                                        "the job's log", base=os.getcwd()))
+    return written
+
+
+#: Inside the checkout, caches live only below this folder of it (the default cache_dir's).
+CACHE_ROOT = ".cache"
+
+
+def check_cache_dir(folder: Path | str) -> None:
+    """``cache_dir`` is outside the checkout, or below its (ignored) ``.cache/``: caches write
+    many files and never among the project's own (conf/, reports/, the code) nor into run folders.
+    Raises ConfigError."""
+    from pipeline import PROJECT_ROOT
+    from pipeline.errors import ConfigError
+
+    resolved = Path(os.path.realpath(os.path.join(os.getcwd(), os.path.expanduser(str(folder)))))
+    root = PROJECT_ROOT.resolve()
+    if (resolved == root or root in resolved.parents) and resolved.relative_to(root).parts[:1] != (CACHE_ROOT,):
+        raise ConfigError("cache_dir", f"{resolved} is inside the project checkout ({root}), outside its "
+                          f"{CACHE_ROOT}/: caches never write among the project's files (conf/, reports/, the code) "
+                          f"nor into run folders. Leave cache_dir at its default ({root / CACHE_ROOT / 'tumbench'}) "
+                          "or give a folder outside the checkout")
+
+
 def record_own_folder(key: str, folder: Path | str) -> None:
     """:func:`check_own_folder`, then remember ``folder`` and what making it creates, for
     :func:`folders_made`: called before the folder is made."""
     made = check_own_folder(key, folder)
-    _OWN_FOLDER.clear()
+    _OWN_FOLDER.clear()  # (what Hydra writes there: record_hydra_files)
     _OWN_FOLDER.update(folder=Path(os.path.abspath(Path(folder).expanduser())), made=made)
+
+
+def record_hydra_files(paths: list[Path]) -> None:
+    """Remember what Hydra writes in the recorded run folder (:func:`check_hydra_paths`), so that
+    :func:`hydra_files` names it for a run stopped by a bad setting. Called after
+    :func:`record_own_folder`."""
+    _OWN_FOLDER["hydra"] = [Path(p) for p in paths]
+
+
+def hydra_files(folder: Path | str) -> set[str]:
+    """The names of the entries of ``folder`` that Hydra writes there: the first folder of
+    ``hydra.output_subdir`` and the job log's files as :func:`record_hydra_files` recorded them for
+    the recorded run folder; Hydra's defaults (``.hydra``, ``<job>.log``) otherwise."""
+    folder = Path(os.path.abspath(Path(folder).expanduser()))
+    if _OWN_FOLDER.get("folder") != folder or "hydra" not in _OWN_FOLDER:
+        return {".hydra"} | {p.name for p in folder.glob("*.log")}
+    return {p.relative_to(folder).parts[0] for p in _OWN_FOLDER["hydra"] if folder in p.parents}
 
 
 def folders_made(folder: Path | str) -> list[Path] | None:
@@ -226,12 +341,27 @@ def write_status(folder: Path, **fields) -> dict:
 
 
 def open_run_folder(folder: Path, **fields) -> dict:
-    """Write a run's first ``run.json``: the run's first write into its folder. A folder that
+    """Write a run's first ``run.json``: the run's first write into its folder, which is opened
+    once then and written through that descriptor from then on
+    (:func:`pipeline.atomic.guard_folder`: swapped for a link after the check, it is not written
+    through); a folder that holds files by then is refused. A folder that
     cannot be made or written is a bad ``report.dir`` (exit code 2, before any work), also where
     validation could not tell in advance (a pseudo file system such as /proc)."""
+    from pipeline.atomic import guard_folder, release_guard
     from pipeline.errors import ConfigError
+    from pipeline.hydra_context import output_dir
 
+    folder = Path(folder)
     try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = guard_folder(folder)  # every later write below it goes through this descriptor
+        job_folder = output_dir()
+        own = job_folder is not None and folder.resolve() == Path(job_folder).resolve()
+        held = sorted(os.listdir(fd))
+        if held and not own:
+            release_guard()
+            raise ConfigError("report.dir", f"{folder} holds files now ({', '.join(held[:5])}) though it was new or "
+                              "empty when the run checked it: something else writes there. Give a new folder")
         return write_status(folder, **fields)
     except OSError as exc:
         raise ConfigError("report.dir", f"cannot write the run's folder {folder}: {exc.strerror or exc}. "
