@@ -33,6 +33,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 
 # The atomic-write helpers live in pipeline.atomic; also importable from here, as before.
+from pipeline.safe_read import UnsafeFileError, load_npz
 from pipeline.atomic import atomic_write_bytes, atomic_write_text, current_umask, make_temp_file, umask_file_mode  # noqa: F401
 
 log = logging.getLogger(__name__)
@@ -78,6 +79,10 @@ def source_hash(paths: Iterable[Path], root: Path | None = None) -> str:
 ENTRY_FORMAT = "tumbench-stage-cache/1"
 _SUFFIX = ".npz"
 _TREE = "tree.json"
+#: The members of an entry: its tree and its arrays ``a0``, ``a1``, ... (:func:`encode`).
+_MEMBER = r"tree\.json|a(0|[1-9][0-9]{0,8})"
+#: The largest entry read (bytes): a bound on the file, and so on what reading it allocates.
+MAX_ENTRY_BYTES = 1 << 30
 #: Array kinds an entry may hold: booleans, integers, unsigned, floats, fixed-width strings.
 _ARRAY_KINDS = "biufU"
 
@@ -260,24 +265,18 @@ class StageCache:
         except FileNotFoundError:
             return None
         except (OSError, ValueError, TypeError, KeyError, EOFError, RecursionError, zipfile.BadZipFile) as exc:
+            # UnsafeFileError (a ValueError): not a regular file, too large, or outside an entry's members
             log.warning("stage cache entry %s is not used (%s); the result is computed again and the entry "
                         "rewritten", p, _reason(exc))
             return None
         return value
 
     def _read(self, p: Path, key: str, classes: Iterable[type]):
-        z = np.load(p, allow_pickle=False)
-        if not hasattr(z, "files"):
-            raise CacheEntryError("a single array, not an entry's archive")
-        with z:
-            if _TREE not in z.files:
-                raise CacheEntryError("no tree in the archive")
-            arrays = {}
-            for name in z.files:
-                a = z[name]  # a member that is not an .npy file comes back as its bytes
-                if not isinstance(a, np.ndarray) or a.dtype.kind not in _ARRAY_KINDS:
-                    raise CacheEntryError(f"member {name} is not an array of numbers, booleans or strings")
-                arrays[name] = a
+        # A regular file only, its members those of an entry, every size checked before a byte
+        # is read: a FIFO, a folder, a header claiming terabytes or a zip bomb is a miss.
+        arrays = load_npz(p, _MEMBER, max_bytes=MAX_ENTRY_BYTES)
+        if _TREE not in arrays:
+            raise CacheEntryError("no tree in the archive")
         text = arrays.pop(_TREE)
         if text.shape != () or text.dtype.kind != "U":
             raise CacheEntryError("the tree is not one string")
@@ -317,4 +316,4 @@ def _no_constant(name: str):
 def _reason(exc: BaseException) -> str:
     if isinstance(exc, OSError) and exc.errno:
         return f"[Errno {exc.errno}] {exc.strerror}"
-    return str(exc) if isinstance(exc, CacheEntryError) else f"{type(exc).__name__}: {exc}"
+    return str(exc) if isinstance(exc, (CacheEntryError, UnsafeFileError)) else f"{type(exc).__name__}: {exc}"

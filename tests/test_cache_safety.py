@@ -21,6 +21,7 @@ from pipeline.gmm.em import MixtureFit, fit_mixture
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, _sweep_dims
 from pipeline.stages.segment import cached_record, fitted_classes, record_from_cache, run_segment_stage
 
+from forged_npz import FORGERIES, bounded, forge
 from harness_utils import make_toy_project, run_folder, run_tumbench
 from test_segment_stage import CFG, _episode
 
@@ -215,3 +216,29 @@ def test_the_kept_fit_of_a_sweep_entry_is_checked_like_a_fit_store_entry(tmp_pat
     assert cache.put(entry.stem, (truth[0], replace(other, responsibilities=None), truth[2], truth[3]),
                      classes=(MixtureFit,))
     assert not _sweep_dims(*args)[2]
+
+
+# --- an entry is read only if it is a regular file whose members and sizes are those of an entry ---------
+
+@pytest.mark.parametrize("how", FORGERIES)
+def test_a_bomb_fifo_or_folder_in_place_of_a_segment_entry_is_a_miss(tmp_path, caplog, how):
+    X = np.random.default_rng(1).normal(size=(60, 2))
+    cache = StageCache(tmp_path / "shared", "segment")
+    first = run_segment_stage(_episode(X), CFG, cache)
+    forge(cache.path(first.key), how, bomb_name="a0")
+    with bounded():
+        again = run_segment_stage(_episode(X), CFG, cache)
+    assert again.status == "success" and not again.cached and list(again.boundaries) == [20, 40]
+    assert str(cache.path(first.key)) in caplog.text and "is not used" in caplog.text
+
+
+@pytest.mark.parametrize("how", FORGERIES)
+def test_a_bomb_fifo_or_folder_in_place_of_a_sweep_entry_is_a_miss(tmp_path, caplog, how):
+    args = _sweep_args(tmp_path)
+    truth = _sweep_dims(*args)[0]
+    [entry] = list(StageCache(args[5], "per_dims").dir.glob("*.npz"))
+    forge(entry, how, bomb_name="a0")
+    with bounded():
+        result, _, from_cache = _sweep_dims(*args)
+    assert not from_cache and result[0] == truth[0]
+    assert str(entry) in caplog.text and "is not used" in caplog.text

@@ -13,6 +13,7 @@ from pipeline.gmm.em import CovarianceError, PackedData, fit_mixture
 from pipeline.gmm.fit_store import FitStore, data_digest, em_settings, fit_key
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter
 
+from forged_npz import FORGERIES, bounded, forge
 from test_pca_bic_gmm import piecewise_linear
 
 SETTINGS = dict(init="time", reg_covar=[1 / 12, 1.0, 1.0], tol=1e-3, max_iter=100, n_init=1, random_state=0,
@@ -475,3 +476,35 @@ def test_a_forged_score_cannot_change_the_selected_k(tmp_path, caplog):
     again = PcaBicGmmSegmenter(**kw).fit(X, 25.0)
     assert again.n_components_ == first.n_components_ and again.n_fits_from_store_ == 0
     assert "exceeds" in caplog.text
+
+
+# --- an entry is read only if it is a regular file whose members and sizes are those of an entry ---------
+
+@pytest.mark.parametrize("how", FORGERIES)
+def test_a_bomb_fifo_or_folder_in_place_of_an_entry_is_a_miss(tmp_path, caplog, how):
+    X = timed_data()
+    data, store, digest = PackedData(X), FitStore(tmp_path), data_digest(X)
+    good, _ = store.fit(data, 3, digest=digest, **SETTINGS)
+    path = store.path(store.key(data, 3, digest=digest, **SETTINGS))
+    forge(path, how, bomb_name="weights")
+    with bounded():
+        refit, from_store = store.fit(data, 3, digest=digest, **SETTINGS)
+    assert not from_store and str(path) in caplog.text and "is not used" in caplog.text
+    assert_same_fit(refit, good)
+
+
+def test_clear_says_what_it_left_and_why(tmp_path, capsys):
+    X = timed_data()
+    data, store, digest = PackedData(X), FitStore(tmp_path), data_digest(X)
+    paths = []
+    for k in (1, 2, 3, 4):
+        store.fit(data, k, digest=digest, **SETTINGS)
+        paths.append(store.path(store.key(data, k, digest=digest, **SETTINGS)))
+    forge(paths[0], "a header of 10**12 floats", "weights")  # its stored key intact: the store's, deleted
+    forge(paths[1], "a known member of 10**12 strings", "weights")  # no key to prove it: left
+    forge(paths[2], "a FIFO", "weights")  # not a regular file: left
+    with bounded():
+        assert fit_store.main(["--clear", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "deleted 2 fits" in out and "left 2 " in out
+    assert not paths[0].exists() and not paths[3].exists() and paths[1].exists() and paths[2].exists()

@@ -81,7 +81,6 @@ import os
 import re
 import sys
 import time
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -91,6 +90,7 @@ from pipeline.cache import atomic_write_bytes, library_versions, source_hash, st
 from pipeline.gmm import em
 from pipeline.gmm.bic import loglik_upper_bound
 from pipeline.gmm.em import CovarianceError, MixtureFit, PackedData, fit_mixture
+from pipeline.safe_read import UnsafeFileError, load_npz
 
 log = logging.getLogger(__name__)
 
@@ -102,6 +102,10 @@ FIT_LIBRARIES = ("numpy", "scipy", "scikit-learn")
 #: Temporary files older than this (seconds) belong to killed writers and are removed by trim.
 STALE_TEMP_S = 3600.0
 _SUFFIX = ".npz"
+#: The largest entry read (bytes; an entry with parameters at D' = 100, K = 50 is about 2 MB).
+MAX_ENTRY_BYTES = 64 * 2**20
+#: The largest stored CovarianceError message read (bytes, UTF-32 as numpy stores strings).
+MAX_ERROR_BYTES = 2**20
 #: The file that makes a folder a fit store; trim and clear act only where it is.
 MARKER = ".tumbench-fit-store"
 _MARKER_TEXT = '{"tumbench": "fit store", "format": 1}\n'
@@ -351,7 +355,9 @@ class FitStore:
 
     def clear(self) -> int:
         """Delete every entry and temporary file of the store; returns the number of entries
-        deleted. A folder that does not exist holds none (0); one without :data:`MARKER` is not a
+        deleted. Files with an entry's name that are not provably entries (their stored key cannot
+        be read safely, or is not their name) and those that are not regular files are left and
+        counted in ``self.left``. A folder that does not exist holds none (0); one without :data:`MARKER` is not a
         store and raises :class:`NotAStoreError`, deleting nothing."""
         if not self.root.exists():
             return 0
@@ -360,12 +366,31 @@ class FitStore:
                 f"{self.root} is not a fit store (it has no {MARKER} file, which a store gets with its first "
                 "entry): nothing deleted; give the store's folder, <cache_dir>/gmm_fits by default")
         removed = 0
+        self.left = {"unproved": 0, "not regular": 0}
         for kind, entry in list(self._own_files()):
             if kind == "temp":
                 _unlink(entry.path)
             elif _holds_its_key(entry.path) and _unlink(entry.path):
                 removed += 1
+            else:
+                self.left["unproved"] += 1
+        self.left["not regular"] = sum(1 for _ in self._named_not_regular())
         return removed
+
+    def _named_not_regular(self):
+        """Paths with an entry's name in the store's sub-folders that are not regular files
+        (links, folders, FIFOs): never opened, never deleted."""
+        if not self.is_store():
+            return
+        for sub in os.scandir(self.root):
+            if not (_SUBDIR.fullmatch(sub.name) and sub.is_dir(follow_symlinks=False)):
+                continue
+            try:
+                for entry in os.scandir(sub.path):
+                    if _ENTRY.fullmatch(entry.name) and not entry.is_file(follow_symlinks=False):
+                        yield entry.path
+            except OSError:
+                continue
 
 
 class NotAStoreError(ValueError):
@@ -393,7 +418,7 @@ class FitExpectation:
 
 
 def _member(z, name: str) -> np.ndarray:
-    a = z[name]  # a member that is not an .npy file comes back as its bytes
+    a = z[name]
     if not isinstance(a, np.ndarray):
         raise EntryRejected(f"{name} is not an array")
     return a
@@ -421,27 +446,42 @@ def read_entry(path, key: str, expected: FitExpectation | None = None):
     or a stored :class:`CovarianceError` message. Raises :class:`EntryRejected` saying what is
     wrong, ``FileNotFoundError`` when absent, ``OSError`` when unreadable."""
     try:
-        z = np.load(path, allow_pickle=False)
-    except (ValueError, EOFError, zipfile.BadZipFile) as exc:  # not an npz, truncated, or a pickle
-        raise EntryRejected(f"not an .npz archive of arrays: {exc}") from None
-    if not hasattr(z, "files"):
-        raise EntryRejected("a single array, not an .npz archive")
+        z = load_npz(path, _PARAMETER_FILES | _ERROR_FILES, max_bytes=MAX_ENTRY_BYTES,
+                     member_bytes=_member_bound(expected))
+    except UnsafeFileError as exc:  # not a regular file, not an npz, or members outside an entry's
+        raise EntryRejected(str(exc)) from None
     try:
-        with z:
-            files = frozenset(z.files)
-            if files not in (_ERROR_FILES, _SCORE_FILES, _PARAMETER_FILES):
-                raise EntryRejected(f"its arrays {sorted(files)} are not those of an entry")
-            stored = str(_scalar(z, "key", "U"))
-            if stored != key:
-                raise EntryRejected(f"it holds the entry of key {stored[:40]!r}, not of its name")
-            if files == _ERROR_FILES:
-                return str(_scalar(z, "error", "U"))
-            fit = _read_fit(z, files, expected)
+        files = frozenset(z)
+        if files not in (_ERROR_FILES, _SCORE_FILES, _PARAMETER_FILES):
+            raise EntryRejected(f"its arrays {sorted(files)} are not those of an entry")
+        stored = str(_scalar(z, "key", "U"))
+        if stored != key:
+            raise EntryRejected(f"it holds the entry of key {stored[:40]!r}, not of its name")
+        if files == _ERROR_FILES:
+            return str(_scalar(z, "error", "U"))
+        fit = _read_fit(z, files, expected)
     except EntryRejected:
         raise
-    except (ValueError, KeyError, EOFError, OSError, zipfile.BadZipFile) as exc:  # a damaged member
+    except (ValueError, KeyError) as exc:  # a damaged member
         raise EntryRejected(f"damaged: {type(exc).__name__}: {exc}") from None
     return fit
+
+
+def _member_bound(expected: FitExpectation | None):
+    """Each member's largest size (bytes) in an entry: a key of 32 characters, an error message,
+    single values, and with ``expected`` the parameters of its K and D' (float64)."""
+    def bound(name: str) -> int:
+        if name == "key":
+            return 4 * 32
+        if name == "error":
+            return MAX_ERROR_BYTES
+        if name in ("log_likelihood", "n_iter", "converged"):
+            return 8
+        if expected is None:
+            return MAX_ENTRY_BYTES
+        k, d = expected.n_components, expected.data.n_features
+        return 8 * k * {"weights": 1, "means": d, "covariances_packed": d * (d + 1) // 2}[name]
+    return bound
 
 
 def _read_fit(z, files, expected: FitExpectation | None) -> MixtureFit:
@@ -526,13 +566,17 @@ def check_fit(fit: MixtureFit, expected: FitExpectation | None = None) -> None:
 
 
 def _holds_its_key(path) -> bool:
-    """True if the file at ``path`` is an archive whose stored key is its name: an entry of the
-    store, which trim and clear may delete. A damaged file is left (a refit rewrites it)."""
+    """True if the file at ``path`` is a regular file, an archive whose stored key is its name:
+    an entry of the store (written by it, whatever was done to its other members since), which
+    trim and clear may delete. Only the key is read (after the safe reader's checks of it); a
+    file whose key cannot be read is not provably an entry and is left."""
     key = Path(path).name[: -len(_SUFFIX)]
     try:
-        with np.load(path, allow_pickle=False) as z:
-            return str(z["key"][()]) == key
-    except Exception:  # unreadable, foreign, or gone: not provably an entry
+        z = load_npz(path, lambda name: True, max_bytes=MAX_ENTRY_BYTES, member_bytes=_member_bound(None),
+                     load=lambda name: name == "key")
+        stored = z["key"]
+        return stored.shape == () and stored.dtype.kind == "U" and str(stored[()]) == key
+    except (OSError, ValueError, KeyError):  # unreadable, foreign, refused, or gone: not provably an entry
         return False
 
 
@@ -562,7 +606,15 @@ def main(argv=None) -> int:
     store = FitStore(args.dir)
     if args.clear:
         try:
-            print(f"{store.root}: deleted {store.clear()} fits")
+            removed = store.clear()
+            left = store.left
+            message = f"{store.root}: deleted {removed} fits"
+            if left["unproved"] or left["not regular"]:
+                message += (f"; left {left['unproved'] + left['not regular']} files with an entry's name: "
+                            f"{left['unproved']} whose stored key cannot be read or is not their name (damaged, "
+                            f"forged or not deletable: not provably the store's), {left['not regular']} that are "
+                            "not regular files (links, folders, FIFOs); check and remove them by hand")
+            print(message)
         except NotAStoreError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
