@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import pickle
 import zipfile
 from dataclasses import replace
@@ -18,6 +19,7 @@ from omegaconf import OmegaConf
 
 from pipeline.cache import ENTRY_FORMAT, CacheEntryError, StageCache, decode, encode
 from pipeline.gmm.em import MixtureFit, fit_mixture
+from pipeline.safe_read import UnsafeFileError, open_regular_file, read_regular_file
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, _sweep_dims
 from pipeline.stages.segment import cached_record, fitted_classes, record_from_cache, run_segment_stage
 
@@ -96,7 +98,8 @@ def test_a_hostile_or_foreign_segment_entry_is_a_miss_that_runs_no_code(tmp_path
 
 
 @pytest.mark.slow
-def test_a_run_with_a_shared_cache_holding_a_hostile_pickle_runs_no_code(tmp_path, data_mirror):
+@pytest.mark.parametrize("how", ["a code-running pickle", "a FIFO", "a header of 10**12 floats"])
+def test_a_run_with_a_shared_cache_holding_a_hostile_entry_runs_no_code_and_does_not_hang(tmp_path, data_mirror, how):
     project = tmp_path / "p"
     make_toy_project(project)
     args = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
@@ -105,9 +108,12 @@ def test_a_run_with_a_shared_cache_holding_a_hostile_pickle_runs_no_code(tmp_pat
     entries = [p for p in cache.iterdir() if not p.name.startswith(".")]
     assert len(entries) == 1
     marker = tmp_path / "ran"
-    for path in (entries[0], entries[0].with_suffix(".pkl")):  # the entry, and one of the pickle format
-        path.write_bytes(pickle.dumps(_Payload(marker)))
-    out = run_tumbench(project, args, mirror=data_mirror)
+    if how == "a code-running pickle":
+        for path in (entries[0], entries[0].with_suffix(".pkl")):  # the entry, and one of the pickle format
+            path.write_bytes(pickle.dumps(_Payload(marker)))
+    else:
+        forge(entries[0], how, bomb_name="a0")
+    out = run_tumbench(project, args, mirror=data_mirror, timeout=120)  # a FIFO read in the parent hung
     assert not marker.exists(), "a pickle in the shared cache ran its code"
     rec = json.loads((run_folder(out) / "records.jsonl").read_text().splitlines()[0])
     assert rec["status"] == "success" and not rec["cached"]
@@ -242,3 +248,18 @@ def test_a_bomb_fifo_or_folder_in_place_of_a_sweep_entry_is_a_miss(tmp_path, cap
         result, _, from_cache = _sweep_dims(*args)
     assert not from_cache and result[0] == truth[0]
     assert str(entry) in caplog.text and "is not used" in caplog.text
+
+
+def test_open_regular_file_refuses_what_is_not_a_regular_file_of_its_bound(tmp_path):
+    """The helper every reader of a file another user may have placed calls (publishing's run.json too)."""
+    (tmp_path / "f").write_bytes(b"12345")
+    assert read_regular_file(tmp_path / "f", 5) == b"12345"
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "f")
+    with bounded():
+        for name, why in (("fifo", "a FIFO"), ("dir", "a folder"), ("link", "symbolic link"), ("f", "more than")):
+            with pytest.raises(UnsafeFileError, match=why):
+                open_regular_file(tmp_path / name, 4)
+    with pytest.raises(FileNotFoundError):
+        open_regular_file(tmp_path / "absent", 4)
