@@ -13,7 +13,12 @@ closed vocabulary (:func:`encode`): ``None``, booleans, numbers, strings, lists,
 with string keys, numpy arrays of numbers, booleans or strings, pandas DataFrames of such
 columns, and objects of the classes the cache's owner lists, rebuilt by setting their
 attributes (no constructor, no import named by the file). A value outside it is not stored (a
-warning). Reading checks the archive, the format, the key and the tree, then the owner's own
+warning). Reading goes through :func:`pipeline.safe_read.load_npz`: a regular file of at most
+:data:`MAX_ENTRY_BYTES` only (a FIFO, a folder or a link is a miss, never a hang), whose members
+are the tree and arrays ``a0``, ``a1``, ... only, stored uncompressed, each ``.npy`` header's shape
+times item size equal to its member's size, all checked before anything is inflated or
+allocated (a header claiming terabytes, a zip bomb, an unknown member are misses). It then checks
+the format, the key and the tree, then the owner's own
 check of what the value must be; an entry that fails any of them (damaged, foreign, another
 format or schema) is a miss with a warning naming the file and why, and is recomputed. Files of
 another name (the ``.pkl`` entries of earlier versions) are never read, and never deleted.

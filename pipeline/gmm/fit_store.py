@@ -26,9 +26,13 @@ and packed upper triangles of the covariances; or the message of a
 without parameters is about 1 kB, so a store holds the scores of hundreds of sweeps; a sweep
 served from it refits at most the one fit per D' whose parameters it needs and finds missing.
 
-Reading. Every value read is checked before it is used (:func:`read_entry`): the key stored
-inside equals the file's name; the arrays are exactly those of an entry, of numeric types, no
-object arrays (``np.load(allow_pickle=False)``: loading a file another user wrote runs no code);
+Reading. Every value read is checked before it is used (:func:`read_entry`): the entry is read
+through :func:`pipeline.safe_read.load_npz`, so only a regular file of at most
+:data:`MAX_ENTRY_BYTES` is opened (a FIFO, a folder or a link is a miss, never a hang), its members
+are an entry's names, stored uncompressed, each of at most the size its key's K and D' give, with
+an ``.npy`` header of numbers or strings agreeing with that size, all before anything is inflated
+or allocated, and no pickle is loaded (a file another user wrote runs no code); the key stored
+inside equals the file's name; the arrays are exactly those of an entry;
 the log-likelihood is finite and below the largest any mixture with these regularisers can
 reach (:func:`~pipeline.gmm.bic.loglik_upper_bound`); ``1 <= n_iter <= max_iter``, and an
 unconverged fit ran all ``max_iter``; the parameters have the key's K and D' shapes, are finite,
@@ -66,7 +70,12 @@ an hour (left by killed writers) go too.
 
 Clearing. ``python -m pipeline.gmm.fit_store --clear [DIR]`` deletes every entry, and refuses
 (exit 2, nothing deleted) a folder without the marker; ``python -m pipeline.gmm.fit_store [DIR]``
-prints the entries and their size.
+prints the entries and their size. An entry is deleted if its stored key (read safely, the only
+member read) is its name, whatever was done to its other members since the store wrote it (a
+forged member, a header claiming terabytes); a file with an entry's name whose key cannot be read
+or is another (not provably the store's: a user's file, or one forged whole) and anything with an
+entry's name that is not a regular file (a link, a folder, a FIFO) are left, and ``--clear``
+prints how many and why, to be checked and removed by hand.
 """
 
 from __future__ import annotations
