@@ -4,6 +4,8 @@ can put in an entry's place (a header claiming terabytes, a zip bomb, a FIFO, a 
 from __future__ import annotations
 
 import contextlib
+import functools
+import io
 import os
 import signal
 import tracemalloc
@@ -20,8 +22,6 @@ ZIP_BOMB_BYTES = 200 * 2**20
 
 
 def npy_header(dtype, shape) -> bytes:
-    import io
-
     buffer = io.BytesIO()
     npy_format.write_array_header_1_0(buffer, {"descr": npy_format.dtype_to_descr(np.dtype(dtype)),
                                                "fortran_order": False, "shape": shape})
@@ -43,23 +43,34 @@ def forge(path, how: str, bomb_name: str) -> None:
     elif how == "a known member of 10**12 strings":
         known = "key.npy" if "key.npy" in members else "tree.json.npy"
         members[known] = npy_header("<U32", (10**12,)) + bytes(64)
-    members.pop(f"{bomb_name}.npy", None) if how.startswith("a zip bomb") else None
-    with zipfile.ZipFile(path, "w") as zf:
+    if how.startswith("a zip bomb"):
+        members.pop(f"{bomb_name}.npy", None)
+    buffer = io.BytesIO(_zip_bomb(bomb_name) if how.startswith("a zip bomb") else b"")
+    with zipfile.ZipFile(buffer, "a" if how.startswith("a zip bomb") else "w") as zf:
         for name, data in members.items():
             zf.writestr(name, data)
-        if how.startswith("a zip bomb"):
-            info = zipfile.ZipInfo(f"{bomb_name}.npy")
-            info.compress_type = zipfile.ZIP_DEFLATED
-            with zf.open(info, "w", force_zip64=True) as out:  # a valid .npy of 200 MB of zeros
-                out.write(npy_header("<f8", (ZIP_BOMB_BYTES // 8,)))
-                chunk = bytes(2**20)
-                for _ in range(ZIP_BOMB_BYTES // len(chunk)):
-                    out.write(chunk)
+    path.write_bytes(buffer.getvalue())
     assert path.stat().st_size < 2 * 2**20  # the test file itself stays small
 
 
 class Hung(BaseException):
     """A reader that blocked (not an OSError: no reader may take it for an unreadable file)."""
+
+
+@functools.lru_cache(maxsize=None)
+def _zip_bomb(name: str) -> bytes:
+    """A zip of one deflated member ``<name>.npy``, a valid .npy of 200 MB of zeros (deflated once
+    per process: the entries are forged by adding their own members to it)."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as zf:
+        info = zipfile.ZipInfo(f"{name}.npy")
+        info.compress_type = zipfile.ZIP_DEFLATED
+        with zf.open(info, "w", force_zip64=True) as out:
+            out.write(npy_header("<f8", (ZIP_BOMB_BYTES // 8,)))
+            chunk = bytes(2**20)
+            for _ in range(ZIP_BOMB_BYTES // len(chunk)):
+                out.write(chunk)
+    return buffer.getvalue()
 
 
 @contextlib.contextmanager
