@@ -4,6 +4,7 @@ a miss with a warning, never a crash and never code that runs."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
@@ -19,11 +20,11 @@ from omegaconf import OmegaConf
 
 from pipeline.cache import ENTRY_FORMAT, CacheEntryError, StageCache, decode, encode
 from pipeline.gmm.em import MixtureFit, fit_mixture
-from pipeline.safe_read import UnsafeFileError, open_regular_file, read_regular_file
+from pipeline.safe_read import UnsafeFileError, load_npz, open_regular_file, read_regular_file
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, _sweep_dims
 from pipeline.stages.segment import cached_record, fitted_classes, record_from_cache, run_segment_stage
 
-from forged_npz import FORGERIES, bounded, forge
+from forged_npz import FORGERIES, bounded, forge, npy_header
 from harness_utils import make_toy_project, run_folder, run_tumbench
 from test_segment_stage import CFG, _episode
 
@@ -263,3 +264,28 @@ def test_open_regular_file_refuses_what_is_not_a_regular_file_of_its_bound(tmp_p
                 open_regular_file(tmp_path / name, 4)
     with pytest.raises(FileNotFoundError):
         open_regular_file(tmp_path / "absent", 4)
+
+
+def _zip(path, members):
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members:
+            zf.writestr(name, data)
+    return path
+
+
+@pytest.mark.parametrize("members, why", [
+    ([("a.npy", npy_header("|O", (1,)) + bytes(8))], "not of numbers"),
+    ([("a.npy", npy_header("<f8", (100,)) + bytes(800))], "more than the 80"),
+    ([("a.npy", npy_header("<f8", (5,)) + bytes(64))], "claims shape"),
+    ([("a.npy", npy_header("<f8", (1,)) + bytes(8))] * 2, "appears twice"),
+    ([("b.npy", npy_header("<f8", (1,)) + bytes(8))], "not one of an entry"),
+    ([("a", b"raw")], "not an array"),
+])
+def test_the_npz_reader_refuses_by_the_directory_and_headers_alone(tmp_path, members, why):
+    with pytest.warns(UserWarning) if len(members) == 2 else contextlib.nullcontext():  # zipfile: duplicate name
+        path = _zip(tmp_path / "e.npz", members)
+    with pytest.raises(UnsafeFileError, match=why):
+        load_npz(path, {"a"}, max_bytes=2**20, member_bytes=lambda name: 80)
+    np.savez(tmp_path / "ok.npz", a=np.asfortranarray(np.arange(6.0).reshape(2, 3)))
+    np.testing.assert_array_equal(load_npz(tmp_path / "ok.npz", {"a"}, max_bytes=2**20)["a"],
+                                  np.arange(6.0).reshape(2, 3))
