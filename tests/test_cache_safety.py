@@ -4,9 +4,11 @@ a miss with a warning, never a crash and never code that runs."""
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
+import os
 import pickle
 import zipfile
 from dataclasses import replace
@@ -18,9 +20,11 @@ from omegaconf import OmegaConf
 
 from pipeline.cache import ENTRY_FORMAT, CacheEntryError, StageCache, decode, encode
 from pipeline.gmm.em import MixtureFit, fit_mixture
+from pipeline.safe_read import UnsafeFileError, load_npz, open_regular_file, read_regular_file
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter, _sweep_dims
 from pipeline.stages.segment import cached_record, fitted_classes, record_from_cache, run_segment_stage
 
+from forged_npz import FORGERIES, bounded, forge, npy_header
 from harness_utils import make_toy_project, run_folder, run_tumbench
 from test_segment_stage import CFG, _episode
 
@@ -95,7 +99,8 @@ def test_a_hostile_or_foreign_segment_entry_is_a_miss_that_runs_no_code(tmp_path
 
 
 @pytest.mark.slow
-def test_a_run_with_a_shared_cache_holding_a_hostile_pickle_runs_no_code(tmp_path, data_mirror):
+@pytest.mark.parametrize("how", ["a code-running pickle", "a FIFO", "a header of 10**12 floats"])
+def test_a_run_with_a_shared_cache_holding_a_hostile_entry_runs_no_code_and_does_not_hang(tmp_path, data_mirror, how):
     project = tmp_path / "p"
     make_toy_project(project)
     args = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
@@ -104,9 +109,12 @@ def test_a_run_with_a_shared_cache_holding_a_hostile_pickle_runs_no_code(tmp_pat
     entries = [p for p in cache.iterdir() if not p.name.startswith(".")]
     assert len(entries) == 1
     marker = tmp_path / "ran"
-    for path in (entries[0], entries[0].with_suffix(".pkl")):  # the entry, and one of the pickle format
-        path.write_bytes(pickle.dumps(_Payload(marker)))
-    out = run_tumbench(project, args, mirror=data_mirror)
+    if how == "a code-running pickle":
+        for path in (entries[0], entries[0].with_suffix(".pkl")):  # the entry, and one of the pickle format
+            path.write_bytes(pickle.dumps(_Payload(marker)))
+    else:
+        forge(entries[0], how, bomb_name="a0")
+    out = run_tumbench(project, args, mirror=data_mirror, timeout=120)  # a FIFO read in the parent hung
     assert not marker.exists(), "a pickle in the shared cache ran its code"
     rec = json.loads((run_folder(out) / "records.jsonl").read_text().splitlines()[0])
     assert rec["status"] == "success" and not rec["cached"]
@@ -215,3 +223,69 @@ def test_the_kept_fit_of_a_sweep_entry_is_checked_like_a_fit_store_entry(tmp_pat
     assert cache.put(entry.stem, (truth[0], replace(other, responsibilities=None), truth[2], truth[3]),
                      classes=(MixtureFit,))
     assert not _sweep_dims(*args)[2]
+
+
+# --- an entry is read only if it is a regular file whose members and sizes are those of an entry ---------
+
+@pytest.mark.parametrize("how", FORGERIES)
+def test_a_bomb_fifo_or_folder_in_place_of_a_segment_entry_is_a_miss(tmp_path, caplog, how):
+    X = np.random.default_rng(1).normal(size=(60, 2))
+    cache = StageCache(tmp_path / "shared", "segment")
+    first = run_segment_stage(_episode(X), CFG, cache)
+    forge(cache.path(first.key), how, bomb_name="a0")
+    with bounded():
+        again = run_segment_stage(_episode(X), CFG, cache)
+    assert again.status == "success" and not again.cached and list(again.boundaries) == [20, 40]
+    assert str(cache.path(first.key)) in caplog.text and "is not used" in caplog.text
+
+
+@pytest.mark.parametrize("how", FORGERIES)
+def test_a_bomb_fifo_or_folder_in_place_of_a_sweep_entry_is_a_miss(tmp_path, caplog, how):
+    args = _sweep_args(tmp_path)
+    truth = _sweep_dims(*args)[0]
+    [entry] = list(StageCache(args[5], "per_dims").dir.glob("*.npz"))
+    forge(entry, how, bomb_name="a0")
+    with bounded():
+        result, _, from_cache = _sweep_dims(*args)
+    assert not from_cache and result[0] == truth[0]
+    assert str(entry) in caplog.text and "is not used" in caplog.text
+
+
+def test_open_regular_file_refuses_what_is_not_a_regular_file_of_its_bound(tmp_path):
+    """The helper every reader of a file another user may have placed calls (publishing's run.json too)."""
+    (tmp_path / "f").write_bytes(b"12345")
+    assert read_regular_file(tmp_path / "f", 5) == b"12345"
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "f")
+    with bounded():
+        for name, why in (("fifo", "a FIFO"), ("dir", "a folder"), ("link", "symbolic link"), ("f", "more than")):
+            with pytest.raises(UnsafeFileError, match=why):
+                open_regular_file(tmp_path / name, 4)
+    with pytest.raises(FileNotFoundError):
+        open_regular_file(tmp_path / "absent", 4)
+
+
+def _zip(path, members):
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members:
+            zf.writestr(name, data)
+    return path
+
+
+@pytest.mark.parametrize("members, why", [
+    ([("a.npy", npy_header("|O", (1,)) + bytes(8))], "not of numbers"),
+    ([("a.npy", npy_header("<f8", (100,)) + bytes(800))], "more than the 80"),
+    ([("a.npy", npy_header("<f8", (5,)) + bytes(64))], "claims shape"),
+    ([("a.npy", npy_header("<f8", (1,)) + bytes(8))] * 2, "appears twice"),
+    ([("b.npy", npy_header("<f8", (1,)) + bytes(8))], "not one of an entry"),
+    ([("a", b"raw")], "not an array"),
+])
+def test_the_npz_reader_refuses_by_the_directory_and_headers_alone(tmp_path, members, why):
+    with pytest.warns(UserWarning) if len(members) == 2 else contextlib.nullcontext():  # zipfile: duplicate name
+        path = _zip(tmp_path / "e.npz", members)
+    with pytest.raises(UnsafeFileError, match=why):
+        load_npz(path, {"a"}, max_bytes=2**20, member_bytes=lambda name: 80)
+    np.savez(tmp_path / "ok.npz", a=np.asfortranarray(np.arange(6.0).reshape(2, 3)))
+    np.testing.assert_array_equal(load_npz(tmp_path / "ok.npz", {"a"}, max_bytes=2**20)["a"],
+                                  np.arange(6.0).reshape(2, 3))
