@@ -29,7 +29,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError, DataFormatError
-from pipeline.segmenters._common import MAX_SEED
+from pipeline.segmenters._common import MAX_FRAMES, MAX_SEED
 
 log = logging.getLogger("tumbench")
 
@@ -45,6 +45,14 @@ DPI_RANGE = (10, 1200)
 #: Most random draws of a chance control: 10 001 already bound any [0, 1] metric's standard error
 #: by 0.5 points (evaluation.controls); more cost time and buy no precision that shows.
 MAX_CHANCE_DRAWS = 100_000
+#: Every integer key has a maximum and every float a finite range (a huge value is a bad setting
+#: here, not an overflow after the work): a frame count at most MAX_FRAMES (segmenters._common);
+#: a stride above 10 000 frames keeps a handful of frames of any episode.
+MAX_STRIDE = 10_000
+#: Seconds of one episode's segmentation or of one download: a week is longer than any.
+MAX_SECONDS = 7 * 24 * 3600
+#: Settings per segmenter of a tuning sweep: each is a run over every episode.
+MAX_SETTINGS = 100_000
 
 #: The keys read by the running pass (:func:`checked_keys`), else None.
 _READ: contextvars.ContextVar[set | None] = contextvars.ContextVar("tumbench_validation_read", default=None)
@@ -64,18 +72,16 @@ def _is_int(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
-def check_int(cfg, key: str, *, minimum: int | None = None, maximum: int | None = None, optional: bool = False,
-              what: str = "") -> None:
-    """``key`` must hold an integer (not 1.5, not 'abc', not true) in ``[minimum, maximum]``."""
+def check_int(cfg, key: str, *, minimum: int, maximum: int, optional: bool = False, what: str = "") -> None:
+    """``key`` must hold an integer (not 1.5, not 'abc', not true) in ``[minimum, maximum]``: both
+    bounds are required, so that no integer key is without a maximum that says what is sensible."""
     v = _value(cfg, key)
     if v is None and optional:
         return
-    bounds = (f" in [{minimum}, {maximum}]" if minimum is not None and maximum is not None
-              else f" >= {minimum}" if minimum is not None else f" <= {maximum}" if maximum is not None else "")
-    allowed = "an integer" + bounds + (f" ({what})" if what else "") + (", or null" if optional else "")
+    allowed = f"an integer in [{minimum}, {maximum}]" + (f" ({what})" if what else "") + (", or null" if optional else "")
     if not _is_int(v):
         raise ConfigError(key, f"got {v!r} ({type(v).__name__}); it must be {allowed}")
-    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+    if not minimum <= v <= maximum:
         raise ConfigError(key, f"got {v}; it must be {allowed}")
 
 
@@ -151,9 +157,9 @@ def check_matching(matching) -> None:
 def _check_matching(cfg) -> None:
     from evaluation.matching import READINGS, RULES
 
-    check_int(cfg, "matching.min_reference_length", minimum=1, what="frames")
-    check_int(cfg, "matching.tolerance", minimum=0, what="frames")
-    check_int(cfg, "matching.boundary_margin", minimum=0, optional=True, what="frames")
+    check_int(cfg, "matching.min_reference_length", minimum=1, maximum=MAX_FRAMES, what="frames")
+    check_int(cfg, "matching.tolerance", minimum=0, maximum=MAX_FRAMES, what="frames")
+    check_int(cfg, "matching.boundary_margin", minimum=0, maximum=MAX_FRAMES, optional=True, what="frames")
     check_choice(cfg, "matching.rule", RULES)
     check_choice(cfg, "matching.reading", READINGS)
     _check_list_of(cfg, "matching.curve_rules", RULES, optional=True)
@@ -168,9 +174,10 @@ def _check_matching(cfg) -> None:
               what="the seed of the random draws, as numpy takes it")
     taus = _value(cfg, "matching.tolerances")
     if not (OmegaConf.is_list(taus) or isinstance(taus, (list, tuple))) or len(taus) == 0:
-        raise ConfigError("matching.tolerances", f"got {taus!r}; it must be a non-empty list of integers >= 0")
+        raise ConfigError("matching.tolerances", f"got {taus!r}; it must be a non-empty list of integers in "
+                          f"[0, {MAX_FRAMES}]")
     for i in range(len(taus)):
-        check_int(cfg, f"matching.tolerances[{i}]", minimum=0, what="frames")
+        check_int(cfg, f"matching.tolerances[{i}]", minimum=0, maximum=MAX_FRAMES, what="frames")
 
 
 def _check_top_level(cfg) -> None:
@@ -180,9 +187,8 @@ def _check_top_level(cfg) -> None:
     check_int(cfg, "seed", minimum=0, maximum=MAX_SEED, what="as numpy's RandomState takes it")
     check_bool(cfg, "progress")
     check_bool(cfg, "strict")
-    t = _value(cfg, "segment_timeout_s")
-    if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0):
-        raise ConfigError("segment_timeout_s", f"got {t!r}; it must be a number of seconds > 0, or null (no limit)")
+    check_number(cfg, "segment_timeout_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
+                 what="seconds of one episode's segmentation, at most a week; null: no limit")
     _module_names(cfg)
     check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
     _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve())
@@ -228,7 +234,7 @@ def _check_tuning(cfg) -> None:
     the settings and its seed, the metrics a setting is chosen on (each with a direction), alpha."""
     from evaluation.tuning import higher_is_better
 
-    check_int(cfg, "experiment.tuning.max_settings", minimum=1, optional=True,
+    check_int(cfg, "experiment.tuning.max_settings", minimum=1, maximum=MAX_SETTINGS, optional=True,
               what="settings per segmenter, the defaults included; null: the whole grid")
     check_int(cfg, "experiment.tuning.seed", minimum=0, maximum=MAX_SEED, what="the seed of the random subset")
     check_number(cfg, "experiment.tuning.alpha", low=0, high=1, open_low=True, open_high=True,
@@ -329,10 +335,12 @@ def _check_dataset(cfg):
             check_download_deadline(_value(cfg, "dataset.download_deadline_s"))
         except ValueError as exc:
             raise ConfigError("dataset.download_deadline_s", str(exc).removeprefix("dataset.download_deadline_s ")) from None
+        check_number(cfg, "dataset.download_deadline_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
+                     what="seconds of one download, at most a week; null: no limit")
     if OmegaConf.select(cfg, "dataset.stride") is not None:
-        check_int(cfg, "dataset.stride", minimum=1)
+        check_int(cfg, "dataset.stride", minimum=1, maximum=MAX_STRIDE, what="keep every n-th frame")
     if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:
-        check_int(cfg, "dataset.max_length_mismatch", minimum=0, what="frames")
+        check_int(cfg, "dataset.max_length_mismatch", minimum=0, maximum=MAX_FRAMES, what="frames")
     streams = _value(cfg, "dataset.reference_streams")
     if not isinstance(streams, str) or not streams.strip():
         raise ConfigError("dataset.reference_streams", f"got {streams!r}; name a stream choice or label columns")

@@ -122,7 +122,7 @@ def test_the_defaults_pass(tmp_path):
 
 
 def test_a_segmenter_value_is_refused_in_the_segmenters_own_words(tmp_path):
-    with pytest.raises(ConfigError, match="segmenter.tol: PcaBicGmmSegmenter: tol must be a finite number > 0"):
+    with pytest.raises(ConfigError, match=r"segmenter.tol: PcaBicGmmSegmenter: tol must be a finite number in \(0, 1000\]"):
         validate_config(_config(tmp_path, "segmenter.tol=abc"))
 
 
@@ -254,7 +254,7 @@ def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_
     (["segmenter=velocity", "segmenter.search.source=null"], "segmenter.search.source", "where the space comes"),
     (["experiment=tuning", "experiment.tuning.metrics=[similarity,n_segments]"], r"experiment.tuning.metrics\[1\]",
      "no direction"),
-    (["experiment=tuning", "experiment.tuning.max_settings=0"], "experiment.tuning.max_settings", ">= 1"),
+    (["experiment=tuning", "experiment.tuning.max_settings=0"], "experiment.tuning.max_settings", r"in \[1, 100000\]"),
 ])
 def test_a_bad_search_space_is_refused_naming_its_key(tmp_path, overrides, key, words):
     """Every value of a space goes through the segmenter's own check_params, before any fit."""
@@ -276,3 +276,69 @@ def test_every_segmenter_declares_a_search_space_that_passes_and_stays_out_of_it
 
     segmenter = _check_segmenter(cfg)
     assert "search" not in segmenter.get_params()
+
+
+# -- every number has a bound that says what is sensible --------------------------------------
+#: What no integer and no float key takes: beyond every bound (a frame count, an iteration count,
+#: a size), and finite, so only a missing bound lets it through.
+HUGE = {int: 10**20, float: 1e300}
+
+
+def _number_leaves(cfg):
+    from omegaconf import OmegaConf
+
+    for key in _leaves(OmegaConf.to_container(cfg, resolve=False)):
+        value = OmegaConf.select(cfg, key)
+        if key.startswith(tuple(UNCHECKED)) or isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        yield key, type(value)
+
+
+@pytest.mark.parametrize("overrides", COMPOSITIONS)
+def test_every_number_of_the_composed_config_has_an_upper_bound(overrides, tmp_path):
+    """Each integer and float of conf/ set beyond any sensible value is refused by the one pass,
+    naming its key (an int with no maximum, a float with no finite range fails here)."""
+    from omegaconf import OmegaConf, open_dict
+
+    from pipeline.stages.runner import apply_variant
+
+    base = apply_variant(_config(tmp_path, *overrides.split()))
+    accepted = []
+    for key, kind in _number_leaves(base):
+        for value in (HUGE[kind], -HUGE[kind]):
+            cfg = base.copy()
+            with open_dict(cfg):
+                OmegaConf.update(cfg, key, value)
+            try:
+                validate_config(cfg)
+            except ConfigError as err:
+                assert err.key == key, f"{key}={value}: the error names {err.key}: {err}"
+            else:
+                accepted.append(f"{key}={value}")
+    assert not accepted, f"values beyond any sensible bound pass validation: {accepted}"
+
+
+@pytest.mark.parametrize("name", SEGMENTERS)
+def test_every_segmenter_parameter_refuses_a_huge_number(name):
+    """check_params bounds every number, those that default to null included: 1e20 frames,
+    iterations or components, and a float of 1e300, are refused, naming the parameter."""
+    from hydra.utils import get_class
+
+    from conftest import segmenter_config
+    from pipeline.renamed import RENAMED
+
+    params = segmenter_config(name)
+    params.pop("search", None)
+    cls = get_class(params.pop("_target_"))
+    accepted = []
+    for key, value in params.items():
+        if value == RENAMED:
+            continue
+        for huge in (HUGE[int], HUGE[float], -HUGE[float]):
+            try:
+                cls(**{**params, key: huge}).check_params()
+            except (ValueError, TypeError) as exc:
+                assert key in str(exc), f"{name}.{key}={huge}: the message does not name the parameter: {exc}"
+            else:
+                accepted.append(f"{key}={huge}")
+    assert not accepted, f"{name}: check_params accepts {accepted}"

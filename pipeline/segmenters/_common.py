@@ -9,6 +9,7 @@ from __future__ import annotations
 from numbers import Integral, Real
 from typing import Callable
 
+import math
 import os
 
 import numpy as np
@@ -18,6 +19,19 @@ import numpy as np
 MAX_SEED = 2**32 - 1
 #: Parallel workers beyond this many per core only oversubscribe the machine.
 WORKERS_PER_CORE = 4
+#: Every number a config or a segmenter takes has an upper bound that says what is sensible, so
+#: a huge value is a bad setting found before any work, not an overflow (or a run that never ends)
+#: after minutes of it. A count of frames (a tolerance, a minimum length, a window): ten million
+#: frames are a day of 120 Hz capture, longer than any episode of motion data.
+MAX_FRAMES = 10_000_000
+#: Iterations of one iterative fit (EM, Baum-Welch): they converge in hundreds.
+MAX_ITERATIONS = 100_000
+#: Restarts of one fit (``n_init``): each is a whole fit.
+MAX_RESTARTS = 1_000
+#: Mixture components, HMM states, segments and PCA dimensions of one episode.
+MAX_COMPONENTS = 10_000
+#: The magnitude of a float parameter (a penalty, a convergence tolerance, a scale, a rate in Hz).
+MAX_MAGNITUDE = 1e12
 
 
 # -- parameter checks ---------------------------------------------------------------------------
@@ -51,14 +65,28 @@ def check_choice(owner, name: str, value, choices) -> None:
         raise ValueError(f"{type(owner).__name__}: {name} must be one of {sorted(choices)}, got {value!r}")
 
 
-def check_int(owner, name: str, value, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
-        raise ValueError(f"{type(owner).__name__}: {name} must be an integer >= {minimum}, got {value!r}")
+def is_finite(value) -> bool:
+    """A real number (not a bool) that is finite as a float (an int too large for one is not)."""
+    if isinstance(value, bool) or not isinstance(value, Real):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
-def check_positive(owner, name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, Real) or not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{type(owner).__name__}: {name} must be a finite number > 0, got {value!r}")
+def check_int(owner, name: str, value, minimum: int, maximum: int, what: str = "") -> None:
+    """An integer in ``[minimum, maximum]`` (``what``: what the bound is, e.g. "frames")."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or not minimum <= value <= maximum:
+        raise ValueError(f"{_who(owner)}{name} must be an integer in [{minimum}, {maximum}]"
+                         f"{f' ({what})' if what else ''}, got {value!r}")
+
+
+def check_positive(owner, name: str, value, maximum: float = MAX_MAGNITUDE, what: str = "") -> None:
+    """A finite number in ``(0, maximum]``."""
+    if not is_finite(value) or not 0 < value <= maximum:
+        raise ValueError(f"{_who(owner)}{name} must be a finite number in (0, {maximum:g}]"
+                         f"{f' ({what})' if what else ''}, got {value!r}")
 
 
 def check_bool(owner, name: str, value) -> None:
@@ -73,9 +101,10 @@ def check_pca_components(owner, name: str, value) -> None:
     if isinstance(value, bool) or not isinstance(value, Real):
         raise ValueError(f"{type(owner).__name__}: {name} must be None, an int >= 1 or a float in (0, 1), got {value!r}")
     if isinstance(value, Integral):
-        if value < 1:
-            raise ValueError(f"{type(owner).__name__}: {name} must be >= 1 when an integer, got {value!r}")
-    elif not 0.0 < float(value) < 1.0:
+        if not 1 <= value <= MAX_COMPONENTS:
+            raise ValueError(f"{type(owner).__name__}: {name} must lie in [1, {MAX_COMPONENTS}] when an integer, "
+                             f"got {value!r}")
+    elif not (is_finite(value) and 0.0 < float(value) < 1.0):
         raise ValueError(
             f"{type(owner).__name__}: {name} as a float is a variance ratio and must lie in (0, 1), got {value!r}"
         )

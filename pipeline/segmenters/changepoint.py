@@ -58,6 +58,7 @@ from ruptures.exceptions import BadSegmentationParameters
 from pipeline.segmenters._common import (
     check_bool,
     check_choice,
+    MAX_FRAMES,
     check_int,
     check_pca_components,
     check_positive,
@@ -100,7 +101,7 @@ class _PenalisedCPD(Segmenter):
 
     def check_params(self) -> None:
         check_choice(self, self._cost_param, self._cost_name(), self._costs)
-        check_int(self, "min_size", self.min_size, 1)
+        check_int(self, "min_size", self.min_size, 1, MAX_FRAMES, "frames")
         check_pca_components(self, "pca_components", self._param("pca_components"))
         check_positive(self, "pen_scale", self.pen_scale)
         if self.pen is not None:

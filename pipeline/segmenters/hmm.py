@@ -49,7 +49,11 @@ from pipeline.segmenters._common import (
     change_points,
     check_bool,
     check_choice,
+    MAX_COMPONENTS,
+    MAX_FRAMES,
+    MAX_ITERATIONS,
     check_int,
+    check_positive,
     check_pca_components,
     check_seed,
     merge_short_runs,
@@ -138,8 +142,10 @@ class GaussianHmmSegmenter(Segmenter):
     def _candidates(self) -> list[int]:
         listed = isinstance(self.n_states, Iterable) and not isinstance(self.n_states, str)
         values = list(self.n_states) if listed else []
-        if not values or any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1 for k in values):
-            raise ValueError(f"GaussianHmmSegmenter: n_states must list integers >= 1, got {self.n_states!r}")
+        if not values or any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= MAX_COMPONENTS
+                             for k in values):
+            raise ValueError(f"GaussianHmmSegmenter: n_states must list integers in [1, {MAX_COMPONENTS}], "
+                             f"got {self.n_states!r}")
         if self.n_states_range:
             if len(values) != 2 or values[0] > values[1]:
                 raise ValueError(
@@ -152,11 +158,10 @@ class GaussianHmmSegmenter(Segmenter):
     def check_params(self) -> None:
         check_choice(self, "covariance_type", self.covariance_type, {"full", "diag"})
         check_pca_components(self, "pca_components", self._param("pca_components"))
-        check_int(self, "n_iter", self.n_iter, 1)
-        check_int(self, "min_duration", self.min_duration, 1)
+        check_int(self, "n_iter", self.n_iter, 1, MAX_ITERATIONS, "Baum-Welch iterations")
+        check_int(self, "min_duration", self.min_duration, 1, MAX_FRAMES, "frames")
         check_seed(self, "random_state", self.random_state)
-        if isinstance(self.tol, bool) or not (isinstance(self.tol, (int, float)) and np.isfinite(self.tol) and self.tol > 0):
-            raise ValueError(f"GaussianHmmSegmenter: tol must be a finite number > 0, got {self.tol!r}")
+        check_positive(self, "tol", self.tol, what="the log-likelihood gain that ends Baum-Welch")
         check_bool(self, "standardize", self.standardize)
         self._candidates()  # n_states: its own checks
 

@@ -23,7 +23,8 @@ from pipeline.gmm.fit_store import DEFAULT_MAX_MB, FitStore, data_digest, fit_th
 from pipeline.gmm.gmr import TimeGMM, reorganise
 from pipeline.gmm.noise import NOISE_RULES, TIME_QUANTISATION_VARIANCE, noise_floor
 from pipeline.progress import sweep_progress
-from pipeline.segmenters._common import check_n_jobs, check_seed
+from pipeline.segmenters._common import (MAX_COMPONENTS, MAX_ITERATIONS, MAX_MAGNITUDE, MAX_RESTARTS, check_n_jobs,
+                                         check_seed, is_finite)
 from pipeline.segmenters.base import Segmenter
 
 #: Fewest frames a demonstration must have: PCA needs 2, a time variance needs 2, and the
@@ -32,6 +33,8 @@ MIN_FRAMES = 5
 
 #: The largest size in MiB of the fit store and of the sweep's memory (1 TiB): a bound, not a guess.
 MAX_MB = 2**20
+#: A convergence tolerance above this many nats per frame stops EM after its first step.
+MAX_TOL = 1e3
 
 
 class SweepMemoryError(ValueError):
@@ -504,11 +507,11 @@ class PcaBicGmmSegmenter(Segmenter):
     # -- fitting ------------------------------------------------------------------------------
     def check_params(self) -> None:
         """Every parameter's type and range, before any data (each message starts with its name)."""
-        def is_int(v):
-            return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+        def is_int(v, top=MAX_COMPONENTS):  # every count is bounded: a huge one is a bad setting, not an overflow
+            return isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 1 <= v <= top
 
-        def is_number(v):
-            return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
+        def is_number(v, top=MAX_MAGNITUDE):
+            return is_finite(v) and abs(v) <= top
 
         if self.k_search not in STRATEGIES:
             raise ValueError(f"k_search must be one of {STRATEGIES}, got {self.k_search!r}")
@@ -523,40 +526,46 @@ class PcaBicGmmSegmenter(Segmenter):
         dims = self.n_dims
         if dims is not None and not (isinstance(dims, str) and dims == "all"):
             values = list(dims) if isinstance(dims, Iterable) and not isinstance(dims, str) else [dims]
-            if not values or not all(is_int(v) and v >= 1 for v in values):
-                raise ValueError(f"n_dims must be an integer >= 1, a list of them, \"all\" or null, got {dims!r}")
+            if not values or not all(is_int(v) for v in values):
+                raise ValueError(f"n_dims must be an integer in [1, {MAX_COMPONENTS}], a list of them, \"all\" or null, "
+                                 f"got {dims!r}")
         if self.n_components is not None and self.n_components != "reference" and not (
-                is_int(self.n_components) and self.n_components >= 1):
-            raise ValueError(f"n_components (a fixed K) must be an integer >= 1, \"reference\" or null, "
+                is_int(self.n_components)):
+            raise ValueError(f"n_components (a fixed K) must be an integer in [1, {MAX_COMPONENTS}], \"reference\" or null, "
                              f"got {self.n_components!r}")
-        if not (is_int(self.k_min) and self.k_min >= 1):
-            raise ValueError(f"k_min must be an integer >= 1, got {self.k_min!r}")
+        if not is_int(self.k_min):
+            raise ValueError(f"k_min must be an integer in [1, {MAX_COMPONENTS}], got {self.k_min!r}")
         if self.k_max is not None:
-            if not (is_int(self.k_max) and self.k_max >= 1):
-                raise ValueError(f"k_max must be an integer >= 1 or null (the frames' cap), got {self.k_max!r}")
+            if not is_int(self.k_max):
+                raise ValueError(f"k_max must be an integer in [1, {MAX_COMPONENTS}] or null (the frames' cap), "
+                                 f"got {self.k_max!r}")
             if self.k_max < self.k_min:
                 raise ValueError(f"k_max ({self.k_max}) must be at least k_min ({self.k_min})")
-        if not (is_int(self.coarse_points) and self.coarse_points >= 1):
-            raise ValueError(f"coarse_points must be an integer >= 1, got {self.coarse_points!r}")
+        if not is_int(self.coarse_points):
+            raise ValueError(f"coarse_points must be an integer in [1, {MAX_COMPONENTS}], got {self.coarse_points!r}")
         if isinstance(self.reg_covar, str):
             if self.reg_covar not in NOISE_RULES:
                 raise ValueError(f"reg_covar must be a number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
         elif not (is_number(self.reg_covar) and self.reg_covar >= 0):
-            raise ValueError(f"reg_covar must be a finite number >= 0 or one of {NOISE_RULES}, got {self.reg_covar!r}")
+            raise ValueError(f"reg_covar must be a number in [0, {MAX_MAGNITUDE:g}] or one of {NOISE_RULES}, "
+                             f"got {self.reg_covar!r}")
         if self.time_reg_covar is not None and not (is_number(self.time_reg_covar) and self.time_reg_covar >= 0):
-            raise ValueError(f"time_reg_covar must be a finite number >= 0 (frames^2) or null, got {self.time_reg_covar!r}")
+            raise ValueError(f"time_reg_covar must be a number in [0, {MAX_MAGNITUDE:g}] (frames^2) or null, "
+                             f"got {self.time_reg_covar!r}")
         if not (is_number(self.time_scale) and self.time_scale > 0):
-            raise ValueError(f"time_scale must be a positive number (time units per frame), got {self.time_scale!r}")
+            raise ValueError(f"time_scale must be a number in (0, {MAX_MAGNITUDE:g}] (time units per frame), "
+                             f"got {self.time_scale!r}")
         if self.standardize not in STANDARDIZE:
             raise ValueError(f"standardize must be one of {STANDARDIZE}, got {self.standardize!r}")
         if self.selection not in SELECTION_RULES:
             raise ValueError(f"selection must be one of {SELECTION_RULES}, got {self.selection!r}")
-        if not (is_number(self.tol) and self.tol > 0):
-            raise ValueError(f"tol must be a finite number > 0 (nats per frame), got {self.tol!r}")
-        if not (is_int(self.max_iter) and self.max_iter >= 1):
-            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
-        if not (is_int(self.n_init) and self.n_init >= 1):
-            raise ValueError(f"n_init must be an integer >= 1, got {self.n_init!r}")
+        if not (is_number(self.tol, MAX_TOL) and self.tol > 0):
+            raise ValueError(f"tol must be a finite number in (0, {MAX_TOL:g}] (nats per frame), got {self.tol!r}")
+        if not is_int(self.max_iter, MAX_ITERATIONS):
+            raise ValueError(f"max_iter must be an integer in [1, {MAX_ITERATIONS}] (EM iterations), got {self.max_iter!r}")
+        if not is_int(self.n_init, MAX_RESTARTS):
+            raise ValueError(f"n_init must be an integer in [1, {MAX_RESTARTS}] (EM restarts, each a whole fit), "
+                             f"got {self.n_init!r}")
         check_seed(None, "random_state", self.random_state, optional=True)  # messages start with the name
         check_n_jobs(None, "n_jobs", self.n_jobs)
         for name in ("sweep_cache", "fit_store"):

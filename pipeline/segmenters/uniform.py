@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.segmenters._common import check_int
+from pipeline.segmenters._common import MAX_COMPONENTS, check_int
 from pipeline.segmenters.base import Segmenter
 
 
@@ -51,7 +51,7 @@ class UniformSegmenter(Segmenter):
 
     def check_params(self) -> None:
         if self.n_segments is not None:
-            check_int(self, "n_segments", self.n_segments, 1)
+            check_int(self, "n_segments", self.n_segments, 1, MAX_COMPONENTS, "segments")
 
     def _fit(self, X, fps, *, reference=None):
         n = len(X)

@@ -60,6 +60,8 @@ from scipy.signal import butter, filtfilt
 from pipeline.segmenters._common import (
     change_points,
     check_choice,
+    MAX_COMPONENTS,
+    MAX_FRAMES,
     check_int,
     check_positive,
     merge_runs,
@@ -67,6 +69,11 @@ from pipeline.segmenters._common import (
     runs,
 )
 from pipeline.segmenters.base import Segmenter
+
+#: A Butterworth low-pass of a higher order rings and is numerically unstable in (b, a) form.
+MAX_FILTER_ORDER = 20
+#: A cut-off above a megahertz is above the Nyquist frequency of any motion capture.
+MAX_RATE_HZ = 1e6
 
 
 class VelocitySegmenter(Segmenter):
@@ -148,8 +155,8 @@ class VelocitySegmenter(Segmenter):
         check_positive(self, "threshold", self.threshold)
         if self.threshold_mode == "quantile" and not self.threshold < 1:
             raise ValueError(f"VelocitySegmenter: threshold as a quantile must lie in (0, 1), got {self.threshold!r}")
-        check_int(self, "min_length", self.min_length, 1)
-        check_int(self, "filter_order", self.filter_order, 1)
+        check_int(self, "min_length", self.min_length, 1, MAX_FRAMES, "frames")
+        check_int(self, "filter_order", self.filter_order, 1, MAX_FILTER_ORDER, "of the Butterworth filter")
         if isinstance(self.zvc_min_dims, float):
             if not 0.0 < self.zvc_min_dims < 1.0:
                 raise ValueError(
@@ -157,13 +164,13 @@ class VelocitySegmenter(Segmenter):
                     f"in (0, 1), got {self.zvc_min_dims!r}"
                 )
         else:
-            check_int(self, "zvc_min_dims", self.zvc_min_dims, 1)
-        check_int(self, "zvc_window", self.zvc_window, 1)
+            check_int(self, "zvc_min_dims", self.zvc_min_dims, 1, MAX_COMPONENTS, "dimensions")
+        check_int(self, "zvc_window", self.zvc_window, 1, MAX_FRAMES, "frames")
         if self.zvc_window % 2 == 0:
             raise ValueError(f"VelocitySegmenter: zvc_window must be odd (a window centred on a frame), got {self.zvc_window}")
         check_choice(self, "above_nyquist", self.above_nyquist, {"error", "skip"})
         if self.cutoff_hz is not None:
-            check_positive(self, "cutoff_hz", self.cutoff_hz)
+            check_positive(self, "cutoff_hz", self.cutoff_hz, MAX_RATE_HZ, "Hz")
 
     def _check_rate(self, fps: float) -> None:
         """The check that needs the episode's frame rate: the cut-off below its Nyquist frequency."""
