@@ -53,6 +53,86 @@ def _retry(fn: Callable, *args, attempts: int = 12, base_delay: float = 0.1, **k
             time.sleep(delay)
 
 
+#: The one connection attempt to a tracking server before any work (:func:`check_tracking_uri`).
+CONNECT_TIMEOUT_S = 3.0
+#: The tables every MLflow SQLite store holds (its schema version and its experiments).
+MLFLOW_TABLES = ("alembic_version", "experiments")
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+def sqlite_path(uri: str) -> Path | None:
+    """The database file of a ``sqlite:///<path>`` URI (``sqlite:////abs`` for an absolute one), else None."""
+    if not uri.startswith("sqlite:///"):
+        return None
+    return Path(uri[len("sqlite:///"):].split("?", 1)[0]).expanduser()
+
+
+def check_tracking_uri(uri: str) -> None:
+    """What MLflow would do to ``uri``, checked without changing anything: a ``ValueError`` saying
+    what is wrong and what to do. An SQLite store's file is new (its folder can then be made, which
+    the caller checks), empty, or an SQLite database that holds MLflow's tables or none at all: a
+    user's own database would be migrated into, a text file or a FIFO broken. An ``http(s)``
+    server must accept one TCP connection within :data:`CONNECT_TIMEOUT_S` (MLflow would retry
+    it for minutes, after the work)."""
+    import stat
+
+    db = sqlite_path(uri)
+    if db is not None:
+        try:
+            st = os.stat(db)
+        except FileNotFoundError:
+            return
+        except OSError as exc:
+            raise ValueError(f"{db} cannot be read ({exc.strerror}); name a new file or an MLflow store") from None
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError(f"{db} is not a regular file (a folder, a FIFO or a device); name a new file, e.g. "
+                             f"sqlite:///{db}/mlflow.db, or an MLflow store" if stat.S_ISDIR(st.st_mode) else
+                             f"{db} is not a regular file (a FIFO or a device); name a new file or an MLflow store")
+        if st.st_size == 0:
+            return
+        fd = os.open(db, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        try:
+            header = os.read(fd, len(SQLITE_HEADER))
+        finally:
+            os.close(fd)
+        if header != SQLITE_HEADER:
+            raise ValueError(f"{db} is not an SQLite database (MLflow would fail on it, or overwrite it); name a new "
+                             "file, e.g. sqlite:///<folder>/mlflow.db, or an MLflow store")
+        import sqlite3
+
+        try:
+            con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=5)
+            try:
+                tables = {row[0] for row in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            finally:
+                con.close()
+        except sqlite3.Error as exc:
+            raise ValueError(f"{db} cannot be read as an SQLite database ({exc}); name a new file or an MLflow "
+                             "store") from None
+        if tables and not set(MLFLOW_TABLES) <= tables:
+            shown = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
+            raise ValueError(f"{db} is an SQLite database but not an MLflow store (it holds {shown}, not MLflow's "
+                             f"{' and '.join(MLFLOW_TABLES)}): MLflow would add its tables to it. Name a new file, "
+                             "e.g. sqlite:///<folder>/mlflow.db, or an MLflow store")
+        return
+    if uri.startswith(("http://", "https://")):
+        from urllib.parse import urlsplit
+
+        try:
+            parts = urlsplit(uri)
+            host, port = parts.hostname, parts.port or (443 if parts.scheme == "https" else 80)
+        except ValueError as exc:
+            raise ValueError(f"{uri} is not a server address ({exc}); give http(s)://host:port") from None
+        if not host:
+            raise ValueError(f"{uri} names no host; give http(s)://host:port")
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+        except OSError as exc:
+            raise ValueError(f"no tracking server answers at {host}:{port} within {CONNECT_TIMEOUT_S:g} s "
+                             f"({exc.strerror or exc}); start it (mlflow server --port {port}), give the address "
+                             "of one that runs, or set tracking=none") from None
+
+
 def flatten(d: Mapping, prefix: str = "") -> dict[str, Any]:
     """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``: nested mappings become dotted keys; every other
     value (a list too) is kept as it is (:meth:`Tracker.log` writes each param as its string)."""
@@ -108,7 +188,7 @@ class Tracker:
         self.uri = uri
         self.experiment_name = experiment_name
         if uri.startswith("sqlite:///"):
-            db = Path(uri[len("sqlite:///"):])
+            db = sqlite_path(uri)
             db.parent.mkdir(parents=True, exist_ok=True)
             artifact_root = artifact_root or db.parent / "mlartifacts"
         self.artifact_root = Path(artifact_root).resolve().as_uri() if artifact_root else None

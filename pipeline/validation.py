@@ -270,16 +270,20 @@ def _check_report(cfg) -> None:
 def _check_folder_can_be_made(key: str, folder: Path) -> None:
     """``folder`` is a folder, or can be made: the nearest existing path above it is a folder
     that this user may write in, on a file system mounted read-write. (What this cannot see, a
-    pseudo file system such as /proc, is reported by the run's first write, also as a bad
-    ``key``.)"""
+    file system that refuses what its mode allows, is reported by the run's first write, also as
+    a bad ``key``.)"""
     probe = folder
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     if not probe.is_dir():
-        raise ConfigError(key, f"{folder} cannot be a folder: {probe} is a file. Give a folder for the run's files")
-    read_only = hasattr(os, "ST_RDONLY") and bool(os.statvfs(probe).f_flag & os.ST_RDONLY)  # not on Windows
-    if read_only or not os.access(probe, os.W_OK | os.X_OK):
-        why = "is on a read-only file system" if read_only else "is not writable by this user"
+        kind = "a file" if probe.is_file() else "not a folder (a device, a FIFO or a socket)"
+        raise ConfigError(key, f"{folder} cannot be a folder: {probe} is {kind}. Give a folder for the run's files")
+    fs = os.statvfs(probe) if hasattr(os, "statvfs") else None  # not on Windows
+    read_only = fs is not None and bool(fs.f_flag & os.ST_RDONLY)
+    pseudo = fs is not None and fs.f_blocks == 0  # /proc, /sys: no blocks to store a file in
+    if read_only or pseudo or not os.access(probe, os.W_OK | os.X_OK):
+        why = ("is on a read-only file system" if read_only else "is on a pseudo file system (such as /proc) that "
+               "stores no files" if pseudo else "is not writable by this user")
         raise ConfigError(key, f"{folder} cannot be written: {probe} {why}. Give a folder the run can write")
 
 
@@ -290,6 +294,18 @@ def _check_tracking(cfg) -> None:
     off = not _value(cfg, "tracking.enabled")  # then both may be null
     check_text(cfg, "tracking.uri", optional=off, what="sqlite:///<path> or http(s)://host:port (or tracking=none)")
     check_text(cfg, "tracking.experiment_name", optional=off, what="the MLflow experiment's name, e.g. tumbench/fig13")
+    if off:
+        return
+    from pipeline.mlflow_client import check_tracking_uri, sqlite_path
+
+    uri = str(_value(cfg, "tracking.uri"))
+    db = sqlite_path(uri)
+    if db is not None:
+        _check_folder_can_be_made("tracking.uri", db.resolve().parent)
+    try:
+        check_tracking_uri(uri)
+    except ValueError as exc:
+        raise ConfigError("tracking.uri", str(exc)) from None
 
 
 def _check_dataset(cfg):

@@ -9,6 +9,8 @@ parameter to its class's check_params.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from conftest import compose_config
@@ -342,3 +344,68 @@ def test_every_segmenter_parameter_refuses_a_huge_number(name):
             else:
                 accepted.append(f"{key}={huge}")
     assert not accepted, f"{name}: check_params accepts {accepted}"
+
+
+# -- tracking.uri: a store MLflow may write, found before any work ----------------------------
+def _sqlite(path, *tables):
+    import sqlite3
+
+    with sqlite3.connect(path) as db:
+        for table in tables:
+            db.execute(f"CREATE TABLE {table} (x TEXT)")
+    db.close()
+    return path
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("case, words", [
+    ("foreign", "not an MLflow store"),
+    ("text", "not an SQLite database"),
+    ("fifo", "not a regular file"),
+    ("folder", "not a regular file"),
+    ("below_a_file", "cannot be a folder"),
+    ("proc", "cannot be written"),
+    ("http", "no tracking server answers"),
+])
+def test_a_tracking_uri_mlflow_cannot_use_is_refused_before_any_work(tmp_path, case, words):
+    """A file that is not MLflow's (a user's own SQLite database, a text file, a FIFO) is left as
+    it is, not migrated into; a store that cannot be made, or a server that does not answer
+    (one short connection attempt), is a bad tracking.uri."""
+    import os
+    import time
+
+    work = tmp_path / "work"
+    work.mkdir()
+    target = {"foreign": lambda: _sqlite(work / "user.db", "contacts"),
+              "text": lambda: (work / "notes.txt").write_text("my notes\n") and work / "notes.txt",
+              "fifo": lambda: os.mkfifo(work / "pipe.db") or work / "pipe.db",
+              "folder": lambda: work,
+              "below_a_file": lambda: (work / "f").write_text("x") and work / "f" / "mlflow.db",
+              "proc": lambda: Path("/proc/tumbench/mlflow.db")}.get(case, lambda: None)()
+    uri = f"http://127.0.0.1:{_closed_port()}" if case == "http" else f"sqlite:///{target}"
+    before = {p: p.read_bytes() for p in work.rglob("*") if p.is_file()}
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path / "cwd", "tracking=mlflow", f"tracking.uri={uri}"))
+    assert err.value.key == "tracking.uri", str(err.value)
+    assert time.monotonic() - start < 10, "the check took long"
+    assert {p: p.read_bytes() for p in work.rglob("*") if p.is_file()} == before, "the file was changed"
+
+
+@pytest.mark.parametrize("case", ["new", "empty_file", "mlflow"])
+def test_a_new_or_mlflow_tracking_store_passes(tmp_path, case):
+    from pathlib import Path
+
+    db = tmp_path / "store" / "mlflow.db"
+    if case != "new":
+        db.parent.mkdir()
+        db.touch() if case == "empty_file" else _sqlite(db, "alembic_version", "experiments", "runs")
+    validate_config(_config(tmp_path / "cwd", "tracking=mlflow", f"tracking.uri=sqlite:///{db}"))
+    assert sorted(p.name for p in Path(tmp_path).rglob("*")) == (["mlflow.db", "store"] if case != "new" else [])
