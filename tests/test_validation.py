@@ -226,18 +226,25 @@ CHEAP = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
     (["-m", "matching.reading=both_ends,foo"], "matching.reading"),  # job 1 of 2: no job runs
     (["report.dpi=100000"], "report.dpi"),  # was a MemoryError in the report stage
     (["-m", "experiment=tuning", "+segmenter.search.grid.n_segments=[3,0]"], "segmenter.search.grid.n_segments[1]"),
+    # Beyond every sensible bound: job 0 would run, job 1 overflow after it (no job runs).
+    (["-m", "matching.tolerance=4,99999999999999999999"], "matching.tolerance"),
+    (["segmenter.n_segments=99999999999999999999"], "segmenter.n_segments"),
+    # A user's own SQLite database is not migrated into ({tmp}: the test's folder, holding it).
+    (["tracking=mlflow", "tracking.uri=sqlite:///{tmp}/user.db"], "tracking.uri"),
 ])
 def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_mirror, args, key):
     from harness_utils import make_toy_project, run_tumbench
 
     make_toy_project(tmp_path)
-    before = set(tmp_path.iterdir())
+    _sqlite(tmp_path / "user.db", "contacts")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    before = {p: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
     assert f"bad setting: {key}: " in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
     if "matching.reading=both_ends,foo" in args:
         assert "(job 1 of jobs 0-1: matching.reading=foo; no job was run)" in out.stderr, out.stderr[-2000:]
-    assert set(tmp_path.iterdir()) == before, "a bad setting left files behind"
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.iterdir()} == before, "a bad setting left or changed files"
 
 
 
