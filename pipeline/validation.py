@@ -257,6 +257,7 @@ def _check_report(cfg) -> None:
     check_bool(cfg, "report.figures")
     check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
     check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
+    _check_study_results(cfg)
     check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv")
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
@@ -265,6 +266,33 @@ def _check_report(cfg) -> None:
                           "their own folder; copy a finished run there with `tumbench-publish <run folder>`")
     _check_folder_can_be_made("report.dir", out)
     check_report_dir(out)
+
+
+def _check_study_results(cfg) -> None:
+    """``report.study_results`` is a reproduction study's table (read as the report reads it, with
+    its bound), or absent at its default place (the report then says there is none): a path the
+    user gave must name one."""
+    from pipeline.stages.study import read_study
+
+    path = Path(str(_value(cfg, "report.study_results"))).expanduser()
+    try:
+        read_study(path)
+    except FileNotFoundError:
+        if path.resolve() != _default_study_results():
+            raise ConfigError("report.study_results", f"{path}: no such file; give the study.csv of a "
+                              "`tumbench experiment=reproduction_study` sweep, or leave the key at its default") from None
+    except DataFormatError as exc:
+        raise ConfigError("report.study_results", str(exc)) from None
+
+
+def _default_study_results() -> Path | None:
+    """Where ``report.study_results`` points by default (conf/report/default.yaml, resolved for
+    this run's working directory), or None when that cannot be resolved here."""
+    try:
+        node = OmegaConf.load(PROJECT_ROOT / "conf" / "report" / "default.yaml")
+        return Path(str(OmegaConf.select(node, "study_results", throw_on_resolution_failure=True))).resolve()
+    except Exception:  # no Hydra runtime (a config built by hand): no default to compare with
+        return None
 
 
 def _check_folder_can_be_made(key: str, folder: Path) -> None:

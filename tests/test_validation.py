@@ -416,3 +416,37 @@ def test_a_new_or_mlflow_tracking_store_passes(tmp_path, case):
         db.touch() if case == "empty_file" else _sqlite(db, "alembic_version", "experiments", "runs")
     validate_config(_config(tmp_path / "cwd", "tracking=mlflow", f"tracking.uri=sqlite:///{db}"))
     assert sorted(p.name for p in Path(tmp_path).rglob("*")) == (["mlflow.db", "store"] if case != "new" else [])
+
+
+# -- report.study_results: the study table it must be, read with a bound ----------------------
+@pytest.mark.parametrize("case, words", [
+    ("missing", "no such file"),
+    ("passwd", "not a CSV table|lacks the columns"),
+    ("zero", "not a regular file"),
+    ("fifo", "not a regular file"),
+    ("folder", "not a regular file"),
+    ("huge", "more than the"),
+])
+def test_a_study_results_that_is_not_a_study_table_is_refused(tmp_path, case, words):
+    """A missing file or one that is not the reproduction study's study.csv is a bad setting of the
+    one pass, read as a regular file only and with a size bound (/dev/zero read for ever)."""
+    import os
+
+    from pipeline.stages import study
+
+    path = {"missing": lambda: tmp_path / "none.csv", "passwd": lambda: Path("/etc/passwd"),
+            "zero": lambda: Path("/dev/zero"), "fifo": lambda: os.mkfifo(tmp_path / "s.csv") or tmp_path / "s.csv",
+            "folder": lambda: tmp_path,
+            "huge": lambda: (tmp_path / "big.csv").write_bytes(b"a" * (study.MAX_STUDY_BYTES + 1)) and tmp_path / "big.csv",
+            }[case]()
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path / "cwd", f"report.study_results={path}"))
+    assert err.value.key == "report.study_results", str(err.value)
+
+
+def test_the_published_study_table_passes_and_a_missing_default_one_is_not_an_error(tmp_path):
+    from pipeline.stages.study import latest_study
+
+    validate_config(_config(tmp_path, f"report.study_results={PROJECT_ROOT / 'reports/reproduction_study/study.csv'}"))
+    validate_config(_config(tmp_path))  # the default, reports/ of a folder that has none: the report says so
+    assert latest_study(tmp_path / "none.csv")[0] is None

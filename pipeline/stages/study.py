@@ -299,18 +299,65 @@ def aggregate_study(root: Path, jobs_dir: Path, config, *, sweep_id: str = "", w
 
 
 # -- the Fig. 13 report's explanation ---------------------------------------------------------------
-def latest_study(path: Path) -> tuple[pd.DataFrame | None, Path, bytes | None]:
-    """The study table at ``path`` (``report.study_results``: by default the published
-    reports/reproduction_study/study.csv; None when absent or unreadable), its path, and the
-    file's bytes that were parsed (read once)."""
+#: The largest study table read (bytes): the published one is about 10 kB (a row per setting and
+#: episode); a file of many megabytes is not one, and /dev/zero would be read for ever.
+MAX_STUDY_BYTES = 16 * 1024 * 1024
+#: The columns the Fig. 13 report's explanation reads from a study table.
+STUDY_COLUMNS = ("setting", "factor", "episode", "status", "n_dims", "n_components", "n_segments",
+                 *(f"{m}_{r}" for r in READINGS for m in ("similarity", "chance", "lift")))
+
+
+def read_study(path: Path) -> tuple[pd.DataFrame, bytes]:
+    """The study table at ``path`` and the bytes parsed: a regular file (not a FIFO, a device or a
+    folder: opened without blocking, checked before a byte is read) of at most
+    :data:`MAX_STUDY_BYTES`, a CSV with :data:`STUDY_COLUMNS`. ``FileNotFoundError`` when there is
+    none; a :class:`~pipeline.errors.DataFormatError` naming the file and what is wrong otherwise."""
     import io
+    import os
+    import stat
+
+    from pipeline.errors import DataFormatError
 
     path = Path(path)
+    hint = "set report.study_results to the study.csv of `tumbench experiment=reproduction_study`"
     try:
-        raw = path.read_bytes()
-        return pd.read_csv(io.BytesIO(raw)), path, raw
-    except (OSError, ValueError, pd.errors.ParserError):
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot be read ({exc.strerror}); {hint}") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise DataFormatError(path, f"is not a regular file (a folder, a FIFO or a device); {hint}")
+        with open(fd, "rb", closefd=False) as fh:
+            raw = fh.read(MAX_STUDY_BYTES + 1)
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_STUDY_BYTES:
+        raise DataFormatError(path, f"is more than the {MAX_STUDY_BYTES:,} bytes a study table has here (the "
+                              f"published one has about 10 kB); {hint}")
+    try:
+        frame = pd.read_csv(io.BytesIO(raw), dtype={"episode": str, "setting": str, "factor": str})
+    except (ValueError, pd.errors.ParserError) as exc:
+        raise DataFormatError(path, f"is not a CSV table ({str(exc).strip()}); {hint}") from None
+    missing = [c for c in STUDY_COLUMNS if c not in frame]
+    if missing:
+        shown = ", ".join(missing[:6]) + (", ..." if len(missing) > 6 else "")
+        raise DataFormatError(path, f"lacks the columns {shown}: it is not a reproduction study's table; {hint}")
+    return frame, raw
+
+
+def latest_study(path: Path) -> tuple[pd.DataFrame | None, Path, bytes | None]:
+    """The study table at ``path`` (``report.study_results``: by default the published
+    reports/reproduction_study/study.csv; None when there is none), its path, and the file's
+    bytes that were parsed (read once, by :func:`read_study`: a file that is not a study table is
+    its DataFormatError, which the validation pass reports before any work)."""
+    path = Path(path)
+    try:
+        frame, raw = read_study(path)
+    except FileNotFoundError:
         return None, path, None
+    return frame, path, raw
 
 
 def explain_differences(records: list[dict], study: pd.DataFrame | None, study_path: Path,
