@@ -446,6 +446,11 @@ def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: s
             break
     else:
         looked = ", ".join(str(p) for p in candidates)
+        odd = [p for p in candidates if p.exists()]  # there, but a folder, a FIFO or a device
+        if odd:
+            raise FileUnavailable(f"{odd[0]} is not a regular file (a folder, a FIFO or a device): the data mirror's "
+                                  f"copy of {source.name} must be the file itself. To fix: put the file there, or "
+                                  "unset the mirror (dataset.mirror / TUMBENCH_DATA_MIRROR) to download it")
         missing_root = "" if mirror.is_dir() else f" (the mirror directory {mirror} does not exist)"
         raise FileUnavailable(
             f"{source.name} is not in the data mirror{missing_root}; looked at: {looked}. "

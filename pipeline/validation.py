@@ -268,6 +268,26 @@ def _check_report(cfg) -> None:
     check_report_dir(out)
 
 
+def _check_regular_file(key: str, value, what: str) -> None:
+    """``value`` is the path of a regular file (not a folder, a FIFO or a device: each is named as
+    what it is, before anything opens it)."""
+    import stat
+
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(key, f"got {value!r}; it must be {what}")
+    path = Path(value).expanduser()
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise ConfigError(key, f"{path}: no such file; fix the path, or remove the entry") from None
+    except OSError as exc:
+        raise ConfigError(key, f"{path} cannot be read ({exc.strerror}); fix the path, or remove the entry") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else \
+            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket"
+        raise ConfigError(key, f"{path} is not a regular file but {kind}; give {what}")
+
+
 def _check_study_results(cfg) -> None:
     """``report.study_results`` is a reproduction study's table (read as the report reads it, with
     its bound), or absent at its default place (the report then says there is none): a path the
@@ -355,9 +375,13 @@ def _check_dataset(cfg):
         if not path.is_dir():
             raise ConfigError("dataset.mirror", f"{path} is not a directory. Point it (or TUMBENCH_DATA_MIRROR) at "
                               "the folder holding the data, or set dataset.mirror=null to download")
+    from pipeline import renamed
+
     for key in ("dataset.download_dir", "dataset.cache_dir"):  # the second: its old name (pipeline.renamed)
         if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
             raise ConfigError(key, "it must be a path, or null")
+        if isinstance(_value(cfg, key), str) and _value(cfg, key) != renamed.RENAMED:
+            _check_folder_can_be_made(key, Path(_value(cfg, key)).expanduser().resolve())
     check_bool(cfg, "dataset.progress")
     check_text(cfg, "dataset._target_", what="a class as module.Class (pipeline.datasets.load_dataset: the manifest's)")
     check_text(cfg, "dataset.manifest", what="a manifest's name (datasets/<name>.yaml) or path")
@@ -372,6 +396,8 @@ def _check_dataset(cfg):
         check_text(cfg, "dataset.skeleton", optional=True, what="a BVH file of the manifest, or a path")
     if "local_files" in cfg.dataset:
         _check_mapping(cfg, "dataset.local_files", what="a mapping of manifest file names to paths of your copies")
+        for name, local in (_value(cfg, "dataset.local_files") or {}).items():
+            _check_regular_file(f"dataset.local_files.{name}", local, "the path of your copy of the manifest's file")
     if "download_deadline_s" in cfg.dataset:
         from pipeline.datasets.base import check_download_deadline
 
@@ -480,6 +506,10 @@ def _check_segmenter(cfg, dataset=None):
         params = segmenter.get_params(deep=False) if callable(getattr(segmenter, "get_params", None)) else {}
         key = f"segmenter.{first.group()}" if first and first.group() in params else "segmenter"
         raise ConfigError(key, f"{name}: {text}") from None
+    for name in getattr(segmenter, "folder_params", ()):  # folders the segmenter keeps its fits in
+        folder = getattr(segmenter, name)
+        if folder not in (None, ""):
+            _check_folder_can_be_made(f"segmenter.{name}", Path(str(folder)).expanduser().resolve())
     for message in messages:
         log.warning("%s", message)
     if search is not None:

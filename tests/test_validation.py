@@ -450,3 +450,46 @@ def test_the_published_study_table_passes_and_a_missing_default_one_is_not_an_er
     validate_config(_config(tmp_path, f"report.study_results={PROJECT_ROOT / 'reports/reproduction_study/study.csv'}"))
     validate_config(_config(tmp_path))  # the default, reports/ of a folder that has none: the report says so
     assert latest_study(tmp_path / "none.csv")[0] is None
+
+
+# -- paths that are devices, FIFOs or pseudo files ---------------------------------------------
+@pytest.mark.parametrize("override, key, words", [
+    ("dataset.download_dir=/dev/null", "dataset.download_dir", "not a folder"),
+    ("segmenter.fit_store=/dev/null", "segmenter.fit_store", "not a folder"),
+    ("segmenter.fit_store=/proc/tumbench", "segmenter.fit_store", "pseudo file system"),
+    ("segmenter.sweep_cache=/dev/zero/x", "segmenter.sweep_cache", "not a folder"),
+    ("cache_dir=/dev/null", "cache_dir", "not a folder"),
+])
+def test_a_folder_key_naming_a_device_or_a_pseudo_file_is_refused(tmp_path, override, key, words):
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path, override))
+    assert err.value.key == key, str(err.value)
+
+
+@pytest.mark.parametrize("case, words", [("zero", "not a regular file"), ("fifo", "not a regular file"),
+                                         ("folder", "not a regular file"), ("missing", "no such file")])
+def test_a_local_file_that_is_not_a_regular_file_is_refused_by_what_it_is(tmp_path, case, words):
+    import os
+
+    path = {"zero": "/dev/zero", "fifo": tmp_path / "p.bvh", "folder": tmp_path, "missing": tmp_path / "no.bvh"}[case]
+    if case == "fifo":
+        os.mkfifo(path)
+    key = "dataset.local_files.poses_train.bvh"
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path / "cwd", f"+dataset.local_files={{poses_train.bvh: '{path}'}}"))
+    assert err.value.key == key, str(err.value)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+def test_a_mirror_entry_that_is_not_a_regular_file_is_named_as_such(tmp_path, kind):
+    import os
+
+    from pipeline import fetch
+    from pipeline.manifest import load_manifest
+
+    source = load_manifest("tum_kitchen").file("poses_train.bvh")
+    entry = tmp_path / "mirror" / source.name
+    entry.parent.mkdir(parents=True)
+    os.mkfifo(entry) if kind == "fifo" else entry.mkdir()
+    with pytest.raises(fetch.FileUnavailable, match=f"{entry} is not a regular file"):
+        fetch._from_mirror(source, fetch._relative_name(source), tmp_path / "mirror", None, tmp_path / "cache")

@@ -455,6 +455,8 @@ class PcaBicGmmSegmenter(Segmenter):
     #: The D' are fitted in parallel; each fit is the same whichever worker runs it. The fit
     #: store and its bound say where fits are kept, not what they are (a stored fit is the fit).
     result_invariant_params = ("n_jobs", "fit_store", "fit_store_max_mb", "max_memory_mb")
+    #: Parameters that name folders the segmenter writes (validation checks that each can be one).
+    folder_params = ("sweep_cache", "fit_store")
 
     def __init__(
         self,
