@@ -188,7 +188,7 @@ def _check_top_level(cfg) -> None:
     check_bool(cfg, "progress")
     check_bool(cfg, "strict")
     check_number(cfg, "segment_timeout_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
-                 what="seconds of one episode's segmentation, at most a week; null: no limit")
+                 what="seconds of one episode's segmentation, at most a week; null means no limit")
     _module_names(cfg)
     check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
     _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve())
@@ -406,7 +406,7 @@ def _check_dataset(cfg):
         except ValueError as exc:
             raise ConfigError("dataset.download_deadline_s", str(exc).removeprefix("dataset.download_deadline_s ")) from None
         check_number(cfg, "dataset.download_deadline_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
-                     what="seconds of one download, at most a week; null: no limit")
+                     what="seconds of one download, at most a week; null means no limit")
     if OmegaConf.select(cfg, "dataset.stride") is not None:
         check_int(cfg, "dataset.stride", minimum=1, maximum=MAX_STRIDE, what="keep every n-th frame")
     if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:
