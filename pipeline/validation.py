@@ -7,7 +7,11 @@ episode names, options) and the segmenter (its class must import and accept ever
 resolves the reference streams against the manifest's label streams, and type- and range-checks
 every value of ``matching``, ``dataset``, ``report``, ``tracking``, ``experiment`` and the top-level
 keys, each against bounds that say what is sensible (seeds in numpy's ``[0, 2**32 - 1]``, a
-figure resolution in ``[10, 1200]`` dpi, ...). It writes nothing. :func:`checked_keys` lists the
+figure resolution in ``[10, 1200]`` dpi, a count of frames at most ``MAX_FRAMES``, ...: every
+integer has a maximum, every float a finite range). Paths are checked for what they will be used
+as: a folder that can be made (not a device, not on /proc), a regular file (``local_files``, the
+study table, read as the report reads it), an MLflow store (``tracking.uri``: an SQLite file that
+is new or MLflow's, read only; a server that answers one short connection). It writes nothing. :func:`checked_keys` lists the
 keys one pass reads, so a test can hold every key of the composed config to a check.
 
 Keys appended with ``+key=value`` that nothing reads (a typo such as ``+matchin.tolerance=3``)
