@@ -7,7 +7,11 @@ episode names, options) and the segmenter (its class must import and accept ever
 resolves the reference streams against the manifest's label streams, and type- and range-checks
 every value of ``matching``, ``dataset``, ``report``, ``tracking``, ``experiment`` and the top-level
 keys, each against bounds that say what is sensible (seeds in numpy's ``[0, 2**32 - 1]``, a
-figure resolution in ``[10, 1200]`` dpi, ...). It writes nothing. :func:`checked_keys` lists the
+figure resolution in ``[10, 1200]`` dpi, a count of frames at most ``MAX_FRAMES``, ...: every
+integer has a maximum, every float a finite range). Paths are checked for what they will be used
+as: a folder that can be made (not a device, not on /proc), a regular file (``local_files``, the
+study table, read as the report reads it), an MLflow store (``tracking.uri``: an SQLite file that
+is new or MLflow's, read only; a server that answers one short connection). It writes nothing. :func:`checked_keys` lists the
 keys one pass reads, so a test can hold every key of the composed config to a check.
 
 Keys appended with ``+key=value`` that nothing reads (a typo such as ``+matchin.tolerance=3``)
@@ -29,7 +33,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError, DataFormatError
-from pipeline.segmenters._common import MAX_SEED
+from pipeline.segmenters._common import MAX_FRAMES, MAX_SEED
 
 log = logging.getLogger("tumbench")
 
@@ -45,6 +49,14 @@ DPI_RANGE = (10, 1200)
 #: Most random draws of a chance control: 10 001 already bound any [0, 1] metric's standard error
 #: by 0.5 points (evaluation.controls); more cost time and buy no precision that shows.
 MAX_CHANCE_DRAWS = 100_000
+#: Every integer key has a maximum and every float a finite range (a huge value is a bad setting
+#: here, not an overflow after the work): a frame count at most MAX_FRAMES (segmenters._common);
+#: a stride above 10 000 frames keeps a handful of frames of any episode.
+MAX_STRIDE = 10_000
+#: Seconds of one episode's segmentation or of one download: a week is longer than any.
+MAX_SECONDS = 7 * 24 * 3600
+#: Settings per segmenter of a tuning sweep: each is a run over every episode.
+MAX_SETTINGS = 100_000
 
 #: The keys read by the running pass (:func:`checked_keys`), else None.
 _READ: contextvars.ContextVar[set | None] = contextvars.ContextVar("tumbench_validation_read", default=None)
@@ -64,18 +76,16 @@ def _is_int(v) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
-def check_int(cfg, key: str, *, minimum: int | None = None, maximum: int | None = None, optional: bool = False,
-              what: str = "") -> None:
-    """``key`` must hold an integer (not 1.5, not 'abc', not true) in ``[minimum, maximum]``."""
+def check_int(cfg, key: str, *, minimum: int, maximum: int, optional: bool = False, what: str = "") -> None:
+    """``key`` must hold an integer (not 1.5, not 'abc', not true) in ``[minimum, maximum]``: both
+    bounds are required, so that no integer key is without a maximum that says what is sensible."""
     v = _value(cfg, key)
     if v is None and optional:
         return
-    bounds = (f" in [{minimum}, {maximum}]" if minimum is not None and maximum is not None
-              else f" >= {minimum}" if minimum is not None else f" <= {maximum}" if maximum is not None else "")
-    allowed = "an integer" + bounds + (f" ({what})" if what else "") + (", or null" if optional else "")
+    allowed = f"an integer in [{minimum}, {maximum}]" + (f" ({what})" if what else "") + (", or null" if optional else "")
     if not _is_int(v):
         raise ConfigError(key, f"got {v!r} ({type(v).__name__}); it must be {allowed}")
-    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+    if not minimum <= v <= maximum:
         raise ConfigError(key, f"got {v}; it must be {allowed}")
 
 
@@ -151,9 +161,9 @@ def check_matching(matching) -> None:
 def _check_matching(cfg) -> None:
     from evaluation.matching import READINGS, RULES
 
-    check_int(cfg, "matching.min_reference_length", minimum=1, what="frames")
-    check_int(cfg, "matching.tolerance", minimum=0, what="frames")
-    check_int(cfg, "matching.boundary_margin", minimum=0, optional=True, what="frames")
+    check_int(cfg, "matching.min_reference_length", minimum=1, maximum=MAX_FRAMES, what="frames")
+    check_int(cfg, "matching.tolerance", minimum=0, maximum=MAX_FRAMES, what="frames")
+    check_int(cfg, "matching.boundary_margin", minimum=0, maximum=MAX_FRAMES, optional=True, what="frames")
     check_choice(cfg, "matching.rule", RULES)
     check_choice(cfg, "matching.reading", READINGS)
     _check_list_of(cfg, "matching.curve_rules", RULES, optional=True)
@@ -168,9 +178,10 @@ def _check_matching(cfg) -> None:
               what="the seed of the random draws, as numpy takes it")
     taus = _value(cfg, "matching.tolerances")
     if not (OmegaConf.is_list(taus) or isinstance(taus, (list, tuple))) or len(taus) == 0:
-        raise ConfigError("matching.tolerances", f"got {taus!r}; it must be a non-empty list of integers >= 0")
+        raise ConfigError("matching.tolerances", f"got {taus!r}; it must be a non-empty list of integers in "
+                          f"[0, {MAX_FRAMES}]")
     for i in range(len(taus)):
-        check_int(cfg, f"matching.tolerances[{i}]", minimum=0, what="frames")
+        check_int(cfg, f"matching.tolerances[{i}]", minimum=0, maximum=MAX_FRAMES, what="frames")
 
 
 def _check_top_level(cfg) -> None:
@@ -180,9 +191,8 @@ def _check_top_level(cfg) -> None:
     check_int(cfg, "seed", minimum=0, maximum=MAX_SEED, what="as numpy's RandomState takes it")
     check_bool(cfg, "progress")
     check_bool(cfg, "strict")
-    t = _value(cfg, "segment_timeout_s")
-    if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0):
-        raise ConfigError("segment_timeout_s", f"got {t!r}; it must be a number of seconds > 0, or null (no limit)")
+    check_number(cfg, "segment_timeout_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
+                 what="seconds of one episode's segmentation, at most a week; null means no limit")
     _module_names(cfg)
     check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
     _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve())
@@ -231,7 +241,7 @@ def _check_tuning(cfg) -> None:
     the settings and its seed, the metrics a setting is chosen on (each with a direction), alpha."""
     from evaluation.tuning import higher_is_better
 
-    check_int(cfg, "experiment.tuning.max_settings", minimum=1, optional=True,
+    check_int(cfg, "experiment.tuning.max_settings", minimum=1, maximum=MAX_SETTINGS, optional=True,
               what="settings per segmenter, the defaults included; null: the whole grid")
     check_int(cfg, "experiment.tuning.seed", minimum=0, maximum=MAX_SEED, what="the seed of the random subset")
     check_number(cfg, "experiment.tuning.alpha", low=0, high=1, open_low=True, open_high=True,
@@ -254,6 +264,7 @@ def _check_report(cfg) -> None:
     check_bool(cfg, "report.figures")
     check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
     check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
+    _check_study_results(cfg)
     check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv")
     check_text(cfg, "report.dir", what="the path of a folder for the run's report (default: the run's own folder)")
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
@@ -265,19 +276,70 @@ def _check_report(cfg) -> None:
     check_report_dir(out)
 
 
+def _check_regular_file(key: str, value, what: str) -> None:
+    """``value`` is the path of a regular file (not a folder, a FIFO or a device: each is named as
+    what it is, before anything opens it)."""
+    import stat
+
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(key, f"got {value!r}; it must be {what}")
+    path = Path(value).expanduser()
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise ConfigError(key, f"{path}: no such file; fix the path, or remove the entry") from None
+    except OSError as exc:
+        raise ConfigError(key, f"{path} cannot be read ({exc.strerror}); fix the path, or remove the entry") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else \
+            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket"
+        raise ConfigError(key, f"{path} is not a regular file but {kind}; give {what}")
+
+
+def _check_study_results(cfg) -> None:
+    """``report.study_results`` is a reproduction study's table (read as the report reads it, with
+    its bound), or absent at its default place (the report then says there is none): a path the
+    user gave must name one."""
+    from pipeline.stages.study import read_study
+
+    path = Path(str(_value(cfg, "report.study_results"))).expanduser()
+    try:
+        read_study(path)
+    except FileNotFoundError:
+        if path.resolve() != _default_study_results():
+            raise ConfigError("report.study_results", f"{path}: no such file; give the study.csv of a "
+                              "`tumbench experiment=reproduction_study` sweep, or leave the key at its default") from None
+    except DataFormatError as exc:
+        raise ConfigError("report.study_results", str(exc)) from None
+
+
+def _default_study_results() -> Path | None:
+    """Where ``report.study_results`` points by default (conf/report/default.yaml, resolved for
+    this run's working directory), or None when that cannot be resolved here."""
+    try:
+        node = OmegaConf.load(PROJECT_ROOT / "conf" / "report" / "default.yaml")
+        return Path(str(OmegaConf.select(node, "study_results", throw_on_resolution_failure=True))).resolve()
+    except Exception:  # no Hydra runtime (a config built by hand): no default to compare with
+        return None
+
+
 def _check_folder_can_be_made(key: str, folder: Path) -> None:
     """``folder`` is a folder, or can be made: the nearest existing path above it is a folder
     that this user may write in, on a file system mounted read-write. (What this cannot see, a
-    pseudo file system such as /proc, is reported by the run's first write, also as a bad
-    ``key``.)"""
+    file system that refuses what its mode allows, is reported by the run's first write, also as
+    a bad ``key``.)"""
     probe = folder
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     if not probe.is_dir():
-        raise ConfigError(key, f"{folder} cannot be a folder: {probe} is a file. Give a folder for the run's files")
-    read_only = hasattr(os, "ST_RDONLY") and bool(os.statvfs(probe).f_flag & os.ST_RDONLY)  # not on Windows
-    if read_only or not os.access(probe, os.W_OK | os.X_OK):
-        why = "is on a read-only file system" if read_only else "is not writable by this user"
+        kind = "a file" if probe.is_file() else "not a folder (a device, a FIFO or a socket)"
+        raise ConfigError(key, f"{folder} cannot be a folder: {probe} is {kind}. Give a folder for the run's files")
+    fs = os.statvfs(probe) if hasattr(os, "statvfs") else None  # not on Windows
+    read_only = fs is not None and bool(fs.f_flag & os.ST_RDONLY)
+    pseudo = fs is not None and fs.f_blocks == 0  # /proc, /sys: no blocks to store a file in
+    if read_only or pseudo or not os.access(probe, os.W_OK | os.X_OK):
+        why = ("is on a read-only file system" if read_only else "is on a pseudo file system (such as /proc) that "
+               "stores no files" if pseudo else "is not writable by this user")
         raise ConfigError(key, f"{folder} cannot be written: {probe} {why}. Give a folder the run can write")
 
 
@@ -288,6 +350,18 @@ def _check_tracking(cfg) -> None:
     off = not _value(cfg, "tracking.enabled")  # then both may be null
     check_text(cfg, "tracking.uri", optional=off, what="sqlite:///<path> or http(s)://host:port (or tracking=none)")
     check_text(cfg, "tracking.experiment_name", optional=off, what="the MLflow experiment's name, e.g. tumbench/fig13")
+    if off:
+        return
+    from pipeline.mlflow_client import check_tracking_uri, sqlite_path
+
+    uri = str(_value(cfg, "tracking.uri"))
+    db = sqlite_path(uri)
+    if db is not None:
+        _check_folder_can_be_made("tracking.uri", db.resolve().parent)
+    try:
+        check_tracking_uri(uri)
+    except ValueError as exc:
+        raise ConfigError("tracking.uri", str(exc)) from None
 
 
 def _check_dataset(cfg):
@@ -309,9 +383,13 @@ def _check_dataset(cfg):
         if not path.is_dir():
             raise ConfigError("dataset.mirror", f"{path} is not a directory. Point it (or TUMBENCH_DATA_MIRROR) at "
                               "the folder holding the data, or set dataset.mirror=null to download")
+    from pipeline import renamed
+
     for key in ("dataset.download_dir", "dataset.cache_dir"):  # the second: its old name (pipeline.renamed)
         if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
             raise ConfigError(key, "it must be a path, or null")
+        if isinstance(_value(cfg, key), str) and _value(cfg, key) != renamed.RENAMED:
+            _check_folder_can_be_made(key, Path(_value(cfg, key)).expanduser().resolve())
     check_bool(cfg, "dataset.progress")
     check_text(cfg, "dataset._target_", what="a class as module.Class (pipeline.datasets.load_dataset: the manifest's)")
     check_text(cfg, "dataset.manifest", what="a manifest's name (datasets/<name>.yaml) or path")
@@ -326,6 +404,8 @@ def _check_dataset(cfg):
         check_text(cfg, "dataset.skeleton", optional=True, what="a BVH file of the manifest, or a path")
     if "local_files" in cfg.dataset:
         _check_mapping(cfg, "dataset.local_files", what="a mapping of manifest file names to paths of your copies")
+        for name, local in (_value(cfg, "dataset.local_files") or {}).items():
+            _check_regular_file(f"dataset.local_files.{name}", local, "the path of your copy of the manifest's file")
     if "download_deadline_s" in cfg.dataset:
         from pipeline.datasets.base import check_download_deadline
 
@@ -333,10 +413,12 @@ def _check_dataset(cfg):
             check_download_deadline(_value(cfg, "dataset.download_deadline_s"))
         except ValueError as exc:
             raise ConfigError("dataset.download_deadline_s", str(exc).removeprefix("dataset.download_deadline_s ")) from None
+        check_number(cfg, "dataset.download_deadline_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
+                     what="seconds of one download, at most a week; null means no limit")
     if OmegaConf.select(cfg, "dataset.stride") is not None:
-        check_int(cfg, "dataset.stride", minimum=1)
+        check_int(cfg, "dataset.stride", minimum=1, maximum=MAX_STRIDE, what="keep every n-th frame")
     if OmegaConf.select(cfg, "dataset.max_length_mismatch") is not None:
-        check_int(cfg, "dataset.max_length_mismatch", minimum=0, what="frames")
+        check_int(cfg, "dataset.max_length_mismatch", minimum=0, maximum=MAX_FRAMES, what="frames")
     streams = _value(cfg, "dataset.reference_streams")
     if not isinstance(streams, str) or not streams.strip():
         raise ConfigError("dataset.reference_streams", f"got {streams!r}; name a stream choice or label columns")
@@ -432,6 +514,10 @@ def _check_segmenter(cfg, dataset=None):
         params = segmenter.get_params(deep=False) if callable(getattr(segmenter, "get_params", None)) else {}
         key = f"segmenter.{first.group()}" if first and first.group() in params else "segmenter"
         raise ConfigError(key, f"{name}: {text}") from None
+    for name in getattr(segmenter, "folder_params", ()):  # folders the segmenter keeps its fits in
+        folder = getattr(segmenter, name)
+        if folder not in (None, ""):
+            _check_folder_can_be_made(f"segmenter.{name}", Path(str(folder)).expanduser().resolve())
     for message in messages:
         log.warning("%s", message)
     if search is not None:

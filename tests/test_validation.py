@@ -9,6 +9,8 @@ parameter to its class's check_params.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from conftest import compose_config
@@ -125,7 +127,7 @@ def test_the_defaults_pass(tmp_path):
 
 
 def test_a_segmenter_value_is_refused_in_the_segmenters_own_words(tmp_path):
-    with pytest.raises(ConfigError, match="segmenter.tol: PcaBicGmmSegmenter: tol must be a finite number > 0"):
+    with pytest.raises(ConfigError, match=r"segmenter.tol: PcaBicGmmSegmenter: tol must be a finite number in \(0, 1000\]"):
         validate_config(_config(tmp_path, "segmenter.tol=abc"))
 
 
@@ -227,18 +229,25 @@ CHEAP = ["dataset=mocap6", 'dataset.episodes=["13_29"]', "segmenter=uniform"]
     (["-m", "matching.reading=both_ends,foo"], "matching.reading"),  # job 1 of 2: no job runs
     (["report.dpi=100000"], "report.dpi"),  # was a MemoryError in the report stage
     (["-m", "experiment=tuning", "+segmenter.search.grid.n_segments=[3,0]"], "segmenter.search.grid.n_segments[1]"),
+    # Beyond every sensible bound: job 0 would run, job 1 overflow after it (no job runs).
+    (["-m", "matching.tolerance=4,99999999999999999999"], "matching.tolerance"),
+    (["segmenter.n_segments=99999999999999999999"], "segmenter.n_segments"),
+    # A user's own SQLite database is not migrated into ({tmp}: the test's folder, holding it).
+    (["tracking=mlflow", "tracking.uri=sqlite:///{tmp}/user.db"], "tracking.uri"),
 ])
 def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_mirror, args, key):
     from harness_utils import make_toy_project, run_tumbench
 
     make_toy_project(tmp_path)
-    before = set(tmp_path.iterdir())
+    _sqlite(tmp_path / "user.db", "contacts")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    before = {p: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
     assert f"bad setting: {key}: " in out.stderr and "Traceback" not in out.stderr, out.stderr[-2000:]
     if "matching.reading=both_ends,foo" in args:
         assert "(job 1 of jobs 0-1: matching.reading=foo; no job was run)" in out.stderr, out.stderr[-2000:]
-    assert set(tmp_path.iterdir()) == before, "a bad setting left files behind"
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.iterdir()} == before, "a bad setting left or changed files"
 
 
 
@@ -257,7 +266,7 @@ def test_a_bad_matching_or_bounded_value_exits_2_before_any_work(tmp_path, data_
     (["segmenter=velocity", "segmenter.search.source=null"], "segmenter.search.source", "where the space comes"),
     (["experiment=tuning", "experiment.tuning.metrics=[similarity,n_segments]"], r"experiment.tuning.metrics\[1\]",
      "no direction"),
-    (["experiment=tuning", "experiment.tuning.max_settings=0"], "experiment.tuning.max_settings", ">= 1"),
+    (["experiment=tuning", "experiment.tuning.max_settings=0"], "experiment.tuning.max_settings", r"in \[1, 100000\]"),
 ])
 def test_a_bad_search_space_is_refused_naming_its_key(tmp_path, overrides, key, words):
     """Every value of a space goes through the segmenter's own check_params, before any fit."""
@@ -284,3 +293,211 @@ def test_every_segmenter_declares_a_search_space_that_passes_and_stays_out_of_it
 
     segmenter = _check_segmenter(cfg, _check_dataset(cfg) if reads_metadata else None)
     assert "search" not in segmenter.get_params()
+
+
+# -- every number has a bound that says what is sensible --------------------------------------
+#: What no integer and no float key takes: beyond every bound (a frame count, an iteration count,
+#: a size), and finite, so only a missing bound lets it through.
+HUGE = {int: 10**20, float: 1e300}
+
+
+def _number_leaves(cfg):
+    from omegaconf import OmegaConf
+
+    for key in _leaves(OmegaConf.to_container(cfg, resolve=False)):
+        value = OmegaConf.select(cfg, key)
+        if key.startswith(tuple(UNCHECKED)) or isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        yield key, type(value)
+
+
+@pytest.mark.parametrize("overrides", COMPOSITIONS)
+def test_every_number_of_the_composed_config_has_an_upper_bound(overrides, tmp_path):
+    """Each integer and float of conf/ set beyond any sensible value is refused by the one pass,
+    naming its key (an int with no maximum, a float with no finite range fails here)."""
+    from omegaconf import OmegaConf, open_dict
+
+    from pipeline.stages.runner import apply_variant
+
+    base = apply_variant(_config(tmp_path, *overrides.split()))
+    accepted = []
+    for key, kind in _number_leaves(base):
+        for value in (HUGE[kind], -HUGE[kind]):
+            cfg = base.copy()
+            with open_dict(cfg):
+                OmegaConf.update(cfg, key, value)
+            try:
+                validate_config(cfg)
+            except ConfigError as err:
+                assert err.key == key, f"{key}={value}: the error names {err.key}: {err}"
+            else:
+                accepted.append(f"{key}={value}")
+    assert not accepted, f"values beyond any sensible bound pass validation: {accepted}"
+
+
+@pytest.mark.parametrize("name", SEGMENTERS)
+def test_every_segmenter_parameter_refuses_a_huge_number(name):
+    """check_params bounds every number, those that default to null included: 1e20 frames,
+    iterations or components, and a float of 1e300, are refused, naming the parameter."""
+    from hydra.utils import get_class
+
+    from conftest import segmenter_config
+    from pipeline.renamed import RENAMED
+
+    params = segmenter_config(name)
+    params.pop("search", None)
+    cls = get_class(params.pop("_target_"))
+    accepted = []
+    for key, value in params.items():
+        if value == RENAMED:
+            continue
+        for huge in (HUGE[int], HUGE[float], -HUGE[float]):
+            try:
+                cls(**{**params, key: huge}).check_params()
+            except (ValueError, TypeError) as exc:
+                assert key in str(exc), f"{name}.{key}={huge}: the message does not name the parameter: {exc}"
+            else:
+                accepted.append(f"{key}={huge}")
+    assert not accepted, f"{name}: check_params accepts {accepted}"
+
+
+# -- tracking.uri: a store MLflow may write, found before any work ----------------------------
+def _sqlite(path, *tables):
+    import sqlite3
+
+    with sqlite3.connect(path) as db:
+        for table in tables:
+            db.execute(f"CREATE TABLE {table} (x TEXT)")
+    db.close()
+    return path
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("case, words", [
+    ("foreign", "not an MLflow store"),
+    ("text", "not an SQLite database"),
+    ("fifo", "not a regular file"),
+    ("folder", "not a regular file"),
+    ("below_a_file", "cannot be a folder"),
+    ("proc", "cannot be written"),
+    ("http", "no tracking server answers"),
+])
+def test_a_tracking_uri_mlflow_cannot_use_is_refused_before_any_work(tmp_path, case, words):
+    """A file that is not MLflow's (a user's own SQLite database, a text file, a FIFO) is left as
+    it is, not migrated into; a store that cannot be made, or a server that does not answer
+    (one short connection attempt), is a bad tracking.uri."""
+    import os
+    import time
+
+    work = tmp_path / "work"
+    work.mkdir()
+    target = {"foreign": lambda: _sqlite(work / "user.db", "contacts"),
+              "text": lambda: (work / "notes.txt").write_text("my notes\n") and work / "notes.txt",
+              "fifo": lambda: os.mkfifo(work / "pipe.db") or work / "pipe.db",
+              "folder": lambda: work,
+              "below_a_file": lambda: (work / "f").write_text("x") and work / "f" / "mlflow.db",
+              "proc": lambda: Path("/proc/tumbench/mlflow.db")}.get(case, lambda: None)()
+    uri = f"http://127.0.0.1:{_closed_port()}" if case == "http" else f"sqlite:///{target}"
+    before = {p: p.read_bytes() for p in work.rglob("*") if p.is_file()}
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path / "cwd", "tracking=mlflow", f"tracking.uri={uri}"))
+    assert err.value.key == "tracking.uri", str(err.value)
+    assert time.monotonic() - start < 10, "the check took long"
+    assert {p: p.read_bytes() for p in work.rglob("*") if p.is_file()} == before, "the file was changed"
+
+
+@pytest.mark.parametrize("case", ["new", "empty_file", "mlflow"])
+def test_a_new_or_mlflow_tracking_store_passes(tmp_path, case):
+    from pathlib import Path
+
+    db = tmp_path / "store" / "mlflow.db"
+    if case != "new":
+        db.parent.mkdir()
+        db.touch() if case == "empty_file" else _sqlite(db, "alembic_version", "experiments", "runs")
+    validate_config(_config(tmp_path / "cwd", "tracking=mlflow", f"tracking.uri=sqlite:///{db}"))
+    assert sorted(p.name for p in Path(tmp_path).rglob("*")) == (["mlflow.db", "store"] if case != "new" else [])
+
+
+# -- report.study_results: the study table it must be, read with a bound ----------------------
+@pytest.mark.parametrize("case, words", [
+    ("missing", "no such file"),
+    ("passwd", "not a CSV table|lacks the columns"),
+    ("zero", "not a regular file"),
+    ("fifo", "not a regular file"),
+    ("folder", "not a regular file"),
+    ("huge", "more than the"),
+])
+def test_a_study_results_that_is_not_a_study_table_is_refused(tmp_path, case, words):
+    """A missing file or one that is not the reproduction study's study.csv is a bad setting of the
+    one pass, read as a regular file only and with a size bound (/dev/zero read for ever)."""
+    import os
+
+    from pipeline.stages import study
+
+    path = {"missing": lambda: tmp_path / "none.csv", "passwd": lambda: Path("/etc/passwd"),
+            "zero": lambda: Path("/dev/zero"), "fifo": lambda: os.mkfifo(tmp_path / "s.csv") or tmp_path / "s.csv",
+            "folder": lambda: tmp_path,
+            "huge": lambda: (tmp_path / "big.csv").write_bytes(b"a" * (study.MAX_STUDY_BYTES + 1)) and tmp_path / "big.csv",
+            }[case]()
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path / "cwd", f"report.study_results={path}"))
+    assert err.value.key == "report.study_results", str(err.value)
+
+
+def test_the_published_study_table_passes_and_a_missing_default_one_is_not_an_error(tmp_path):
+    from pipeline.stages.study import latest_study
+
+    validate_config(_config(tmp_path, f"report.study_results={PROJECT_ROOT / 'reports/reproduction_study/study.csv'}"))
+    validate_config(_config(tmp_path))  # the default, reports/ of a folder that has none: the report says so
+    assert latest_study(tmp_path / "none.csv")[0] is None
+
+
+# -- paths that are devices, FIFOs or pseudo files ---------------------------------------------
+@pytest.mark.parametrize("override, key, words", [
+    ("dataset.download_dir=/dev/null", "dataset.download_dir", "not a folder"),
+    ("segmenter.fit_store=/dev/null", "segmenter.fit_store", "not a folder"),
+    ("segmenter.fit_store=/proc/tumbench", "segmenter.fit_store", "pseudo file system"),
+    ("segmenter.sweep_cache=/dev/zero/x", "segmenter.sweep_cache", "not a folder"),
+    ("cache_dir=/dev/null", "cache_dir", "not a folder"),
+])
+def test_a_folder_key_naming_a_device_or_a_pseudo_file_is_refused(tmp_path, override, key, words):
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path, override))
+    assert err.value.key == key, str(err.value)
+
+
+@pytest.mark.parametrize("case, words", [("zero", "not a regular file"), ("fifo", "not a regular file"),
+                                         ("folder", "not a regular file"), ("missing", "no such file")])
+def test_a_local_file_that_is_not_a_regular_file_is_refused_by_what_it_is(tmp_path, case, words):
+    import os
+
+    path = {"zero": "/dev/zero", "fifo": tmp_path / "p.bvh", "folder": tmp_path, "missing": tmp_path / "no.bvh"}[case]
+    if case == "fifo":
+        os.mkfifo(path)
+    key = "dataset.local_files.poses_train.bvh"
+    with pytest.raises(ConfigError, match=words) as err:
+        validate_config(_config(tmp_path / "cwd", f"+dataset.local_files={{poses_train.bvh: '{path}'}}"))
+    assert err.value.key == key, str(err.value)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+def test_a_mirror_entry_that_is_not_a_regular_file_is_named_as_such(tmp_path, kind):
+    import os
+
+    from pipeline import fetch
+    from pipeline.manifest import load_manifest
+
+    source = load_manifest("tum_kitchen").file("poses_train.bvh")
+    entry = tmp_path / "mirror" / source.name
+    entry.parent.mkdir(parents=True)
+    os.mkfifo(entry) if kind == "fifo" else entry.mkdir()
+    with pytest.raises(fetch.FileUnavailable, match=f"{entry} is not a regular file"):
+        fetch._from_mirror(source, fetch._relative_name(source), tmp_path / "mirror", None, tmp_path / "cache")
