@@ -11,7 +11,7 @@ from numbers import Integral
 
 import numpy as np
 
-from pipeline.segmenters._common import check_choice, preprocess
+from pipeline.segmenters._common import MAX_COMPONENTS, check_choice, preprocess
 
 #: The rules for the signal of a univariate method (``signal`` parameter).
 SIGNALS = frozenset({"first_pc", "all"})
@@ -47,9 +47,9 @@ def check_n_segments(owner, value) -> None:
     """``None`` (the method learns it), ``"reference"`` (the oracle count) or an int >= 1."""
     if value is None or value == "reference":
         return
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < 1:
+    if isinstance(value, bool) or not isinstance(value, Integral) or not 1 <= value <= MAX_COMPONENTS:
         raise ValueError(f'{type(owner).__name__}: n_segments must be null (learned), "reference" or an '
-                         f"integer >= 1, got {value!r}")
+                         f"integer in [1, {MAX_COMPONENTS}], got {value!r}")
 
 
 def given_segment_count(owner, n_segments, reference) -> int | None:

@@ -51,7 +51,7 @@ import numpy as np
 import ruptures as rpt
 from ruptures.exceptions import BadSegmentationParameters
 
-from pipeline.segmenters._common import check_choice, check_int, check_positive
+from pipeline.segmenters._common import MAX_FRAMES, check_choice, check_int, check_positive
 from pipeline.segmenters._univariate import SIGNALS, check_n_segments, given_segment_count, univariate_signal
 from pipeline.segmenters.base import Segmenter
 
@@ -88,9 +88,9 @@ class _WindowedRuptures(Segmenter):
                                              or not isinstance(self.window_size, Integral) or self.window_size < 1):
             raise ValueError(f"{type(self).__name__}: window_size must be null or an integer >= 1 (frames; on "
                              f"TSSB episode:window_size, resolved per episode by the harness), got {self.window_size!r}")
-        check_int(self, "min_size_windows", self.min_size_windows, 1)
-        check_int(self, "min_size", self.min_size, 1)
-        check_int(self, "jump", self.jump, 1)
+        check_int(self, "min_size_windows", self.min_size_windows, 1, MAX_FRAMES, "windows")
+        check_int(self, "min_size", self.min_size, 1, MAX_FRAMES, "frames")
+        check_int(self, "jump", self.jump, 1, MAX_FRAMES, "frames")
         check_choice(self, "signal", self.signal, SIGNALS)
 
     def _fit(self, X, fps, *, reference=None):

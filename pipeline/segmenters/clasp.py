@@ -59,7 +59,8 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from pipeline.segmenters._common import check_bool, check_choice, check_int
+from pipeline.segmenters._common import (MAX_COMPONENTS, MAX_FRAMES, MAX_MAGNITUDE, MAX_RESTARTS, check_bool,
+                                         check_choice, check_int, check_n_jobs, check_seed)
 from pipeline.segmenters._univariate import SIGNALS, check_n_segments, given_segment_count, univariate_signal
 from pipeline.segmenters.base import Segmenter
 
@@ -199,12 +200,14 @@ class ClaspSegmenter(Segmenter):
             raise ValueError(f"{type(self).__name__}: {MISSING_CLASPY}")
         check_n_segments(self, self.n_segments)
         if not (isinstance(self.window_size, str) and self.window_size in WINDOW_SIZE_METHODS):
-            if isinstance(self.window_size, bool) or not isinstance(self.window_size, Integral) or self.window_size < 1:
+            if isinstance(self.window_size, bool) or not isinstance(self.window_size, Integral) or not 1 <= self.window_size <= MAX_FRAMES:
                 raise ValueError(
                     f"{type(self).__name__}: window_size must be one of {sorted(WINDOW_SIZE_METHODS)} (learned) "
-                    f"or an integer >= 1 (frames), got {self.window_size!r}")
-        for name in ("n_estimators", "k_neighbours", "excl_radius", "n_jobs"):
-            check_int(self, name, getattr(self, name), 1)
+                    f"or an integer in [1, {MAX_FRAMES}] (frames), got {self.window_size!r}")
+        check_int(self, "n_estimators", self.n_estimators, 1, MAX_RESTARTS)
+        check_int(self, "k_neighbours", self.k_neighbours, 1, MAX_COMPONENTS)
+        check_int(self, "excl_radius", self.excl_radius, 1, MAX_FRAMES, "frames")
+        check_n_jobs(self, "n_jobs", self.n_jobs)
         if self.excl_radius <= self.k_neighbours:
             raise ValueError(f"{type(self).__name__}: excl_radius ({self.excl_radius}) must exceed k_neighbours "
                              f"({self.k_neighbours}): a minimum segment must hold k+1 windows (claspy's rule)")
@@ -214,10 +217,11 @@ class ClaspSegmenter(Segmenter):
         if self.validation is not None:
             check_choice(self, "validation", self.validation, VALIDATIONS)
         if self.threshold != "default" and (isinstance(self.threshold, bool) or not isinstance(self.threshold, Real)
-                                            or not np.isfinite(self.threshold) or self.threshold <= 0):
-            raise ValueError(f'{type(self).__name__}: threshold must be "default" or a finite number > 0, '
+                                            or not np.isfinite(self.threshold) or not 0 < self.threshold <= MAX_MAGNITUDE):
+            raise ValueError(f'{type(self).__name__}: threshold must be "default" or a finite number in '
+                             f'(0, {MAX_MAGNITUDE:g}], '
                              f"got {self.threshold!r}")
-        check_int(self, "random_state", self.random_state, 0)
+        check_seed(self, "random_state", self.random_state)
         check_choice(self, "signal", self.signal, SIGNALS)
 
     def _fit(self, X, fps, *, reference=None):
