@@ -195,7 +195,9 @@ def _check_top_level(cfg) -> None:
                  what="seconds of one episode's segmentation, at most a week; null means no limit")
     _module_names(cfg)
     check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
-    _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve())
+    # A cache folder that exists read-only is used as it is: its entries are read, and an entry
+    # that cannot be written is a warning naming the path, never a lost result.
+    _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve(), writable=False)
     from pipeline.run_folder import check_cache_dir
 
     check_cache_dir(_value(cfg, "cache_dir"))
@@ -323,17 +325,20 @@ def _default_study_results() -> Path | None:
         return None
 
 
-def _check_folder_can_be_made(key: str, folder: Path) -> None:
+def _check_folder_can_be_made(key: str, folder: Path, *, writable: bool = True) -> None:
     """``folder`` is a folder, or can be made: the nearest existing path above it is a folder
     that this user may write in, on a file system mounted read-write. (What this cannot see, a
     file system that refuses what its mode allows, is reported by the run's first write, also as
-    a bad ``key``.)"""
+    a bad ``key``.) With ``writable=False`` only the first part is checked: a folder that exists
+    and cannot be written is allowed (a read-only cache is read, and a failed write is a warning)."""
     probe = folder
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     if not probe.is_dir():
         kind = "a file" if probe.is_file() else "not a folder (a device, a FIFO or a socket)"
         raise ConfigError(key, f"{folder} cannot be a folder: {probe} is {kind}. Give a folder for the run's files")
+    if not writable and probe == folder:
+        return
     fs = os.statvfs(probe) if hasattr(os, "statvfs") else None  # not on Windows
     read_only = fs is not None and bool(fs.f_flag & os.ST_RDONLY)
     pseudo = fs is not None and fs.f_blocks == 0  # /proc, /sys: no blocks to store a file in
