@@ -24,7 +24,7 @@ def _require(path: Path, what: str) -> Path:
 
 #: The fixtures that read the real data: a test that uses one (directly or through another
 #: fixture) is marked ``realdata``, so ``-m "not realdata"`` never needs the data.
-DATA_FIXTURES = {"data_mirror", "tum_dir", "mocap6_dir", "robot_demos_dir"}
+DATA_FIXTURES = {"data_mirror", "tum_dir", "mocap6_dir", "robot_demos_dir", "tssb_dir"}
 
 
 def pytest_collection_modifyitems(config, items):
@@ -64,6 +64,12 @@ def mocap6_dir(data_mirror) -> Path:
 @pytest.fixture(scope="session")
 def robot_demos_dir(data_mirror) -> Path:
     return _require(data_mirror / "robot-demos", "robot-demos folder")
+
+
+@pytest.fixture(scope="session")
+def tssb_dir(data_mirror) -> Path:
+    _require(data_mirror / "tssb" / "datasets" / "desc.txt", "TSSB folder")
+    return data_mirror / "tssb"
 
 
 def compose_config(*overrides: str, return_hydra_config: bool = False):

@@ -22,14 +22,6 @@ from test_validation import _config, _no_hydra_config_after  # noqa: F401  (the 
 MANIFEST = PROJECT_ROOT / "datasets" / "tssb.yaml"
 
 
-@pytest.fixture(scope="session")
-def tssb_dir(data_mirror) -> Path:
-    path = data_mirror / "tssb"
-    if not (path / "datasets" / "desc.txt").exists():
-        pytest.skip(f"no TSSB folder in the mirror ({path})")
-    return path
-
-
 # --- the parser, directly ------------------------------------------------------------------------
 
 

@@ -146,9 +146,7 @@ n_segments: 1
 
 
 @pytest.mark.slow
-def test_experiment_tssb_end_to_end_on_three_short_series(tmp_path, data_mirror):
-    if not (data_mirror / "tssb" / "datasets" / "desc.txt").exists():
-        pytest.skip("no TSSB folder in the mirror")
+def test_experiment_tssb_end_to_end_on_three_short_series(tmp_path, data_mirror, tssb_dir):
     project = tmp_path / "project"
     conf = make_toy_project(project)
     if not (Path(__file__).parents[1] / "conf" / "segmenter" / "zero.yaml").exists():
