@@ -331,6 +331,28 @@ def fetch(source: SourceFile, **kwargs) -> Path:
     return fetch_verified(source, **kwargs)[0]
 
 
+#: The file that marks a folder as a tumbench download folder: a ``dataset.download_dir`` that
+#: holds files but not this one is refused (pipeline.validation), so downloads never replace a
+#: user's own files.
+DOWNLOAD_MARKER = ".tumbench-downloads"
+
+
+def claim_download_dir(cache_dir: Path) -> None:
+    """Make ``cache_dir`` and mark it as a download folder (:data:`DOWNLOAD_MARKER`), before the
+    first file is written there. A folder that cannot be made or written is left to the write
+    that follows, whose error names it."""
+    from pipeline.atomic import atomic_write_text
+
+    marker = Path(cache_dir) / DOWNLOAD_MARKER
+    if marker.exists():
+        return
+    try:
+        Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        atomic_write_text(marker, "A download folder of tumbench: verified copies of pinned data files.\n")
+    except OSError:
+        pass
+
+
 def fetch_verified(
     source: SourceFile,
     *,
@@ -402,9 +424,11 @@ def fetch_verified(
     if sums is not None:
         return target, sums
     if mirror is not None:
+        claim_download_dir(cache_dir)
         return _from_mirror(source, rel, Path(mirror), mirror_subdir, cache_dir)
 
     _check_url(source.url, source)
+    claim_download_dir(cache_dir)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         lock = _open_nofollow(target.with_name(target.name + _LOCK_SUFFIX), os.O_RDWR | os.O_CREAT)

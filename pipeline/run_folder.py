@@ -209,20 +209,25 @@ def check_hydra_paths(config, run_dir: Path | str) -> list[Path]:
 CACHE_ROOT = ".cache"
 
 
-def check_cache_dir(folder: Path | str) -> None:
-    """``cache_dir`` is outside the checkout, or below its (ignored) ``.cache/``: caches write
-    many files and never among the project's own (conf/, reports/, the code) nor into run folders.
-    Raises ConfigError."""
+def check_cache_dir(folder: Path | str, key: str = "cache_dir",
+                    allowed: tuple[tuple[str, ...], ...] = ((CACHE_ROOT,),)) -> None:
+    """``folder`` (the config key ``key``: ``cache_dir``, a segmenter's fit store or sweep cache, a
+    dataset's ``download_dir``) is outside the checkout, or below one of its ignored folders
+    ``allowed`` (``.cache/``; ``datasets/cache/`` for downloads): caches write many files and
+    never among the project's own (conf/, reports/, the code) nor into run folders. Raises
+    ConfigError."""
     from pipeline import PROJECT_ROOT
     from pipeline.errors import ConfigError
 
     resolved = Path(os.path.realpath(os.path.join(os.getcwd(), os.path.expanduser(str(folder)))))
     root = PROJECT_ROOT.resolve()
-    if (resolved == root or root in resolved.parents) and resolved.relative_to(root).parts[:1] != (CACHE_ROOT,):
-        raise ConfigError("cache_dir", f"{resolved} is inside the project checkout ({root}), outside its "
-                          f"{CACHE_ROOT}/: caches never write among the project's files (conf/, reports/, the code) "
-                          f"nor into run folders. Leave cache_dir at its default ({root / CACHE_ROOT / 'tumbench'}) "
-                          "or give a folder outside the checkout")
+    if resolved == root or root in resolved.parents:
+        parts = resolved.relative_to(root).parts
+        if not any(parts[:len(prefix)] == prefix and len(parts) > len(prefix) - 1 for prefix in allowed):
+            below = " or ".join(f"{'/'.join(prefix)}/" for prefix in allowed)
+            raise ConfigError(key, f"{resolved} is inside the project checkout ({root}), outside its {below}: "
+                              "caches never write among the project's files (conf/, reports/, the code) nor into "
+                              f"run folders. Leave {key} at its default or give a folder outside the checkout")
 
 
 def record_own_folder(key: str, folder: Path | str) -> None:

@@ -325,6 +325,26 @@ def _default_study_results() -> Path | None:
         return None
 
 
+def _check_download_dir(key: str, folder: Path) -> None:
+    """A download folder the user names is outside the checkout or below its ignored
+    ``datasets/cache/`` or ``.cache/``, and is new, empty or one tumbench made (it holds
+    :data:`pipeline.fetch.DOWNLOAD_MARKER`): the fetcher replaces a file of a manifest's name
+    whose checksum differs, so it must never work in a folder of the user's own files."""
+    from pipeline.fetch import DOWNLOAD_MARKER
+    from pipeline.run_folder import CACHE_ROOT, check_cache_dir
+
+    check_cache_dir(folder, key, allowed=((CACHE_ROOT,), ("datasets", "cache")))
+    try:
+        entries = [p.name for p in folder.iterdir()] if folder.is_dir() else []
+    except OSError:
+        return  # unreadable: the fetch names the folder and the cause
+    if entries and DOWNLOAD_MARKER not in entries:
+        raise ConfigError(key, f"{folder} holds files ({', '.join(sorted(entries)[:3])}"
+                          f"{', ...' if len(entries) > 3 else ''}) and is not a tumbench download folder (it has "
+                          f"no {DOWNLOAD_MARKER}): downloads replace files of a manifest's name there. Give a new or "
+                          "empty folder, or leave it at its default")
+
+
 def _check_folder_can_be_made(key: str, folder: Path, *, writable: bool = True) -> None:
     """``folder`` is a folder, or can be made: the nearest existing path above it is a folder
     that this user may write in, on a file system mounted read-write. (What this cannot see, a
@@ -395,6 +415,7 @@ def _check_dataset(cfg):
             raise ConfigError(key, "it must be a path, or null")
         if isinstance(_value(cfg, key), str) and _value(cfg, key) != renamed.RENAMED:
             _check_folder_can_be_made(key, Path(_value(cfg, key)).expanduser().resolve())
+            _check_download_dir(key, Path(_value(cfg, key)).expanduser())
     check_bool(cfg, "dataset.progress")
     check_text(cfg, "dataset._target_", what="a class as module.Class (pipeline.datasets.load_dataset: the manifest's)")
     check_text(cfg, "dataset.manifest", what="a manifest's name (datasets/<name>.yaml) or path")
@@ -523,6 +544,9 @@ def _check_segmenter(cfg, dataset=None):
         folder = getattr(segmenter, name)
         if folder not in (None, ""):
             _check_folder_can_be_made(f"segmenter.{name}", Path(str(folder)).expanduser().resolve())
+            from pipeline.run_folder import check_cache_dir
+
+            check_cache_dir(folder, f"segmenter.{name}")
     for message in messages:
         log.warning("%s", message)
     if search is not None:

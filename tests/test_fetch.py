@@ -14,7 +14,7 @@ import pytest
 from _http_server import PayloadServer
 
 from pipeline import fetch as fetch_module
-from pipeline.fetch import FetchError, FileUnavailable, fetch, git_blob_id, sha256_file, verify
+from pipeline.fetch import DOWNLOAD_MARKER, FetchError, FileUnavailable, fetch, git_blob_id, sha256_file, verify
 from pipeline.manifest import SourceFile, load_manifest
 
 PAYLOAD = random.Random(20120).randbytes(300_000)
@@ -41,8 +41,10 @@ def source(server, behaviour, *, name="data.bin", sha256=SHA256, git_blob=None, 
 
 
 def leftovers(cache_dir):
-    """Files in the cache other than lock files (which are kept on purpose: deleting them races)."""
-    return sorted(p.name for p in cache_dir.rglob("*") if p.is_file() and not p.name.endswith(".lock"))
+    """Files in the cache other than lock files (kept on purpose: deleting them races) and the
+    download-folder marker."""
+    return sorted(p.name for p in cache_dir.rglob("*")
+                  if p.is_file() and not p.name.endswith(".lock") and p.name != DOWNLOAD_MARKER)
 
 
 # --- network ------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ import uuid
 import pytest
 from _http_server import PayloadServer
 
-from pipeline.fetch import FetchError, fetch, fetch_verified
+from pipeline.fetch import DOWNLOAD_MARKER, FetchError, fetch, fetch_verified
 from pipeline.manifest import SourceFile
 
 PAYLOAD = random.Random(20121).randbytes(200_000)
@@ -241,4 +241,5 @@ def test_a_download_stops_at_the_pinned_size_or_the_ceiling_and_is_not_retried(s
     assert bytes_written[0] <= limit
     # The transfer was stopped: what the server got out is what socket buffers hold (about 4 MB here).
     assert server.requests[0].bytes_sent < FLOOD_BYTES // 4
-    assert [p.name for p in tmp_path.iterdir()] == ["data.bin.lock"]  # the partial file is gone
+    # the partial file is gone (the lock and the download-folder marker stay)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [DOWNLOAD_MARKER, "data.bin.lock"]

@@ -14,7 +14,7 @@ import pytest
 
 import pipeline.fetch as fetch_module
 from _http_server import PayloadServer
-from pipeline.fetch import FetchError, fetch
+from pipeline.fetch import DOWNLOAD_MARKER, FetchError, fetch
 from pipeline.manifest import SourceFile
 
 BIG = 30 * 1024 * 1024  # the size of the published poses_train.bvh, about
@@ -78,7 +78,7 @@ def test_resumed_blob_only_download_is_verified_including_the_bytes_already_ther
 def test_blob_only_download_with_wrong_bytes_leaves_nothing(server, payload, tmp_path):
     with pytest.raises(FetchError, match="git blob id mismatch"):
         fetch(_source(server, "corrupt", payload), cache_dir=tmp_path, progress=False, backoff=0, retries=1)
-    assert not any(tmp_path.iterdir()) or [p.name for p in tmp_path.iterdir()] == ["motion.bvh.lock"]
+    assert {p.name for p in tmp_path.iterdir()} <= {"motion.bvh.lock", DOWNLOAD_MARKER}
 
 
 def test_blob_id_of_another_file_is_rejected(server, payload, tmp_path):

@@ -501,3 +501,40 @@ def test_a_mirror_entry_that_is_not_a_regular_file_is_named_as_such(tmp_path, ki
     os.mkfifo(entry) if kind == "fifo" else entry.mkdir()
     with pytest.raises(fetch.FileUnavailable, match=f"{entry} is not a regular file"):
         fetch._from_mirror(source, fetch._relative_name(source), tmp_path / "mirror", None, tmp_path / "cache")
+
+
+@pytest.mark.parametrize("where, key", [
+    ("user folder", "dataset.download_dir"),
+    ("checkout conf", "dataset.download_dir"),
+    ("checkout conf", "segmenter.fit_store"),
+    ("checkout conf", "segmenter.sweep_cache"),
+])
+def test_a_download_or_fit_folder_of_the_users_own_files_is_refused(tmp_path, where, key):
+    """Downloads replace a file of a manifest's name whose checksum differs, and caches write many
+    files: neither works in a folder of the user's own files nor among the project's."""
+    work = tmp_path / "work"
+    work.mkdir()
+    if where == "user folder":
+        folder = tmp_path / "mydata"
+        folder.mkdir()
+        (folder / "sensor_data_per_tstep.csv").write_text("the user's own\n")
+    else:
+        folder = PROJECT_ROOT / "conf"
+    overrides = [f"{key}={folder}"] + (["segmenter=pca_bic_gmm"] if key.startswith("segmenter") else [])
+    with pytest.raises(ConfigError) as err:
+        validate_config(_config(work, *overrides))
+    assert err.value.key == key, str(err.value)
+    if where == "user folder":
+        assert (folder / "sensor_data_per_tstep.csv").read_text() == "the user's own\n"
+
+
+def test_a_download_folder_tumbench_made_is_accepted_again(tmp_path):
+    from pipeline.fetch import DOWNLOAD_MARKER, claim_download_dir
+
+    folder = tmp_path / "downloads"
+    claim_download_dir(folder)
+    assert (folder / DOWNLOAD_MARKER).is_file()
+    (folder / "some_file.csv").write_text("a verified copy\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    validate_config(_config(work, f"dataset.download_dir={folder}"))
