@@ -73,8 +73,15 @@ def check_tracking_uri(uri: str) -> None:
     the caller checks), empty, or an SQLite database that holds MLflow's tables or none at all: a
     user's own database would be migrated into, a text file or a FIFO broken. An ``http(s)``
     server must accept one TCP connection within :data:`CONNECT_TIMEOUT_S` (MLflow would retry
-    it for minutes, after the work)."""
+    it for minutes, after the work). Any other URI (MLflow's ``file://`` store, which MLflow 3
+    keeps in maintenance mode and refuses, a plain path, ``postgresql://`` and the other database
+    drivers tumbench does not install, ``sqlite://`` in memory) is refused, naming what is allowed."""
     import stat
+
+    if sqlite_path(uri) is None and not uri.startswith(("http://", "https://")):
+        raise ValueError(f"{uri!r} is not a store tumbench can use: give sqlite:///<path> (an SQLite file, "
+                         "sqlite:////abs/path for an absolute one) or http(s)://host:port (a running "
+                         "tracking server), or set tracking=none")
 
     db = sqlite_path(uri)
     if db is not None:

@@ -388,6 +388,10 @@ def _closed_port() -> int:
     ("below_a_file", "cannot be a folder"),
     ("proc", "cannot be written"),
     ("http", "no tracking server answers"),
+    ("file_uri", r"not a store tumbench can use: give sqlite:///<path>.* or http"),
+    ("plain_path", r"not a store tumbench can use: give sqlite:///<path>.* or http"),
+    ("postgresql", r"not a store tumbench can use: give sqlite:///<path>.* or http"),
+    ("sqlite_memory", r"not a store tumbench can use: give sqlite:///<path>.* or http"),
 ])
 def test_a_tracking_uri_mlflow_cannot_use_is_refused_before_any_work(tmp_path, case, words):
     """A file that is not MLflow's (a user's own SQLite database, a text file, a FIFO) is left as
@@ -404,7 +408,11 @@ def test_a_tracking_uri_mlflow_cannot_use_is_refused_before_any_work(tmp_path, c
               "folder": lambda: work,
               "below_a_file": lambda: (work / "f").write_text("x") and work / "f" / "mlflow.db",
               "proc": lambda: Path("/proc/tumbench/mlflow.db")}.get(case, lambda: None)()
-    uri = f"http://127.0.0.1:{_closed_port()}" if case == "http" else f"sqlite:///{target}"
+    uri = {"http": lambda: f"http://127.0.0.1:{_closed_port()}",
+           # MLflow's file store (maintenance mode: it raises), a path, a driver tumbench lacks
+           "file_uri": lambda: f"file://{work}", "plain_path": lambda: str(work),
+           "postgresql": lambda: "postgresql://127.0.0.1:1/x", "sqlite_memory": lambda: "sqlite://",
+           }.get(case, lambda: f"sqlite:///{target}")()
     before = {p: p.read_bytes() for p in work.rglob("*") if p.is_file()}
     start = time.monotonic()
     with pytest.raises(ConfigError, match=words) as err:
