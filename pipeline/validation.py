@@ -379,6 +379,9 @@ def _check_dataset(cfg):
         if not (OmegaConf.is_list(episodes) or isinstance(episodes, (list, tuple))):
             raise ConfigError("dataset.episodes", f"got {episodes!r}; it must be a list of episode names, or null (all)")
         names = [str(e) for e in episodes]
+        if not names:
+            raise ConfigError("dataset.episodes", "is empty: it selects no episode. List the episodes to run, "
+                              "or set dataset.episodes=null for all of them")
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
             raise ConfigError("dataset.episodes", f"lists {', '.join(dupes)} more than once; name each episode once")

@@ -173,3 +173,10 @@ def test_a_manifest_never_imports_the_module_its_parser_names(tmp_path, monkeypa
 
     assert (tmp_path / "imported").exists() and type(load_dataset(str(bad), mirror=False)).__name__ == "Mocap6"
     monkeypatch.delitem(sys.modules, "loud")
+
+
+def test_an_empty_episode_selection_is_refused_not_read_as_every_episode(tmp_path):
+    """episodes=[] selects nothing: an error (null selects every episode), also from Python."""
+    with pytest.raises(ValueError, match="empty"):
+        load_dataset("mocap6", mirror=False, download_dir=tmp_path, progress=False, episodes=[])
+    assert len(load_dataset("mocap6", mirror=False, download_dir=tmp_path, progress=False).episode_names()) == 6

@@ -31,6 +31,7 @@ BAD_SETTINGS = [
     ("+segmenter.no_such_parameter=3", "segmenter"),
     ("dataset.episodes=[0-0,0-0]", "dataset.episodes"),
     ("dataset.episodes=[9-9]", "dataset.episodes"),
+    ("dataset.episodes=[]", "dataset.episodes"),  # an empty selection, not "all" (null is all)
     ("dataset.reference_streams=feet", "dataset.reference_streams"),
     ("segment_timeout_s=abc", "segment_timeout_s"),
     ("experiment.name=../escape", "experiment.name"),

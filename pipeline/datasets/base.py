@@ -79,7 +79,10 @@ class Dataset:
         check_download_deadline(download_deadline_s)
         self.download_deadline_s = download_deadline_s
         self.reference_streams = reference_streams
-        self.selected = [str(e) for e in episodes] if episodes else list(self.manifest.episodes)
+        if episodes is not None and len(episodes) == 0:
+            raise ValueError("dataset.episodes is empty: it selects no episode; list the episodes, or give "
+                             "null (None) for all of them")
+        self.selected = [str(e) for e in episodes] if episodes is not None else list(self.manifest.episodes)
         if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
             raise ValueError(f"dataset.stride must be an integer >= 1, got {stride!r}")
         self.stride = stride
