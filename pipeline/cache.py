@@ -251,8 +251,10 @@ class StageCache:
     stage : str
     """
 
-    def __init__(self, root: Path, stage: str):
+    def __init__(self, root: Path, stage: str, what: str = "stage cache"):
         self.dir = Path(root) / stage
+        #: How warnings name an entry: "stage cache entry <path>", "sweep cache entry <path>".
+        self.what = what
 
     def path(self, key: str) -> Path:
         return self.dir / f"{key}{_SUFFIX}"
@@ -271,8 +273,8 @@ class StageCache:
             return None
         except (OSError, ValueError, TypeError, KeyError, EOFError, RecursionError, zipfile.BadZipFile) as exc:
             # UnsafeFileError (a ValueError): not a regular file, too large, or outside an entry's members
-            log.warning("stage cache entry %s is not used (%s); the result is computed again and the entry "
-                        "rewritten", p, _reason(exc))
+            log.warning("%s entry %s is not used (%s); the result is computed again and the entry "
+                        "rewritten", self.what, p, _reason(exc))
             return None
         return value
 
@@ -307,9 +309,9 @@ class StageCache:
             np.savez(buffer, **{_TREE: np.array(text)}, **arrays)
             atomic_write_bytes(path, buffer.getvalue())
         except (OSError, CacheEntryError) as exc:
-            log.warning("could not write the stage cache entry %s: %s; the result is kept in this run but "
+            log.warning("could not write the %s entry %s: %s; the result is kept in this run but "
                         "will be recomputed next time (free space or fix the permissions of %s, or set "
-                        "cache_dir elsewhere)", path, _reason(exc), self.dir)
+                        "cache_dir elsewhere)", self.what, path, _reason(exc), self.dir)
             return False
         return True
 

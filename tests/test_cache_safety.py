@@ -160,6 +160,43 @@ def test_a_cached_record_gives_back_the_fitted_segmenter(tmp_path):
     np.testing.assert_array_equal(again.inverse_transform(seg.psi_[:4, 1:]), seg.inverse_transform(seg.psi_[:4, 1:]))
 
 
+@pytest.mark.parametrize("how", ["NaN weights", "NaN BIC", "inf psi", "absurd components", "inf scale"])
+def test_a_segment_entry_with_non_finite_or_absurd_fitted_numbers_is_a_miss(tmp_path, caplog, how):
+    """Every float the restored segmenter holds is finite and of a sane magnitude, or the entry
+    is a miss with a warning (figures of NaN weights or inf data fail late, or lie)."""
+    from pipeline.stages.segment import SegmentationRecord, check_cached_record
+
+    X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
+    seg = PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
+    rec = SegmentationRecord("k", seg.name, {}, "success", boundaries=seg.boundaries_, n_frames=240,
+                             segmenter=seg, summary=seg.run_summary())
+    value = cached_record(rec)
+    fitted = value["fitted"]
+    # a failed K's row (BIC inf, no log-likelihood) is what a real sweep table holds: it passes
+    failed = fitted["sweep_"].iloc[[0]].assign(K=99, bic=math.inf, log_likelihood=math.nan, error="singular")
+    fitted["sweep_"] = pd.concat([fitted["sweep_"], failed], ignore_index=True)
+    cache = StageCache(tmp_path, "segment")
+    check = lambda v: check_cached_record(v, "k", 240)  # noqa: E731
+    assert cache.put("k", value, classes=fitted_classes())
+    assert cache.get("k", check=check, classes=fitted_classes()) is not None
+    if how == "NaN weights":
+        fitted["weights_"] = np.full_like(fitted["weights_"], np.nan)
+    elif how == "NaN BIC":
+        fitted["sweep_"] = fitted["sweep_"].assign(bic=np.where(fitted["sweep_"]["error"] == "", np.nan, math.inf))
+    elif how == "inf psi":
+        fitted["psi_"] = fitted["psi_"].copy()
+        fitted["psi_"][3, 1] = np.inf
+    elif how == "absurd components":
+        fitted["pca_"].components_ = fitted["pca_"].components_ * 1e200
+    elif how == "inf scale":
+        fitted["scale_"] = np.full_like(fitted["scale_"], -np.inf)
+    assert cache.put("k", value, classes=fitted_classes())
+    caplog.clear()
+    assert cache.get("k", check=check, classes=fitted_classes()) is None
+    assert "stage cache entry" in caplog.text and "is not used" in caplog.text
+    assert any(r.levelname == "WARNING" for r in caplog.records)
+
+
 def _sweep_args(tmp_path):
     X = np.cumsum(np.random.default_rng(2).normal(size=(150, 3)), axis=0)
     t = np.arange(150, dtype=float)
@@ -189,11 +226,20 @@ def _forge(result, how, marker):
                 r["bic"] -= 2.0
     elif how == "a row of another D'":
         rows[0]["n_dims"] = 3
+    elif how == "a NaN BIC":
+        rows[0]["bic"] = math.nan
+    elif how == "a failed row with a log-likelihood":
+        rows[0].update(bic=math.inf, error="singular", log_likelihood=math.inf)
+    elif how == "no kept fit":
+        best = None
+    elif how == "NaN kept weights":
+        best = replace(best, weights=np.full_like(best.weights, np.nan))
     return rows, best, n_tried, k_range
 
 
 @pytest.mark.parametrize("how", ["code-running pickle", "a lower BIC", "a higher log-likelihood", "n_iter -5",
-                                 "a kept fit's log-likelihood", "a row of another D'"])
+                                 "a kept fit's log-likelihood", "a row of another D'", "a NaN BIC",
+                                 "a failed row with a log-likelihood", "no kept fit", "NaN kept weights"])
 def test_a_forged_or_hostile_sweep_entry_is_a_miss(tmp_path, caplog, how):
     args = _sweep_args(tmp_path)
     (truth, _, from_cache) = _sweep_dims(*args)
@@ -210,6 +256,9 @@ def test_a_forged_or_hostile_sweep_entry_is_a_miss(tmp_path, caplog, how):
     result, _, from_cache = _sweep_dims(*args)
     assert not marker.exists() and not from_cache
     assert str(entry) in caplog.text and "is not used" in caplog.text
+    # named as what it is, at WARNING (finding 16: it said "stage cache entry")
+    assert f"sweep cache entry {entry} is not used" in caplog.text
+    assert [r.levelname for r in caplog.records if str(entry) in r.getMessage()] == ["WARNING"]
     assert result[0] == truth[0] and result[1].log_likelihood == truth[1].log_likelihood
 
 

@@ -5,6 +5,7 @@ Humanoids 2012)."""
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import warnings
@@ -187,7 +188,11 @@ def _sweep_dims(scores, t, n_dims, k_range, settings, cache_dir=None, code_versi
 
         from pipeline.cache import StageCache, stable_hash
 
-        cache = StageCache(cache_dir, "per_dims")
+        cache = StageCache(cache_dir, "per_dims", "sweep cache")
+        if not logging.getLogger().handlers:
+            # a joblib worker of its own (loky): without this a rejected entry's warning reaches
+            # stderr as its bare message (logging's last resort), with no WARNING to find it by
+            logging.basicConfig(format="[%(asctime)s][%(name)s][%(levelname)s] - %(message)s")
         fit_settings = {k: v for k, v in settings.items() if k != "n_jobs"}
         key = stable_hash({"psi": hashlib.sha256(np.ascontiguousarray(psi).tobytes()).hexdigest(),
                            "shape": list(psi.shape), "k_range": list(k_range), "settings": fit_settings,
@@ -283,8 +288,8 @@ def check_sweep_result(value, data: PackedData, n_dims: int, k_range, em_setting
         if row["n_dims"] != n_dims or not k_range[0] <= k <= k_range[1] or row["n_params"] != n_parameters(k, d):
             raise ValueError(f"a row of D'={row['n_dims']}, K={k} outside this sweep")
         if row["error"]:
-            if row["bic"] != math.inf:
-                raise ValueError(f"K={k} failed but has a BIC")
+            if row["bic"] != math.inf or not math.isnan(row["log_likelihood"]) or row["n_iter"] or row["converged"]:
+                raise ValueError(f"K={k} failed but has a BIC or scores (a failed fit's are inf, NaN, 0 and False)")
         else:
             check_scores(row["log_likelihood"], row["n_iter"], row["converged"], FitExpectation.of(data, k, **em_settings))
             if not math.isclose(row["bic"], bic(row["log_likelihood"], k, d, n), rel_tol=1e-12):
@@ -292,6 +297,8 @@ def check_sweep_result(value, data: PackedData, n_dims: int, k_range, em_setting
         ks.append(k)
     if len(set(ks)) != len(ks):
         raise ValueError("a K tried twice")
+    if (best_fit is None) != all(r["error"] for r in rows):
+        raise ValueError("no kept fit though a K was fitted" if best_fit is None else "a kept fit though every K failed")
     if best_fit is not None:
         if not isinstance(best_fit, MixtureFit) or best_fit.responsibilities is not None:
             raise ValueError("the kept fit is not a fit without responsibilities")

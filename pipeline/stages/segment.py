@@ -375,6 +375,46 @@ def check_cached_record(value, key: str, n_frames: int) -> None:
             raise ValueError("fitted holds names that are not learned attributes")
         if not np.array_equal(np.asarray(fitted.get("boundaries_", b)), b):
             raise ValueError("the fitted segmenter's boundaries differ from the record's")
+        _check_finite(fitted, "fitted")
+
+
+#: The largest magnitude a stored float may have: its square still fits a float64 (1.8e308).
+MAX_CACHED_MAGNITUDE = 1e150
+
+
+def _check_finite(v, where: str, seen: set | None = None) -> None:
+    """Raise ``ValueError`` naming the first float of ``v`` (a decoded fitted segmenter: arrays,
+    tables, objects' attributes, scalars) that is NaN, infinite or beyond
+    :data:`MAX_CACHED_MAGNITUDE`. A table's rows whose ``error`` column is set are a failed fit's
+    (a sweep table's failed K: BIC inf, no log-likelihood) and are not checked."""
+    import pandas as pd
+
+    seen = set() if seen is None else seen
+    if id(v) in seen:
+        return
+    if isinstance(v, (float, np.floating)) or (isinstance(v, np.ndarray) and v.dtype.kind in "fc"):
+        a = np.asarray(v)
+        bad = ~np.isfinite(a) | (np.abs(a) > MAX_CACHED_MAGNITUDE)
+        if np.any(bad):
+            raise ValueError(f"{where} holds {a[bad].flat[0]!r} (every stored number must be finite and at most "
+                             f"{MAX_CACHED_MAGNITUDE:g} in magnitude)")
+    elif isinstance(v, pd.DataFrame):
+        rows = v
+        if "error" in v.columns:
+            rows = v[~v["error"].astype(bool).to_numpy()]
+        for c in rows.columns:
+            _check_finite(rows[c].to_numpy(), f"{where}[{c!r}]", seen)
+    elif isinstance(v, (list, tuple)):
+        seen.add(id(v))
+        for i, x in enumerate(v):
+            _check_finite(x, f"{where}[{i}]", seen)
+    elif isinstance(v, dict):
+        seen.add(id(v))
+        for k, x in v.items():
+            _check_finite(x, f"{where}.{k}", seen)
+    elif not isinstance(v, (type(None), bool, int, str, np.ndarray, np.generic)) and hasattr(v, "__dict__"):
+        seen.add(id(v))
+        _check_finite(dict(vars(v)), where, seen)
 
 
 def record_from_cache(value: dict, segmenter, oracle: bool) -> SegmentationRecord:
