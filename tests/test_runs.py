@@ -39,6 +39,8 @@ def project(tmp_path):
     ("matching.tolerance=1.5", "matching.tolerance"),
     ("+segmenter.no_such_parameter=3", "segmenter"),
     ("dataset.episodes=[9-9]", "dataset.episodes"),
+    # MLflow's file store (MLflow 3 refuses it after the work, exit 1 with a traceback): exit 2 first.
+    ("tracking.uri=file:///tmp/tumbench-no-such-file-store", "tracking.uri"),
     # A folder that cannot be made: below a file (validation), in /proc (the run's first write).
     ("report.dir=/etc/passwd/run", "report.dir"),
     ("report.dir=/proc/tumbench-no-such-run", "report.dir"),
