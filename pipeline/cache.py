@@ -266,6 +266,8 @@ class StageCache:
         the caller stores: the owner's schema."""
         p = self.path(key)
         try:
+            if self.dir.is_symlink():
+                raise CacheEntryError(f"{self.dir} is a symbolic link; caches read and write no links")
             value = self._read(p, key, classes)
             if check is not None:
                 check(value)
@@ -302,6 +304,9 @@ class StageCache:
         returns False: the caller keeps its result, only a later run recomputes it."""
         path = self.path(key)
         try:
+            if self.dir.is_symlink():  # never write through a link into someone else's folder
+                raise CacheEntryError(f"{self.dir} is a symbolic link; caches never write through links "
+                                      f"(remove it: rm {self.dir})")
             tree, arrays = encode(value, classes)
             text = json.dumps({"format": ENTRY_FORMAT, "key": key, "value": tree}, allow_nan=False,
                               separators=(",", ":"))

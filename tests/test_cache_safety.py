@@ -338,3 +338,20 @@ def test_the_npz_reader_refuses_by_the_directory_and_headers_alone(tmp_path, mem
     np.savez(tmp_path / "ok.npz", a=np.asfortranarray(np.arange(6.0).reshape(2, 3)))
     np.testing.assert_array_equal(load_npz(tmp_path / "ok.npz", {"a"}, max_bytes=2**20)["a"],
                                   np.arange(6.0).reshape(2, 3))
+
+
+def test_a_cache_folder_that_is_a_link_is_neither_read_nor_written_through(tmp_path, caplog):
+    """A stage folder of the cache replaced by a link to a user's folder: nothing is written there,
+    and the put and the get say why (the result is kept, only not cached)."""
+    from pipeline.cache import StageCache
+
+    victim = tmp_path / "users_folder"
+    victim.mkdir()
+    (tmp_path / "cache").mkdir()
+    (tmp_path / "cache" / "segment").symlink_to(victim)
+    cache = StageCache(tmp_path / "cache", "segment")
+    with caplog.at_level("WARNING"):
+        assert cache.put("k" * 20, {"a": 1}) is False
+        assert cache.get("k" * 20) is None
+    assert list(victim.iterdir()) == []
+    assert "symbolic link" in caplog.text
