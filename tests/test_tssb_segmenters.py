@@ -99,6 +99,7 @@ def test_binseg_given_number_of_segments_and_the_oracle_mark():
 @pytest.mark.parametrize("make, message", [
     (lambda: BinsegSegmenter(model="ar", signal="all").fit(np.zeros((100, 2)), 1.0), r"model='ar' takes one signal"),
     (lambda: BinsegSegmenter(window_size="episode:window_size").check_params(), r"window_size must be null or an integer"),
+    (lambda: BinsegSegmenter(window_size=10**20).check_params(), r"window_size must be null or an integer in \[1, "),
     (lambda: BinsegSegmenter(pen=0).check_params(), r"pen must be a finite number in \(0, "),
     (lambda: BinsegSegmenter(n_segments=0).check_params(), r"n_segments must be null"),
     (lambda: PeltArSegmenter(n_segments=3).check_params(), r"PELT's penalty decides"),

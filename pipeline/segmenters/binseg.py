@@ -85,8 +85,9 @@ class _WindowedRuptures(Segmenter):
         check_positive(self, "pen", self.pen)
         check_n_segments(self, self.n_segments)
         if self.window_size is not None and (isinstance(self.window_size, bool)
-                                             or not isinstance(self.window_size, Integral) or self.window_size < 1):
-            raise ValueError(f"{type(self).__name__}: window_size must be null or an integer >= 1 (frames; on "
+                                             or not isinstance(self.window_size, Integral)
+                                             or not 1 <= self.window_size <= MAX_FRAMES):
+            raise ValueError(f"{type(self).__name__}: window_size must be null or an integer in [1, {MAX_FRAMES}] (frames; on "
                              f"TSSB episode:window_size, resolved per episode by the harness), got {self.window_size!r}")
         check_int(self, "min_size_windows", self.min_size_windows, 1, MAX_FRAMES, "windows")
         check_int(self, "min_size", self.min_size, 1, MAX_FRAMES, "frames")
