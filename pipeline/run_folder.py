@@ -223,7 +223,7 @@ def check_cache_dir(folder: Path | str, key: str = "cache_dir",
     root = PROJECT_ROOT.resolve()
     if resolved == root or root in resolved.parents:
         parts = resolved.relative_to(root).parts
-        if not any(parts[:len(prefix)] == prefix and len(parts) > len(prefix) - 1 for prefix in allowed):
+        if not any(parts[:len(prefix)] == prefix for prefix in allowed):
             below = " or ".join(f"{'/'.join(prefix)}/" for prefix in allowed)
             raise ConfigError(key, f"{resolved} is inside the project checkout ({root}), outside its {below}: "
                               "caches never write among the project's files (conf/, reports/, the code) nor into "
