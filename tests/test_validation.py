@@ -336,7 +336,7 @@ def test_every_number_of_the_composed_config_has_an_upper_bound(overrides, tmp_p
     assert not accepted, f"values beyond any sensible bound pass validation: {accepted}"
 
 
-@pytest.mark.parametrize("name", SEGMENTERS)
+@pytest.mark.parametrize("name", SEGMENTERS + ["binseg", "pelt_ar", "zero", "clasp"])
 def test_every_segmenter_parameter_refuses_a_huge_number(name):
     """check_params bounds every number, those that default to null included: 1e20 frames,
     iterations or components, and a float of 1e300, are refused, naming the parameter."""

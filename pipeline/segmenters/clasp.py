@@ -60,7 +60,7 @@ from numbers import Integral, Real
 import numpy as np
 
 from pipeline.segmenters._common import (MAX_COMPONENTS, MAX_FRAMES, MAX_MAGNITUDE, MAX_RESTARTS, check_bool,
-                                         check_choice, check_int, check_n_jobs, check_seed)
+                                         check_choice, check_int, check_n_jobs, check_seed, is_finite)
 from pipeline.segmenters._univariate import SIGNALS, check_n_segments, given_segment_count, univariate_signal
 from pipeline.segmenters.base import Segmenter
 
@@ -217,7 +217,7 @@ class ClaspSegmenter(Segmenter):
         if self.validation is not None:
             check_choice(self, "validation", self.validation, VALIDATIONS)
         if self.threshold != "default" and (isinstance(self.threshold, bool) or not isinstance(self.threshold, Real)
-                                            or not np.isfinite(self.threshold) or not 0 < self.threshold <= MAX_MAGNITUDE):
+                                            or not is_finite(self.threshold) or not 0 < self.threshold <= MAX_MAGNITUDE):
             raise ValueError(f'{type(self).__name__}: threshold must be "default" or a finite number in '
                              f'(0, {MAX_MAGNITUDE:g}], '
                              f"got {self.threshold!r}")
