@@ -28,3 +28,25 @@ def file_lock(path: Path):
         finally:
             if fcntl is not None:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+
+@contextlib.contextmanager
+def shared_lock_if_present(path: Path):
+    """Hold a shared lock on ``path`` while the block runs, if ``path`` exists; never create it.
+
+    A reader that must not change anything waits here for a writer that holds :func:`file_lock`
+    on the same path to finish (a half-made MLflow schema, say), and does not wait if no writer
+    ever made the lock file."""
+    try:
+        fh = open(path, "rb")
+    except (FileNotFoundError, NotADirectoryError):
+        yield
+        return
+    with fh:
+        if fcntl is not None:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_SH)
+        try:
+            yield
+        finally:
+            if fcntl is not None:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)

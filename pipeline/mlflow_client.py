@@ -107,12 +107,17 @@ def check_tracking_uri(uri: str) -> None:
                              "file, e.g. sqlite:///<folder>/mlflow.db, or an MLflow store")
         import sqlite3
 
+        from pipeline.locks import shared_lock_if_present
+
         try:
-            con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=5)
-            try:
-                tables = {row[0] for row in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-            finally:
-                con.close()
+            # A tumbench process making the schema holds <db>.lock (Tracker): wait for it, or the
+            # half-made schema (MLflow's tables without alembic_version yet) looks like a user's.
+            with shared_lock_if_present(Path(str(db) + ".lock")):
+                con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=5)
+                try:
+                    tables = {row[0] for row in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+                finally:
+                    con.close()
         except sqlite3.Error as exc:
             raise ValueError(f"{db} cannot be read as an SQLite database ({exc}); name a new file or an MLflow "
                              "store") from None

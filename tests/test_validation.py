@@ -435,6 +435,37 @@ def test_a_new_or_mlflow_tracking_store_passes(tmp_path, case):
     assert sorted(p.name for p in Path(tmp_path).rglob("*")) == (["mlflow.db", "store"] if case != "new" else [])
 
 
+def test_a_store_another_run_is_making_is_waited_for_not_refused(tmp_path):
+    """Runs started together on a fresh folder: one makes the schema under <db>.lock (MLflow's
+    tables first, alembic_version last), the others' check waits for that lock and then finds
+    an MLflow store, not "a user's database"."""
+    import threading
+
+    from pipeline.locks import file_lock
+
+    db = tmp_path / "store" / "mlflow.db"
+    db.parent.mkdir()
+    cfg = _config(tmp_path / "cwd", "tracking=mlflow", f"tracking.uri=sqlite:///{db}")
+    held, release = threading.Event(), threading.Event()
+
+    def make_schema():
+        with file_lock(Path(str(db) + ".lock")):
+            _sqlite(db, "experiments", "runs", "metrics")
+            held.set()
+            release.wait(10)
+            _sqlite(db, "alembic_version")
+
+    maker = threading.Thread(target=make_schema)
+    maker.start()
+    held.wait(10)
+    threading.Timer(0.5, release.set).start()
+    try:
+        validate_config(cfg)
+    finally:
+        release.set()
+        maker.join()
+
+
 # -- report.study_results: the study table it must be, read with a bound ----------------------
 @pytest.mark.parametrize("case, words", [
     ("missing", "no such file"),
