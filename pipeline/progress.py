@@ -1,4 +1,5 @@
-"""Progress bars inside a fit (the BIC sweep's D' done / total, elapsed, estimate).
+"""Progress bars: the runner's episode bar (:func:`episode_bar`) and the bars inside a fit (the
+BIC sweep's D' done / total, elapsed, estimate).
 
 A bar is shown only where someone watches: when the run's ``progress`` setting is on and
 standard error is a terminal, or when asked with the environment variable
@@ -47,6 +48,46 @@ def enabled() -> bool:
 class _NoBar:
     def update(self, n=1):
         pass
+
+    def set_postfix_str(self, s=""):
+        pass
+
+    def close(self):
+        pass
+
+
+class EpisodeBar:
+    """The runner's bar over its (setting, episode) items; see :func:`episode_bar`."""
+
+    def __init__(self, bar):
+        self._bar = bar
+
+    def show(self, text: str) -> None:
+        """Name the item being worked on."""
+        self._bar.set_postfix_str(text)
+
+    def done(self, record: dict) -> None:
+        """Count one finished item. A ``labels_only`` record (an episode without motion: nothing
+        was fitted, it took no time) leaves the total instead, so the rate and the estimate of
+        the time left are those of the episodes that are worked on."""
+        if record.get("status") == "labels_only" and getattr(self._bar, "total", None):
+            self._bar.total -= 1
+            self._bar.refresh()
+        else:
+            self._bar.update(1)
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def episode_bar(total: int, desc: str) -> EpisodeBar:
+    """The runner's bar over ``total`` items, shown only where :func:`enabled` says so (no bar
+    frames in a log file or a pipe); call :func:`configure` first."""
+    if not enabled():
+        return EpisodeBar(_NoBar())
+    from tqdm.auto import tqdm
+
+    return EpisodeBar(tqdm(total=total, desc=desc, unit="episode", file=sys.stderr, dynamic_ncols=True))
 
 
 @contextlib.contextmanager

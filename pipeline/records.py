@@ -155,6 +155,14 @@ def curve_frame(records: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def fit_time(record: dict) -> str:
+    """How long the record's segmentation took, as the log and the report say it: ``fitted in
+    80.7 s``, or ``cached (fitted in 80.7 s)`` when the run read it from the stage cache (the time
+    is then the original fit's, not this run's)."""
+    fitted = f"fitted in {record.get('runtime_s') or 0:.1f} s"
+    return f"cached ({fitted})" if record.get("cached") else fitted
+
+
 def job_records_paths(jobs_dir: Path) -> list[Path]:
     """The ``<job>/records.jsonl`` files of a sweep's jobs folder, in job order: numbered jobs
     by their number (2 before 10, as the sweep launched them), then any others by name."""

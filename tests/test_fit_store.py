@@ -342,6 +342,29 @@ def test_the_sweep_bar_shows_only_on_a_terminal_or_when_asked(monkeypatch, capsy
     assert not progress.enabled()
 
 
+def test_the_episode_bar_shows_only_on_a_terminal_and_leaves_labels_only_episodes_out_of_its_estimate(
+        monkeypatch, capsys):
+    """No bar frames in a pipe or a log file; an episode without motion (nothing fitted, no time
+    taken) leaves the bar's total instead of counting as done, so the rate and the time left are
+    those of the episodes that are fitted."""
+    from pipeline import progress
+
+    monkeypatch.delenv("TUMBENCH_PROGRESS", raising=False)
+    progress.configure(True, nested=True)
+    bar = progress.episode_bar(3, "fig13: episodes")  # pytest's stderr is no terminal
+    bar.show("tum_kitchen/0-0")
+    bar.done({"status": "success"})
+    bar.close()
+    assert capsys.readouterr().err == ""
+    monkeypatch.setenv("TUMBENCH_PROGRESS", "1")
+    bar = progress.episode_bar(3, "fig13: episodes")
+    bar.done({"status": "labels_only"})
+    bar.done({"status": "success"})
+    bar.close()
+    last = capsys.readouterr().err.split("\r")[-1]
+    assert "fig13: episodes" in last and " 1/2 " in last, last
+
+
 # --- the store touches only its own files ---------------------------------------------------------------
 
 

@@ -13,7 +13,7 @@ from evaluation.matching import READINGS
 from evaluation.tables import (TableSettings, build_fig13_table, fig13_row_from_record, format_table_csv,
                                format_table_markdown, markdown_table)
 from pipeline.atomic import atomic_write_bytes, atomic_write_text
-from pipeline.records import curve_frame, results_frame, write_records
+from pipeline.records import curve_frame, fit_time, results_frame, write_records
 from pipeline.stages.report_html import write_report_html
 
 log = logging.getLogger("tumbench")
@@ -310,9 +310,7 @@ def render_index(result, cfg, table, settings, results, curves, figures, explana
         if describe_provenance(r.get("provenance") or {}):
             lines.append(f"\nData: {describe_provenance(r['provenance'])}\n")
         if r["status"] == "success":
-            lines.append(f"\n{r.get('n_segments')} segments, fitted in {r.get('runtime_s', 0):.1f} s"
-                         f"{' (this run took it from the stage cache)' if r.get('cached') else ''}; data checksum "
-                         f"`{r.get('data_checksum')}`\n")
+            lines.append(f"\n{r.get('n_segments')} segments, {fit_time(r)}; data checksum `{r.get('data_checksum')}`\n")
             if r.get("random_similarity_mean") is not None and r.get("similarity") is not None:
                 lines.append(f"Similarity {100 * r['similarity']:.2f}% ({r.get('reading')}); chance with the same "
                              f"{r.get('n_segments')} segments: uniform {100 * r['uniform_similarity']:.2f}%, random "

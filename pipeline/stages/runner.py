@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from evaluation.segments import Segments, reference_segments
 from pipeline.cache import StageCache
 from pipeline.hydra_context import config_choices, task_overrides
+from pipeline.records import fit_time
 from pipeline.run_folder import (PROCESS_EXIT, exit_code, git_commit, open_run_folder, run_identity, status_counts,
                                  unfinished_ending, utc_now, write_status)
 from pipeline.search_space import tuning_settings, with_setting, without_search
@@ -170,8 +171,6 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     result.tracking_uri, result.parent_run_id = tracking.uri, tracking.parent_id
     ok = False
     try:
-        from tqdm.auto import tqdm
-
         from pipeline import progress
 
         names = dataset.episode_names()
@@ -181,10 +180,9 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
         tuning = cfg.experiment.get("tuning") is not None
         work = [(setting, name) for setting in settings for name in names]
         progress.configure(cfg.get("progress", True), nested=True)  # the fit's own bars go below this one
-        bar = tqdm(work, desc=f"{cfg.experiment.name}: episodes", unit="episode",
-                   disable=not cfg.get("progress", True))
-        for (order, sid, changes), name in bar:
-            bar.set_postfix_str(f"{dataset.name}/{name}" + (f" {sid}" if tuning else ""))
+        bar = progress.episode_bar(len(work), f"{cfg.experiment.name}: episodes")
+        for (order, sid, changes), name in work:
+            bar.show(f"{dataset.name}/{name}" + (f" {sid}" if tuning else ""))
             outcome = run_episode(dataset, name, with_setting(cfg, changes) if changes else cfg, cache, until)
             rec = outcome.record
             if tuning:
@@ -193,9 +191,10 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
                 log.info("%s/%s%s: %s%s", dataset.name, name, f" [{sid}]" if tuning else "", rec["status"],
                          "" if rec.get("similarity") is None else
                          f", {rec['n_similar']}/{rec['n_reference']} similar ({100 * rec['similarity']:.2f}%),"
-                         f" {rec.get('n_segments')} segments, {rec.get('runtime_s', 0):.1f} s"
-                         f"{' (cached)' if rec.get('cached') else ''}")
+                         f" {rec.get('n_segments')} segments, {fit_time(rec)}")
+            bar.done(rec)
             result.outcomes.append(outcome)
+        bar.close()
         result.wall_time_s = time.perf_counter() - t0
         if until in ("report", "all"):
             from pipeline.stages.report import write_report
@@ -239,7 +238,7 @@ def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list
                      f"(lift {100 * r['similarity_lift']:+.2f} points, p={r['similarity_p_value']:.3f})")
         theirs = paper_similarity_percent(paper, r["dataset"], r["episode"])
         if theirs is not None:
-            text += f"; the paper's method {theirs:.2f}%"  # whatever segmenter ran here
+            text += f"; paper: {theirs:.2f}%"  # what the paper reports, whatever segmenter ran here
         lines.append(text)
     if len(done) > limit:
         mean = sum(r["similarity"] for r in done) / len(done)
@@ -247,10 +246,30 @@ def headline_lines(records: list[dict], cfg: DictConfig, limit: int = 8) -> list
     return lines
 
 
-def _print_summary(result: RunResult, cfg: DictConfig) -> None:
+def run_setting(cfg: DictConfig) -> str:
+    """What tells this run from the other jobs of its sweep: its variant (``experiment.variant``)
+    and, in a sweep, the job's overrides of the keys the sweep varies (``segmenter=hmm``); empty
+    for a plain run without a variant."""
+    from pipeline.hydra_context import in_multirun
+    from pipeline.stages.tracking import swept_overrides
+
+    variant = cfg.experiment.get("variant")
+    shown = [f"variant {variant}"] if variant else []
+    if in_multirun():
+        shown += [o for o in swept_overrides(task_overrides()) if o.split("=", 1)[0].lstrip("+~") != "experiment.variant"]
+    return ", ".join(shown)
+
+
+def summary_head(result: RunResult, cfg: DictConfig, setting: str = "") -> str:
+    """The first line of the summary a run prints: the experiment, its ``setting``
+    (:func:`run_setting`) in brackets, the episodes by status and the wall time."""
     statuses = status_counts(result.records)
-    print(f"\ntumbench {cfg.experiment.name}: {len(result.records)} episode(s) "
-          f"({', '.join(f'{v} {k}' for k, v in sorted(statuses.items()))}) in {result.wall_time_s:.1f} s")
+    return (f"tumbench {cfg.experiment.name}{f' [{setting}]' if setting else ''}: {len(result.records)} episode(s) "
+            f"({', '.join(f'{v} {k}' for k, v in sorted(statuses.items()))}) in {result.wall_time_s:.1f} s")
+
+
+def _print_summary(result: RunResult, cfg: DictConfig) -> None:
+    print(f"\n{summary_head(result, cfg, run_setting(cfg))}")
     for line in headline_lines(result.records, cfg):
         print(f"  {line}")
     if result.report_dir:
