@@ -12,6 +12,7 @@ an exclusive lock on ``<db>.lock`` beside it: the first creates the schema, the 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
@@ -177,6 +178,30 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+#: The loggers of MLflow's schema creation and migration: INFO lines ("Creating initial MLflow
+#: database tables...", "Updating database tables", alembic's per-revision lines) on a new store.
+SCHEMA_LOGGERS = ("mlflow.store.db.utils", "alembic")
+
+
+@contextlib.contextmanager
+def _quiet_schema_logs():
+    """Hide the INFO lines of MLflow making or migrating a store's schema (they say nothing a
+    user acts on); warnings and errors still show. Left alone when MLflow's own logging is set
+    to DEBUG (``MLFLOW_LOGGING_LEVEL=DEBUG``), as when someone looks into the store."""
+    if logging.getLogger("mlflow").getEffectiveLevel() < logging.INFO:
+        yield
+        return
+    loggers = [logging.getLogger(name) for name in SCHEMA_LOGGERS]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(max(lg.getEffectiveLevel(), logging.WARNING))
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
+
+
 class Tracker:
     """Logs tumbench runs to MLflow.
 
@@ -207,7 +232,7 @@ class Tracker:
         if uri.startswith("sqlite:///"):
             from pipeline.locks import file_lock
 
-            with file_lock(Path(str(db) + ".lock")):
+            with file_lock(Path(str(db) + ".lock")), _quiet_schema_logs():
                 self.client = _retry(MlflowClient, tracking_uri=uri)
                 # The store (and with it the schema and its migrations) is made on first use.
                 _retry(self.client.search_experiments, max_results=1)

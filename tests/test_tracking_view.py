@@ -111,13 +111,16 @@ def test_run_params_leave_out_the_placeholders_of_renamed_keys(tmp_path):
     assert "renamed" not in params.values()
 
 
-def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_path):
+def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_path, capfd):
     """A run's params, metrics, curves and tags go in one request when they fit (a remote server
     pays a round trip per request), and in several, none lost, when they pass MLflow's limits
-    (1000 entities, 100 params, 100 tags per batch)."""
+    (1000 entities, 100 params, 100 tags per batch). The new store is made without MLflow's INFO
+    lines on its schema ("Creating initial MLflow database tables...", alembic's migrations)."""
     from pipeline.mlflow_client import Tracker
 
     tracker = Tracker(f"sqlite:///{tmp_path / 'mlflow.db'}", "t")
+    err = capfd.readouterr().err
+    assert "database tables" not in err and "alembic" not in err, err
     calls = []
     real = tracker.client.log_batch
     tracker.client.log_batch = lambda run_id, **kw: (calls.append({k: len(v) for k, v in kw.items()}),
@@ -141,3 +144,4 @@ def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_pa
     assert len(tracker.client.get_metric_history(big, "s")) == 1001
     tracker.log(big)  # nothing to log: no request
     assert len(calls) == 2
+
