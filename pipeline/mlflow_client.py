@@ -159,7 +159,7 @@ def flatten(d: Mapping, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _finite(value) -> float | None:
+def finite_float(value) -> float | None:
     """``value`` as a float, or None when it is not a finite number (MLflow refuses NaN and inf)."""
     try:
         fv = float(value)
@@ -303,10 +303,10 @@ class Tracker:
 
         now = int(time.time() * 1000)
         p = [Param(str(k)[:250], str(v)[:6000]) for k, v in (params or {}).items()]
-        m = [Metric(str(k), fv, now, step) for k, fv in ((k, _finite(v)) for k, v in (metrics or {}).items())
+        m = [Metric(str(k), fv, now, step) for k, fv in ((k, finite_float(v)) for k, v in (metrics or {}).items())
              if fv is not None]
         for key, values in (series or {}).items():
-            m += [Metric(str(key), fv, now, int(s)) for s, fv in ((s, _finite(v)) for s, v in values.items())
+            m += [Metric(str(key), fv, now, int(s)) for s, fv in ((s, finite_float(v)) for s, v in values.items())
                   if fv is not None]
         t = [RunTag(str(k), str(v)[:8000]) for k, v in (tags or {}).items() if v is not None and str(v) != ""]
         while True:

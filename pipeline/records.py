@@ -155,6 +155,16 @@ def curve_frame(records: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def flag_column(frame: pd.DataFrame, name: str) -> pd.Series:
+    """A record's flag (``oracle``, ``cached``) as a column of booleans: True where the record
+    says True, False where it says False or lacks the field (records of older runs, a
+    ``labels_only`` record). Compared with True rather than filled in, so pandas has no object
+    column to downcast."""
+    if name not in frame:
+        return pd.Series(False, index=frame.index, dtype=bool)
+    return frame[name].eq(True)
+
+
 def fit_time(record: dict) -> str:
     """How long the record's segmentation took, as the log and the report say it: ``fitted in
     80.7 s``, or ``cached (fitted in 80.7 s)`` when the run read it from the stage cache (the time

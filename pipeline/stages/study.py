@@ -22,6 +22,7 @@ import pandas as pd
 from evaluation.matching import READINGS
 from evaluation.tables import markdown_table
 from pipeline.atomic import atomic_write_text
+from pipeline.records import flag_column
 
 #: Where the study's aggregate lives, relative to the reports folder.
 STUDY_NAME = "reproduction_study"
@@ -273,7 +274,7 @@ def aggregate_study(root: Path, jobs_dir: Path, config, *, sweep_id: str = "", w
     effects = factor_effects(rows, reading)
     atomic_write_text(root / "effects.csv", effects.to_csv(index=False))
     runs_link = f"{jobs_dir.relative_to(root)}/"
-    n_cached = int(rows["cached"].fillna(False).astype(bool).sum())
+    n_cached = int(flag_column(rows, "cached").sum())
     lines = [f"# {config.experiment.name} (sweep {sweep_id})", "", str(config.experiment.get("description", "")), "",
              f"{rows['setting'].nunique()} settings on {rows['episode'].nunique()} episode(s) with motion; "
              f"{n_cached} of {len(rows)} rows taken whole from the stage cache (same data and segmenter settings); "

@@ -31,6 +31,7 @@ from evaluation.metrics.registry import METRICS
 from evaluation.tables import markdown_table
 from evaluation.tuning import ORACLE_NOTE, SELECTIONS, held_out_gain, higher_is_better, mean_ranks, three_way
 from pipeline.atomic import atomic_write_text
+from pipeline.records import flag_column
 
 
 def _chance_column(metric: str) -> str | None:
@@ -153,8 +154,7 @@ def tuning_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[
     atomic_write_text(root / "tuning.csv", summary.to_csv(index=False))
     ranks, results = rank_table(episodes, alpha)
     atomic_write_text(root / "ranks.csv", ranks.to_csv(index=False))
-    oracle_baselines = set(frame.loc[frame.get("oracle", pd.Series(False, index=frame.index)).fillna(False)
-                                     .astype(bool), "segmenter"])
+    oracle_baselines = set(frame.loc[flag_column(frame, "oracle"), "segmenter"])
     lines = ["## Default, held-out and oracle settings", "",
              f"Each segmenter at its defaults; at the setting with the best mean on the other episodes of "
              f"the dataset, scored on the left-out one (held out, leave one episode out); and at the best "
