@@ -58,6 +58,70 @@ def test_leaderboard_means_over_successes_and_ranks_failures_last():
     assert set(leaderboard_columns()) <= set(board.columns) and "count_difference" in board
 
 
+def test_leaderboard_markdown_shows_percent_in_eight_columns_and_oracles_apart():
+    """The Markdown table is for reading: similarity, chance and lift in percent and points (as in
+    every other report), eight columns (the CSV keeps them all), the oracle baselines (which read
+    the reference segmentation) in a block of their own, failures beside the name. A record
+    without the oracle flag (an older run's) is a method; pandas is not asked to downcast it."""
+    import warnings
+
+    recs = [_rec("e1", "a", 0.8, p=0.01), _rec("e2", "a", 0.4), _rec("e1", "b", 0.6), _rec("e2", "b", None, status="failed"),
+            {**_rec("e1", "uniform", 0.5), "oracle": True}, {**_rec("e2", "uniform", 0.3), "oracle": True}]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # pandas' FutureWarning on downcasting a filled object column
+        board = aggregate.leaderboard(results_frame(recs))
+    lines = aggregate.leaderboard_markdown(board)
+    tables = [i for i, line in enumerate(lines) if line.startswith("| segmenter |")]
+    assert lines[0] == "### d (2 episodes)" and len(tables) == 2
+    assert lines[tables[0]].count("|") - 1 == 8 == len(aggregate.LEADERBOARD_HEADER)
+    assert "similarity %" in lines[tables[0]] and "lift (points)" in lines[tables[0]]
+    assert lines[tables[0] + 2] == "| a | 60.00 | 20.00 | +40.00 | 1 of 2 | 0.300 | 8 (10) | 1.00 |"
+    assert lines[tables[0] + 3].endswith("| 2.50 |") and lines[tables[0] + 3].startswith("| b (1 failed) | 60.00 |")
+    assert lines[tables[1] - 2].startswith("Oracle baselines") and lines[tables[1] + 2].startswith("| uniform | 40.00 |")
+    assert not any("uniform" in line for line in lines[:tables[1]])
+
+
+@pytest.mark.parametrize("datasets,expected", [
+    ({"mocap6": ["13_29", "13_30"]}, "2 segmenters (a, uniform) on mocap6 13_29, 13_30."),
+    ({"tum_kitchen": ["0-0"], "mocap6": [str(i) for i in range(6)], "robot_demos": [str(i) for i in range(18)]},
+     "2 segmenters (a, uniform) on tum_kitchen 0-0, mocap6 (6 episodes) and robot_demos (18 episodes)."),
+])
+def test_a_leaderboard_says_what_ran_not_what_the_experiment_describes(tmp_path, datasets, expected):
+    jobs = tmp_path / "runs"
+    for job, seg in enumerate(["a", "uniform"]):
+        (jobs / str(job)).mkdir(parents=True)
+        write_records(jobs / str(job) / "records.jsonl",
+                      [_rec(ep, seg, 0.5, dataset=ds) for ds, eps in datasets.items() for ep in eps]
+                      + [_rec("0-1", seg, None, status="labels_only", dataset="tum_kitchen")])
+    config = _config("leaderboard")
+    config.experiment.description = "Every segmenter on TUM Kitchen 0-0, the 6 CMU mocap6 sequences and ..."
+    config.experiment.variants = None
+    text = (aggregate.aggregate_sweep(tmp_path, "s", config) / "index.md").read_text().splitlines()
+    assert text[2] == expected[:-1] + "; 1 episode without motion (labels only) left out."
+    assert "Every segmenter" not in "\n".join(text)
+
+
+@pytest.mark.parametrize("settings,variants,factors", [
+    # the PCA-range ablation: the lower bound, the upper bound, a fixed D'
+    (["lower_0.80", "lower_0.90", "upper_0.99", "upper_0.999", "fixed_d2", "fixed_d16"],
+     {"lower_0.80": {"segmenter.ratio_range": [0.8, 1.0]}, "lower_0.90": {"segmenter.ratio_range": [0.9, 1.0]},
+      "upper_0.99": {"segmenter.ratio_range": [0.9, 0.99]}, "upper_0.999": {"segmenter.ratio_range": [0.9, 0.999]},
+      "fixed_d2": {"segmenter.n_dims": [2]}, "fixed_d16": {"segmenter.n_dims": [16]}},
+     [("lower bound of segmenter.ratio_range", [0.8, 0.9]), ("upper bound of segmenter.ratio_range", [0.99, 0.999]),
+      ("segmenter.n_dims", [2.0, 16.0])]),
+    # without the variants: the numbers in the names, else the settings in order
+    (["tau_2", "tau_4", "init_kmeans", "init_random"], None,
+     [("tau", [2.0, 4.0]), ("init", [None, None])]),
+    # an ad-hoc sweep (settings are overrides), and settings that share their factor with none
+    (["segmenter.step=20", "segmenter.step=30", "default", "init:kmeans"], None,
+     [("segmenter.step", [20.0, 30.0]), ("setting", [None, None])]),
+])
+def test_ablation_factors_group_settings_and_find_their_axis(settings, variants, factors):
+    got = aggregate.ablation_factors(settings, variants)
+    assert [(xlabel, [x for _, x in members]) for _, xlabel, members in got] == factors
+    assert sorted(s for _, _, members in got for s, _ in members) == sorted(settings)  # each setting once
+
+
 def test_markdown_cells_write_counts_as_counts_and_escape_separators():
     df = pd.DataFrame({"n_segments": [47.0, np.nan], "similarity": [1.0, 0.25], "error": ["a|b\nc", None]})
     text = aggregate._markdown(df)

@@ -200,19 +200,57 @@ def test_paper_marks_only_for_tum_kitchen_episodes_of_fig13():
     assert marks == {"0-0": (pytest.approx(90.54), (3, 4))}  # 0-1 not in Fig. 13; 0-2 here is not TUM
 
 
-def test_ablation_figure_draws_fractions_in_percent(tmp_path, monkeypatch):
+def test_ablation_figure_has_a_column_per_factor_with_the_lift_beside_the_similarity(tmp_path, monkeypatch):
+    """One column of panels per factor (similarity beside chance, lift, segments), fractions in
+    percent, each factor's settings on an axis of their own: no line joins unrelated settings,
+    and settings that are not numbers are points only."""
     seen = {}
     real_save = figures.save_figure
 
     def spy(fig, path, dpi=120):
-        seen["y"] = [ln.get_ydata().tolist() for ln in fig.axes[0].lines]
+        seen["shape"] = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+        seen["titles"] = [ax.get_title() for ax in fig.axes[:2]]
+        seen["rows"] = [fig.axes[k].get_ylabel() for k in (0, 2, 4)]
+        seen["sim"] = [(ln.get_xdata().tolist(), ln.get_ydata().tolist(), ln.get_linestyle()) for ln in fig.axes[0].lines]
+        seen["lift"] = [list(map(float, ln.get_ydata())) for ln in fig.axes[2].lines if ln.get_label() == "0-0"]
+        seen["other"] = [ln.get_linestyle() for ln in fig.axes[1].lines]
         return real_save(fig, path, dpi)
 
     monkeypatch.setattr(figures, "save_figure", spy)
-    table = pd.DataFrame({"setting": ["a", "b"], "similarity": [0.25, 0.5], "random_similarity_mean": [0.1, 0.2]})
-    figures.plot_metric_vs_setting(table, "setting", {"similarity": "similarity (%)"}, tmp_path / "a.png",
-                                   chance={"similarity": "random_similarity_mean"}, percent=("similarity",))
-    assert seen["y"] == [[25.0, 50.0], [10.0, 20.0]]
+    table = pd.DataFrame({"setting": ["lower_0.80", "lower_0.90", "fixed", "default"], "episode": "0-0",
+                          "similarity": [0.25, 0.5, 0.1, 0.2], "random_similarity_mean": [0.1, 0.2, 0.1, 0.1],
+                          "similarity_lift": [0.15, 0.3, 0.0, 0.1], "n_segments": [40, 47, 30, 20]})
+    factors = [("lower bound", "lower bound", [("lower_0.80", 0.8), ("lower_0.90", 0.9)]),
+               ("other settings", "setting", [("fixed", None), ("default", None)])]
+    figures.plot_ablation(table, factors, tmp_path / "a.png")
+    assert seen["shape"] == (3, 2) and seen["titles"] == ["lower bound", "other settings"]
+    assert seen["rows"][0].startswith("similarity") and seen["rows"][1].startswith("lift")
+    assert seen["sim"][0][:2] == ([0.8, 0.9], [25.0, 50.0]) and seen["sim"][1][1] == [10.0, 20.0]  # ours, chance
+    assert seen["lift"] == [[15.0, 30.0]]
+    assert set(seen["other"]) == {"None"}                    # categories: points, no line between them
+
+
+def test_rank_chart_bars_grow_with_the_lift_in_rank_order(tmp_path, monkeypatch):
+    """In the rank chart a longer bar is better: it is the lift over chance (points), the
+    segmenters top to bottom in their order of mean rank, each rank written by its name."""
+    from pipeline.stages import aggregate
+
+    seen = {}
+    real_save = aggregate.save_figure
+
+    def spy(fig, path, dpi=120):
+        ax = fig.axes[0]
+        seen["widths"] = [round(p.get_width(), 6) for p in ax.patches]
+        seen["labels"] = [t.get_text() for t in ax.get_yticklabels()]
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(aggregate, "save_figure", spy)
+    board = pd.DataFrame({"dataset": "d", "segmenter": ["a", "uniform", "b"], "mean_rank": [1.0, 2.5, 2.5],
+                          "similarity": [0.6, 0.3, 0.2], "random_similarity_mean": [0.1, 0.2, 0.3],
+                          "similarity_lift": [0.5, 0.1, -0.1], "episodes": 2, "oracle": [False, True, False]})
+    aggregate.plot_ranks(board, tmp_path / "ranks.png")
+    assert seen["widths"] == [50.0, 10.0, -10.0]
+    assert seen["labels"] == ["a  (rank 1.0)", "uniform (oracle)  (rank 2.5)", "b  (rank 2.5)"]
 
 
 def test_tolerance_figure_shows_where_the_rules_part_in_a_second_panel(tmp_path, monkeypatch):

@@ -23,17 +23,19 @@ Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction stud
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from evaluation.metrics.registry import METRICS, is_count, leaderboard_columns
 from evaluation.tables import markdown_table
 from pipeline.atomic import atomic_write_text
-from pipeline.stages.figures import plot_metric_vs_setting, save_figure
-from pipeline.records import job_records_paths, read_records, results_frame
+from pipeline.mlflow_client import finite_float
+from pipeline.stages.figures import plot_ablation, save_figure
+from pipeline.records import flag_column, job_records_paths, read_records, results_frame
 
 def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
     """(aggregate folder, folder of the jobs' reports) of one sweep: the sweep's own folder
@@ -77,7 +79,7 @@ def leaderboard(frame: pd.DataFrame) -> pd.DataFrame:
     agg = {k: "mean" for k in columns}  # every metric aggregates by its mean (the registry's rule)
     agg.update({"rank": "mean", "episode": "count", "failed": "sum", "p_below_0.05": "sum"})
     # An oracle baseline read the reference segmentation: it is a yardstick, not a competitor.
-    f["oracle"] = f["oracle"].fillna(False).astype(bool) if "oracle" in f else False
+    f["oracle"] = flag_column(f, "oracle")
     agg["oracle"] = "max"
     board = (f.groupby(["dataset", "segmenter"], sort=False).agg(agg)
              .rename(columns={"episode": "episodes", "rank": "mean_rank"}).reset_index())
@@ -104,6 +106,76 @@ def _markdown(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
     return "\n".join(markdown_table(cols, ([_cell(c, r[c], floatfmt) for c in cols] for _, r in df.iterrows())))
 
 
+def ran_description(frame: pd.DataFrame) -> str:
+    """What a sweep's records say ran: the segmenters, and per dataset its episodes with motion
+    (named when three or fewer, else counted), in the order the jobs ran them; then the
+    episodes without motion. Generated, so a reduced sweep does not read as the full one its
+    experiment describes."""
+    ran = frame[frame["status"] != "labels_only"]
+    segmenters = list(dict.fromkeys(ran["segmenter"].astype(str)))
+    parts = []
+    for ds in dict.fromkeys(ran["dataset"].astype(str)):
+        episodes = list(dict.fromkeys(ran.loc[ran["dataset"].astype(str) == ds, "episode"].astype(str)))
+        parts.append(f"{ds} {', '.join(episodes)}" if len(episodes) <= 3 else f"{ds} ({len(episodes)} episodes)")
+    if not parts:
+        text = "No episode with motion ran"
+    else:
+        shown = ", ".join(segmenters)
+        listed = parts[0] if len(parts) == 1 else f"{', '.join(parts[:-1])} and {parts[-1]}"
+        text = f"{len(segmenters)} segmenter{'s' if len(segmenters) != 1 else ''} ({shown}) on {listed}"
+    skipped = frame[frame["status"] == "labels_only"][["dataset", "episode"]].drop_duplicates()
+    if len(skipped):
+        text += f"; {len(skipped)} episode{'s' if len(skipped) != 1 else ''} without motion (labels only) left out"
+    return text + "."
+
+
+#: The leaderboard's Markdown columns (the full set is leaderboard.csv's).
+LEADERBOARD_HEADER = ("segmenter", "similarity %", "chance (random mean) %", "lift (points)", "p < 0.05",
+                      "boundary F1", "segments (reference)", "mean rank")
+
+
+def _percent(v, signed: bool = False) -> str:
+    return "" if v is None or pd.isna(v) else f"{100 * float(v):{'+' if signed else ''}.2f}"
+
+
+def _count(v) -> str:
+    """A count, or a mean of counts: whole numbers as such, others to one decimal."""
+    return "" if pd.isna(v) else (str(int(v)) if float(v).is_integer() else f"{float(v):.1f}")
+
+
+def _leaderboard_row(r) -> list[str]:
+    failed = int(r.get("failed") or 0)
+    name = f"{r['segmenter']}" + (f" ({failed} failed)" if failed else "")
+    p = r.get("p_below_0.05")
+    return [name, _percent(r["similarity"]), _percent(r["random_similarity_mean"]),
+            _percent(r["similarity_lift"], signed=True),
+            "" if pd.isna(p) else f"{int(p)} of {int(r['episodes'])}",
+            "" if pd.isna(r["boundary_f1"]) else f"{float(r['boundary_f1']):.3f}",
+            "" if pd.isna(r["n_segments"]) else f"{_count(r['n_segments'])} ({_count(r['n_reference'])})",
+            f"{float(r['mean_rank']):.2f}"]
+
+
+def leaderboard_markdown(board: pd.DataFrame) -> list[str]:
+    """The leaderboard as Markdown, one table per dataset: similarity, its chance level and the
+    lift in percent and points as in every other report, in :data:`LEADERBOARD_HEADER`'s eight
+    columns, the methods ranked, then the oracle baselines (they read the reference
+    segmentation) in a block of their own. The full set of columns stays in leaderboard.csv."""
+    lines = []
+    for ds in dict.fromkeys(board["dataset"]):
+        sub = board[board["dataset"] == ds]
+        oracle = flag_column(sub, "oracle")
+        n = int(sub["episodes"].max())
+        lines += [f"### {ds} ({n} episode{'s' if n != 1 else ''})", ""]
+        methods, baselines = sub[~oracle], sub[oracle]
+        if len(methods):
+            lines += [*markdown_table(LEADERBOARD_HEADER, (_leaderboard_row(r) for _, r in methods.iterrows())), ""]
+        if len(baselines):
+            lines += ["Oracle baselines (they read the reference segmentation, e.g. its number of segments: "
+                      "yardsticks, not competitors; their ranks count among all):", "",
+                      *markdown_table(LEADERBOARD_HEADER, (_leaderboard_row(r) for _, r in baselines.iterrows())), ""]
+    return lines
+
+
 def ablation_columns() -> list[str]:
     """The ablation table's columns: the setting, the segmenter's own summary (D', K, segments),
     the reference and similar counts, every leaderboard metric, the p-value and whether cached."""
@@ -113,9 +185,11 @@ def ablation_columns() -> list[str]:
 
 
 def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
-    """Per dataset: the mean rank of every segmenter, and beside it its mean similarity against
-    the mean similarity of its random control (same number of segments), so a rank won at chance
-    level shows as such. Oracle baselines (they read the reference segmentation) are hatched and
+    """Per dataset: every segmenter in the order of its mean rank (best at the top, the rank
+    written beside its name), its lift over chance as a bar (a longer bar to the right is
+    better; below chance it points left), and beside it its mean similarity against the mean
+    similarity of its random control (same number of segments), so a rank won at chance level
+    shows as such. Oracle baselines (they read the reference segmentation) are hatched and
     labelled "(oracle)"."""
     from pipeline.plotting import plt
 
@@ -124,16 +198,19 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
                              layout="constrained")
     for (ax, ax_sim), ds in zip(axes, datasets):
         sub = board[board["dataset"] == ds].sort_values("mean_rank")
-        oracle = sub["oracle"].astype(bool).to_numpy() if "oracle" in sub else np.zeros(len(sub), bool)
+        oracle = flag_column(sub, "oracle").to_numpy()
         names = [f"{s} (oracle)" if o else str(s) for s, o in zip(sub["segmenter"], oracle)]
         hatch = ["//" if o else "" for o in oracle]
-        ax.barh(names, sub["mean_rank"], color="tab:blue", hatch=hatch, edgecolor="white")
-        ax.invert_yaxis()
-        ax.set_xlabel("mean rank across episodes (1 = best similarity)")
-        n = int(sub["episodes"].max())
-        ax.set_title(f"{ds} ({n} episode{'s' if n != 1 else ''})")
-        ax.grid(axis="x", alpha=0.3)
         y = np.arange(len(sub))
+        ax.barh(y, 100 * sub["similarity_lift"].to_numpy(dtype=float), color="tab:blue", hatch=hatch,
+                edgecolor="white")
+        ax.axvline(0, color="k", linewidth=0.8)
+        ax.set_yticks(y, [f"{name}  (rank {rank:.1f})" for name, rank in zip(names, sub["mean_rank"])])
+        ax.invert_yaxis()
+        ax.set_xlabel("lift over chance (points of similarity; longer to the right = better)")
+        n = int(sub["episodes"].max())
+        ax.set_title(f"{ds} ({n} episode{'s' if n != 1 else ''}), in order of mean rank (1 = best)")
+        ax.grid(axis="x", alpha=0.3)
         ax_sim.barh(y - 0.2, 100 * sub["similarity"].to_numpy(dtype=float), height=0.4, color="tab:blue",
                     hatch=hatch, edgecolor="white", label="similarity (mean over episodes)")
         ax_sim.barh(y + 0.2, 100 * sub["random_similarity_mean"].to_numpy(dtype=float), height=0.4, color="0.6",
@@ -151,7 +228,7 @@ def plot_ranks(board: pd.DataFrame, path: Path, dpi: int = 120) -> Path:
             keys.append(Patch(facecolor="tab:blue", hatch="//", edgecolor="white",
                               label="oracle: reads the reference segmentation"))
         ax_sim.legend(handles=keys, loc="lower right", fontsize="small")
-    fig.suptitle("Segmenters ranked by similarity at the configured tolerance")
+    fig.suptitle("Segmenters ranked by similarity at the configured tolerance: lift over chance, and similarity beside chance")
     return save_figure(fig, path, dpi)
 
 
@@ -162,9 +239,10 @@ def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_
     return aggregate_kind(config)(root, jobs_dir, config, sweep_id=sweep_id, wall_time_s=wall_time_s)
 
 
-def _sweep_table(section):
+def _sweep_table(section, describe=None):
     """An aggregate kind from ``section(root, frame, config) -> lines``: the sweep's records as one
-    table (``sweep_results.csv``), a heading, the section, index.md."""
+    table (``sweep_results.csv``), a heading, the description (``describe(frame)``, what ran,
+    else the experiment's ``description``), the section, index.md."""
 
     def aggregate(root: Path, jobs_dir: Path, config: DictConfig, *, sweep_id: str = "",
                   wall_time_s: float = 0.0) -> Path | None:
@@ -175,7 +253,8 @@ def _sweep_table(section):
         root.mkdir(parents=True, exist_ok=True)
         atomic_write_text(root / "sweep_results.csv", frame.to_csv(index=False))
         exp = config.experiment
-        lines = [f"# {exp.name} (sweep {sweep_id})", "", str(exp.get("description", "")), "",
+        about = describe(frame) if describe is not None else str(exp.get("description", ""))
+        lines = [f"# {exp.name} (sweep {sweep_id})", "", about, "",
                  f"{frame['job'].nunique()} jobs, {len(frame)} records; wall time {wall_time_s:.1f} s. "
                  f"Per-job reports: [{runs_link}]({runs_link}). All records: [sweep_results.csv](sweep_results.csv).", ""]
         lines += section(root, frame, config)
@@ -192,19 +271,82 @@ def _leaderboard_section(root: Path, frame: pd.DataFrame, config: DictConfig) ->
     board = leaderboard(frame)
     atomic_write_text(root / "leaderboard.csv", board.to_csv(index=False))
     lines = [f"## Leaderboard (similarity and boundary F1 at tolerance {tol} frames)", "",
-             "Means over the episodes where the segmenter succeeded; `failed` counts failures and "
-             "timeouts, which rank last on their episode. Chance level: `uniform_similarity` (equal "
-             "segments) and `random_similarity_mean` (random splits), each with the segmenter's own "
-             "number of segments; `*_lift` = ours - random mean; `p_below_0.05` counts the episodes "
-             "where fewer than 5% of random splits score at least as well. `oracle` marks baselines that "
-             "read the reference segmentation (a yardstick, not a competitor).", "",
-             _markdown(board), "", "CSV: [leaderboard.csv](leaderboard.csv)", ""]
+             "Means over the episodes where the segmenter succeeded (a segmenter's failures and timeouts "
+             "are counted beside its name and rank last on their episode). Chance: random splits with the "
+             "segmenter's own number of segments; lift = similarity - chance; `p < 0.05`: on how many "
+             "episodes fewer than 5% of random splits score at least as well. Mean rank: 1 = the highest "
+             "similarity on every episode. Every column, the uniform control and covering too: "
+             "[leaderboard.csv](leaderboard.csv).", "",
+             *leaderboard_markdown(board)]
     plot_ranks(board, root / "ranks.png")
-    lines += ["![mean rank per segmenter, and similarity beside chance](ranks.png)", ""]
+    lines += ["![lift over chance per segmenter in rank order, and similarity beside chance](ranks.png)", ""]
     bad = frame[~frame["status"].isin(["success", "labels_only"])]
     if len(bad):
         lines += ["## Failures and timeouts", "", _markdown(bad[["dataset", "episode", "segmenter", "status", "error"]]), ""]
     return lines
+
+
+def _scalars(value, key: str) -> dict[str, object]:
+    """A variant's value as scalars by name: ``[0.8, 1.0]`` under ``k`` -> ``{k[0]: 0.8, k[1]: 1.0}``."""
+    if isinstance(value, (list, tuple)):
+        return {f"{key}[{i}]": v for i, v in enumerate(value)}
+    return {key: value}
+
+
+def _what_varies(key: str, lists: dict[str, int]) -> str:
+    """A readable name of the scalar ``key`` (``k[0]``) of a variant: the lower or upper bound of a
+    two-element value (a range), the value itself for a one-element list."""
+    name, _, index = key.partition("[")
+    if not index or lists.get(name) not in (1, 2):
+        return key
+    if lists[name] == 1:
+        return name
+    return f"{'lower' if index.startswith('0') else 'upper'} bound of {name}"
+
+
+def ablation_factors(settings, variants=None) -> list[tuple[str, str, list[tuple[str, float | None]]]]:
+    """The factors of an ablation's ``settings`` (in the order they ran), for its figure: a list of
+    ``(title, x label, [(setting, x), ...])``.
+
+    A factor is the settings that share a name up to their last ``_`` (``lower_0.80``,
+    ``lower_0.90``: ``lower``), or, for a setting made of overrides (``segmenter.n_dims=4``), the
+    keys they set. Where the variants (``experiment.variants``: name -> {dotted key: value}) are
+    known and one number varies within a factor, it is the factor's x axis, named after the key
+    (``segmenter.ratio_range[0]``: its lower bound); else the part of the name after the factor's
+    when it is a number; else None (the settings are placed in order). Settings that share their
+    factor with no other setting are one factor, ``other settings``."""
+    variants = variants or {}
+    groups: dict[str, list[tuple[str, str]]] = {}
+    for setting in dict.fromkeys(str(s) for s in settings):
+        if "=" in setting:
+            pairs = [o.split("=", 1) for o in setting.split()]
+            factor, level = " ".join(k for k, _ in pairs), " ".join(v for _, v in pairs)
+        else:
+            factor, _, level = setting.rpartition("_")
+            factor = factor or setting
+        groups.setdefault(factor, []).append((setting, level))
+    factors, others = [], []
+    for factor, members in groups.items():
+        if len(members) == 1:
+            others.append((members[0][0], None))
+            continue
+        xlabel, xs = factor, [finite_float(level) for _, level in members]
+        known = [variants.get(setting) for setting, _ in members]
+        if all(isinstance(v, Mapping) and v for v in known):
+            scalars = [{k: x for key, value in v.items() for k, x in _scalars(value, str(key)).items()} for v in known]
+            lists = {str(key): len(value) for v in known for key, value in v.items() if isinstance(value, (list, tuple))}
+            keys = list(dict.fromkeys(k for sc in scalars for k in sc))
+            varying = [k for k in keys if len({repr(sc.get(k)) for sc in scalars}) > 1]
+            if len(varying) == 1 and all(finite_float(sc.get(varying[0])) is not None for sc in scalars):
+                xlabel = _what_varies(varying[0], lists)
+                xs = [finite_float(sc[varying[0]]) for sc in scalars]
+        if any(x is None for x in xs):
+            xs = [None] * len(members)
+        title = f"{xlabel}\n({factor}_* settings)" if "=" not in members[0][0] else xlabel
+        factors.append((title, xlabel, [(setting, x) for (setting, _), x in zip(members, xs)]))
+    if others:
+        factors.append(("other settings", "setting", others))
+    return factors
 
 
 def _ablation_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list[str]:
@@ -214,12 +356,10 @@ def _ablation_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> li
     table = ok[[c for c in ablation_columns() if c in ok]]
     lines = [f"## Results per setting (tolerance {tol} frames)", "", _markdown(table), ""]
     if len(ok):
-        plot_metric_vs_setting(ok, "setting", {"similarity": "similarity (% of reference segments matched)",
-                                               "n_segments": "segments predicted"},
-                               root / "ablation.png", group="episode", xlabel="setting",
-                               title=f"{exp.name}: similarity and segment count per setting",
-                               chance={"similarity": "random_similarity_mean"}, percent=("similarity",))
-        lines += ["![metrics against setting](ablation.png)", ""]
+        variants = OmegaConf.to_container(exp.variants, resolve=True) if exp.get("variants") else {}
+        plot_ablation(ok, ablation_factors(ok["setting"], variants), root / "ablation.png",
+                      title=f"{exp.name}: similarity, lift over chance and segment count per setting, one column per factor")
+        lines += ["![similarity, lift and segments against each factor's settings](ablation.png)", ""]
     return lines
 
 
@@ -248,7 +388,7 @@ def _tuning_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list
 #: ``(root, jobs_dir, config, *, sweep_id, wall_time_s) -> folder written, or None``. A sweep
 #: without ``experiment.aggregate`` (``tumbench -m ...``) is an ablation of what it varies.
 AGGREGATE_KINDS = {"ablation": _sweep_table(_ablation_section),
-                   "leaderboard": _sweep_table(_leaderboard_section),
+                   "leaderboard": _sweep_table(_leaderboard_section, ran_description),
                    "study": _study,
                    "tssb": _sweep_table(_tssb_section),
                    "tuning": _sweep_table(_tuning_section)}

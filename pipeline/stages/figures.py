@@ -1,5 +1,5 @@
 """Harness figures: segment timelines against the reference, similarity against tolerance and
-against an ablated parameter. Each is written atomically to a PNG and is readable at a glance:
+against the settings of an ablation. Each is written atomically to a PNG and is readable at a glance:
 labelled axes with units, a title, a legend."""
 
 from __future__ import annotations
@@ -203,31 +203,51 @@ def plot_similarity_vs_tolerance(curves: dict, path: Path, *, chosen: int | None
     return save_figure(fig, path, dpi)
 
 
-def plot_metric_vs_setting(table, x: str, ys: dict[str, str], path: Path, *, group: str | None = None,
-                           xlabel: str | None = None, title: str = "", dpi: int = 120,
-                           chance: dict[str, str] | None = None, percent: tuple[str, ...] = ()) -> Path:
-    """Metrics (columns ``ys``: column -> axis label) against a swept setting ``x``, one line per
-    ``group`` (e.g. episode). Settings that are not numbers are placed in order as categories.
-    ``chance``: metric column -> column of its chance level, drawn dashed in the line's colour.
-    ``percent``: metric columns that hold fractions, drawn (with their chance level) in percent,
-    the unit of every score in the harness's figures."""
-    chance = chance or {}
-    fig, axes = plt.subplots(1, len(ys), figsize=(5.5 * len(ys), 4.2), squeeze=False)
-    groups = [(None, table)] if group is None else list(table.groupby(group, sort=False))
-    for ax, (col, label) in zip(axes[0], ys.items()):
-        for g, sub in groups:
-            xs = sub[x].astype(str).tolist()
-            scale = 100.0 if col in percent else 1.0
-            line, = ax.plot(xs, scale * sub[col].to_numpy(dtype=float), marker="o",
-                            label=str(g) if g is not None else col)
-            if chance.get(col) in sub:
-                ax.plot(xs, scale * sub[chance[col]].to_numpy(dtype=float), linestyle="--", linewidth=1,
-                        color=line.get_color(), label=f"{g if g is not None else col}: chance (random mean)")
-        ax.set_xlabel(xlabel or x)
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.tick_params(axis="x", rotation=45)
-        if group is not None:
-            ax.legend(title=group)
+def plot_ablation(table, factors, path: Path, *, title: str = "", dpi: int = 120) -> Path:
+    """The ablation figure: one column of panels per factor (``factors``: a list of
+    ``(title, x label, [(setting, x), ...])``, as :func:`pipeline.stages.aggregate.ablation_factors`
+    gives them; ``x`` a number, or None to place the factor's settings in order as categories),
+    and per factor three rows: similarity (%) beside its chance level (the random control's mean,
+    hollow markers), the lift over chance (points), and the segments predicted. Each episode of
+    ``table`` (columns ``setting``, ``episode``, ``similarity``, ``random_similarity_mean``,
+    ``similarity_lift``, ``n_segments``) is one colour and marker throughout. Points, joined only
+    within a factor whose settings are numbers: settings of different factors are not on one axis."""
+    rows = (("similarity", "similarity (% of reference\nsegments matched)", 100.0),
+            ("similarity_lift", "lift over chance\n(points of similarity)", 100.0),
+            ("n_segments", "segments predicted", 1.0))
+    episodes = list(dict.fromkeys(table["episode"].astype(str)))
+    colours = {ep: f"C{i % 10}" for i, ep in enumerate(episodes)}
+    markers = {ep: _MARKERS[i % len(_MARKERS)] for i, ep in enumerate(episodes)}
+    fig, axes = plt.subplots(len(rows), len(factors), figsize=(max(5.0, 4.2 * len(factors)), 8.4), squeeze=False,
+                             sharey="row", layout="constrained")
+    for col, (name, xlabel, settings) in enumerate(factors):
+        numeric = all(x is not None for _, x in settings)
+        where = {s: (x if numeric else i) for i, (s, x) in enumerate(settings)}
+        for row, (metric, ylabel, scale) in enumerate(rows):
+            ax = axes[row, col]
+            for ep in episodes:
+                sub = table[(table["episode"].astype(str) == ep) & table["setting"].isin(where)]
+                sub = sub.assign(_x=sub["setting"].map(where)).sort_values("_x")
+                if sub.empty or metric not in sub:
+                    continue
+                style = dict(color=colours[ep], marker=markers[ep], linestyle="-" if numeric else "none",
+                             linewidth=0.8)
+                ax.plot(sub["_x"], scale * sub[metric].to_numpy(dtype=float), label=ep, **style)
+                if metric == "similarity" and "random_similarity_mean" in sub:
+                    ax.plot(sub["_x"], scale * sub["random_similarity_mean"].to_numpy(dtype=float),
+                            **{**style, "linestyle": ":" if numeric else "none"}, markerfacecolor="none",
+                            label=f"{ep}: chance (random mean)")
+            if metric == "similarity_lift":
+                ax.axhline(0, color="k", linewidth=0.8)
+            if not numeric:
+                ax.set_xticks(range(len(settings)), [s for s, _ in settings], rotation=45, ha="right")
+            ax.grid(alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(ylabel)
+            if row == 0:
+                ax.set_title(name)
+            if row == len(rows) - 1:
+                ax.set_xlabel(xlabel)
+    axes[0, -1].legend(title="episode", fontsize="small")
     fig.suptitle(title)
     return save_figure(fig, path, dpi)
