@@ -86,19 +86,10 @@ def test_leaderboard_markdown_shows_percent_in_eight_columns_and_oracles_apart()
     ({"tum_kitchen": ["0-0"], "mocap6": [str(i) for i in range(6)], "robot_demos": [str(i) for i in range(18)]},
      "2 segmenters (a, uniform) on tum_kitchen 0-0, mocap6 (6 episodes) and robot_demos (18 episodes)."),
 ])
-def test_a_leaderboard_says_what_ran_not_what_the_experiment_describes(tmp_path, datasets, expected):
-    jobs = tmp_path / "runs"
-    for job, seg in enumerate(["a", "uniform"]):
-        (jobs / str(job)).mkdir(parents=True)
-        write_records(jobs / str(job) / "records.jsonl",
-                      [_rec(ep, seg, 0.5, dataset=ds) for ds, eps in datasets.items() for ep in eps]
-                      + [_rec("0-1", seg, None, status="labels_only", dataset="tum_kitchen")])
-    config = _config("leaderboard")
-    config.experiment.description = "Every segmenter on TUM Kitchen 0-0, the 6 CMU mocap6 sequences and ..."
-    config.experiment.variants = None
-    text = (aggregate.aggregate_sweep(tmp_path, "s", config) / "index.md").read_text().splitlines()
-    assert text[2] == expected[:-1] + "; 1 episode without motion (labels only) left out."
-    assert "Every segmenter" not in "\n".join(text)
+def test_a_leaderboard_says_what_ran_not_what_the_experiment_describes(datasets, expected):
+    recs = [_rec(ep, seg, 0.5, dataset=ds) for seg in ("a", "uniform") for ds, eps in datasets.items() for ep in eps]
+    recs += [_rec("0-1", seg, None, status="labels_only", dataset="tum_kitchen") for seg in ("a", "uniform")]
+    assert aggregate.ran_description(results_frame(recs)) == expected[:-1] + "; 1 episode without motion (labels only) left out."
 
 
 @pytest.mark.parametrize("settings,variants,factors", [
@@ -168,8 +159,12 @@ def test_ablation_and_leaderboard_aggregates_write_their_tables(tmp_path):
     assert "## Results per setting (tolerance 4 frames)" in text and "| v2 | e1 |" in text
     assert "count_difference" in text.splitlines()[text.splitlines().index("## Results per setting (tolerance 4 frames)") + 2]
     assert (out / "ablation.png").exists() and (out / "sweep_results.csv").exists()
-    out = aggregate.aggregate_sweep(tmp_path, "s2", _config("leaderboard"))
-    assert (out / "leaderboard.csv").exists() and "## Leaderboard" in (out / "index.md").read_text()
+    config = _config("leaderboard")
+    config.experiment.description = "Every segmenter on every dataset"
+    out = aggregate.aggregate_sweep(tmp_path, "s2", config)
+    text = (out / "index.md").read_text()
+    assert (out / "leaderboard.csv").exists() and "## Leaderboard" in text
+    assert text.splitlines()[2] == "1 segmenter (a) on d e1." and "Every segmenter" not in text  # what ran
     assert aggregate.aggregate_sweep(tmp_path / "empty", "s3", _config()) is None
 
 

@@ -19,6 +19,7 @@ import pytest  # noqa: E402
 from evaluation.segments import Segments, reference_segments  # noqa: E402
 from pipeline.gmm import plots  # noqa: E402
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter  # noqa: E402
+from pipeline.plotting import plt  # noqa: E402
 from pipeline.stages import figures  # noqa: E402
 
 
@@ -205,7 +206,6 @@ def test_ablation_figure_has_a_column_per_factor_with_the_lift_beside_the_simila
     percent, each factor's settings on an axis of their own: no line joins unrelated settings,
     and settings that are not numbers are points only."""
     seen = {}
-    real_save = figures.save_figure
 
     def spy(fig, path, dpi=120):
         seen["shape"] = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
@@ -214,7 +214,8 @@ def test_ablation_figure_has_a_column_per_factor_with_the_lift_beside_the_simila
         seen["sim"] = [(ln.get_xdata().tolist(), ln.get_ydata().tolist(), ln.get_linestyle()) for ln in fig.axes[0].lines]
         seen["lift"] = [list(map(float, ln.get_ydata())) for ln in fig.axes[2].lines if ln.get_label() == "0-0"]
         seen["other"] = [ln.get_linestyle() for ln in fig.axes[1].lines]
-        return real_save(fig, path, dpi)
+        plt.close(fig)  # the Figure is what is checked: no PNG is rendered
+        return path
 
     monkeypatch.setattr(figures, "save_figure", spy)
     table = pd.DataFrame({"setting": ["lower_0.80", "lower_0.90", "fixed", "default"], "episode": "0-0",
@@ -236,13 +237,13 @@ def test_rank_chart_bars_grow_with_the_lift_in_rank_order(tmp_path, monkeypatch)
     from pipeline.stages import aggregate
 
     seen = {}
-    real_save = aggregate.save_figure
 
     def spy(fig, path, dpi=120):
         ax = fig.axes[0]
         seen["widths"] = [round(p.get_width(), 6) for p in ax.patches]
         seen["labels"] = [t.get_text() for t in ax.get_yticklabels()]
-        return real_save(fig, path, dpi)
+        plt.close(fig)
+        return path
 
     monkeypatch.setattr(aggregate, "save_figure", spy)
     board = pd.DataFrame({"dataset": "d", "segmenter": ["a", "uniform", "b"], "mean_rank": [1.0, 2.5, 2.5],
