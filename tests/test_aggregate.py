@@ -159,12 +159,10 @@ def test_ablation_and_leaderboard_aggregates_write_their_tables(tmp_path):
     assert "## Results per setting (tolerance 4 frames)" in text and "| v2 | e1 |" in text
     assert "count_difference" in text.splitlines()[text.splitlines().index("## Results per setting (tolerance 4 frames)") + 2]
     assert (out / "ablation.png").exists() and (out / "sweep_results.csv").exists()
-    config = _config("leaderboard")
-    config.experiment.description = "Every segmenter on every dataset"
-    out = aggregate.aggregate_sweep(tmp_path, "s2", config)
+    out = aggregate.aggregate_sweep(tmp_path, "s2", _config("leaderboard"))
     text = (out / "index.md").read_text()
     assert (out / "leaderboard.csv").exists() and "## Leaderboard" in text
-    assert text.splitlines()[2] == "1 segmenter (a) on d e1." and "Every segmenter" not in text  # what ran
+    assert "\nWhat ran: 1 segmenter (a) on d e1.\n" in text  # from the records, as in every sweep table
     assert aggregate.aggregate_sweep(tmp_path / "empty", "s3", _config()) is None
 
 

@@ -4,7 +4,8 @@
 #   tumbench experiment=compare_segmenters hydra/launcher=joblib hydra.launcher.n_jobs=2
 experiment:
   name: compare_segmenters
-  description: "Every segmenter on TUM Kitchen 0-0, the 6 CMU mocap6 sequences and the 18 KUKA robot demonstrations"
+  # What it measures; the report adds what ran (its segmenters, datasets and episodes).
+  description: "Every segmenter's similarity beside its chance level, boundary F1 and covering, ranked on each dataset"
   aggregate:
     kind: leaderboard
   # Episodes per dataset manifest (null = all of its episodes).

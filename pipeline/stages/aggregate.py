@@ -109,8 +109,7 @@ def _markdown(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
 def ran_description(frame: pd.DataFrame) -> str:
     """What a sweep's records say ran: the segmenters, and per dataset its episodes with motion
     (named when three or fewer, else counted), in the order the jobs ran them; then the
-    episodes without motion. Generated, so a reduced sweep does not read as the full one its
-    experiment describes."""
+    episodes without motion. Generated, so a reduced sweep does not read as the full one."""
     ran = frame[frame["status"] != "labels_only"]
     segmenters = list(dict.fromkeys(ran["segmenter"].astype(str)))
     parts = []
@@ -239,10 +238,11 @@ def aggregate_sweep(sweep_dir: Path, sweep_id: str, config: DictConfig, *, wall_
     return aggregate_kind(config)(root, jobs_dir, config, sweep_id=sweep_id, wall_time_s=wall_time_s)
 
 
-def _sweep_table(section, describe=None):
+def _sweep_table(section):
     """An aggregate kind from ``section(root, frame, config) -> lines``: the sweep's records as one
-    table (``sweep_results.csv``), a heading, the description (``describe(frame)``, what ran,
-    else the experiment's ``description``), the section, index.md."""
+    table (``sweep_results.csv``), a heading, the experiment's description (what it measures) and
+    what ran (:func:`ran_description`, from the records: a reduced sweep says so), the section,
+    index.md."""
 
     def aggregate(root: Path, jobs_dir: Path, config: DictConfig, *, sweep_id: str = "",
                   wall_time_s: float = 0.0) -> Path | None:
@@ -253,8 +253,8 @@ def _sweep_table(section, describe=None):
         root.mkdir(parents=True, exist_ok=True)
         atomic_write_text(root / "sweep_results.csv", frame.to_csv(index=False))
         exp = config.experiment
-        about = describe(frame) if describe is not None else str(exp.get("description", ""))
-        lines = [f"# {exp.name} (sweep {sweep_id})", "", about, "",
+        lines = [f"# {exp.name} (sweep {sweep_id})", "", str(exp.get("description", "")), "",
+                 f"What ran: {ran_description(frame)}", "",
                  f"{frame['job'].nunique()} jobs, {len(frame)} records; wall time {wall_time_s:.1f} s. "
                  f"Per-job reports: [{runs_link}]({runs_link}). All records: [sweep_results.csv](sweep_results.csv).", ""]
         lines += section(root, frame, config)
@@ -388,7 +388,7 @@ def _tuning_section(root: Path, frame: pd.DataFrame, config: DictConfig) -> list
 #: ``(root, jobs_dir, config, *, sweep_id, wall_time_s) -> folder written, or None``. A sweep
 #: without ``experiment.aggregate`` (``tumbench -m ...``) is an ablation of what it varies.
 AGGREGATE_KINDS = {"ablation": _sweep_table(_ablation_section),
-                   "leaderboard": _sweep_table(_leaderboard_section, ran_description),
+                   "leaderboard": _sweep_table(_leaderboard_section),
                    "study": _study,
                    "tssb": _sweep_table(_tssb_section),
                    "tuning": _sweep_table(_tuning_section)}
