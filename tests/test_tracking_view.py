@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import logging
 
 import pytest
 
@@ -145,3 +146,20 @@ def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_pa
     tracker.log(big)  # nothing to log: no request
     assert len(calls) == 2
 
+
+
+@pytest.mark.parametrize("mlflow_level,shown", [(logging.INFO, False), (logging.DEBUG, True)])
+def test_schema_lines_are_held_back_unless_mlflow_logs_at_debug(mlflow_level, shown):
+    """MLFLOW_LOGGING_LEVEL=DEBUG (someone looking into the store) shows them; the level is restored after."""
+    from pipeline.mlflow_client import SCHEMA_LOGGERS, _quiet_schema_logs
+
+    mlflow_log = logging.getLogger("mlflow")
+    level = mlflow_log.level
+    mlflow_log.setLevel(mlflow_level)
+    try:
+        before = [logging.getLogger(name).level for name in SCHEMA_LOGGERS]
+        with _quiet_schema_logs():
+            assert logging.getLogger("mlflow.store.db.utils").isEnabledFor(logging.INFO) is shown
+        assert [logging.getLogger(name).level for name in SCHEMA_LOGGERS] == before
+    finally:
+        mlflow_log.setLevel(level)
