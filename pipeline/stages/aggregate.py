@@ -5,7 +5,7 @@ Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction stud
 
 ``ablation``
     Metrics against the swept setting (the job's ``experiment.variant``, or its overrides), one
-    line per episode.
+    line per episode; the figure has a column per factor (:func:`ablation_factors`).
 ``tssb``
     The Time Series Segmentation Benchmark's published table beside ours (:mod:`pipeline.stages.tssb_report`).
 ``tuning``
@@ -18,7 +18,11 @@ Kinds, chosen by ``experiment.aggregate.kind`` (``study``: the reproduction stud
     boundary F1 and its lift, covering and its lift, segments predicted vs reference, runtime,
     each averaged over the episodes where the segmenter succeeded (``failed`` counts the others),
     and the mean rank across all episodes (rank 1 = highest similarity on that episode; ties
-    share the mean rank; a failed or timed-out run ranks last on its episode).
+    share the mean rank; a failed or timed-out run ranks last on its episode). leaderboard.csv
+    holds every column, index.md eight of them in percent (:func:`leaderboard_markdown`).
+
+Every kind but ``study`` heads its index.md with the experiment's description (what it measures)
+and what ran (:func:`ran_description`).
 """
 
 from __future__ import annotations
