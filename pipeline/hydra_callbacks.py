@@ -33,7 +33,9 @@ log = logging.getLogger("tumbench")
 
 def swept_keys(config: DictConfig) -> list[str]:
     """The keys a sweep varies: those of ``hydra.sweeper.params`` and every command-line override
-    with several values (``segmenter.step=20,30``, ``range(...)``, ``choice(...)``)."""
+    with several values (``segmenter.step=20,30``, ``range(...)``, ``choice(...)``); for Hydra's
+    basic sweeper, only those whose value differs between its jobs (``dataset=mocap6`` given on
+    the command line over the experiment's swept ``dataset`` is constant)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     keys: list[str] = []
@@ -46,7 +48,19 @@ def swept_keys(config: DictConfig) -> list[str]:
     except Exception:  # Hydra has already parsed them; never fail a sweep over a name
         parsed = []
     keys += [o.key_or_group for o in parsed if o.is_sweep_override()]
-    return list(dict.fromkeys(keys))
+    keys = list(dict.fromkeys(keys))
+    try:
+        jobs = job_overrides(config) if hydra is not None else None
+    except Exception:  # never fail a sweep over a name
+        jobs = None
+    if jobs and len(jobs) > 1:  # the basic sweeper: only the keys whose value differs between its jobs
+        values: dict[str, set] = {}
+        for job in jobs:
+            for o in job:
+                key, _, value = o.partition("=")
+                values.setdefault(key.lstrip("+~"), set()).add(value)
+        keys = [k for k in keys if len(values.get(k, ())) > 1]
+    return keys
 
 
 BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
@@ -287,12 +301,13 @@ class SweepCallback(Callback):
         atexit.register(self._mark_failed_if_open)
         tcfg = config.get("tracking")
         if tcfg and tcfg.get("enabled", False):
-            from pipeline.stages.tracking import experiment_description, invocation_name, parent_tags
+            from pipeline.stages.tracking import experiment_description, invocation_name, parent_tags, shared_views
             from pipeline.mlflow_client import Tracker
 
             # Creating the database, its schema and the experiment here, once, keeps parallel
             # jobs from racing to create them.
-            self.tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name), description=experiment_description(config))
+            self.tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name), description=experiment_description(config),
+                                   experiment_tags=shared_views())
             self.tracker.reap_dead_runs()
             overrides = list(config.hydra.overrides.task) if "hydra" in config else []
             self.parent_id = self.tracker.start_run(f"{invocation_name(str(config.experiment.name), overrides)} (sweep)",
@@ -313,13 +328,14 @@ class SweepCallback(Callback):
         try:
             out = aggregate_sweep(root, sweep_id, config, wall_time_s=time.perf_counter() - self.t0)
             if self.tracker and out is not None:
-                for path in sorted(out.iterdir()):  # the aggregate, not the job folders beside it
-                    if path.is_file():
-                        self.tracker.log_artifact(self.parent_id, path, "report")
+                self._log_sweep_parent(out, config)
             ok = out is not None
             print(f"\ntumbench sweep {sweep_id}: aggregated report {out / 'index.md' if ok else '(no job records)'}")
             if self.tracker:
-                print(f"  mlflow: {self.tracker.uri} (sweep parent run {self.parent_id})")
+                from pipeline.stages.tracking import ui_links
+
+                for line in ui_links(self.tracker.uri, self.tracker.experiment_id, self.parent_id):
+                    print(f"  {line.replace('parent run', 'sweep parent run', 1)}")
         finally:
             if self.tracker:
                 try:
@@ -330,6 +346,31 @@ class SweepCallback(Callback):
             os.environ.pop(PARENT_ENV, None)
             os.environ.pop(SWEEP_ENV, None)
             os.environ.pop(SWEEP_KEYS_ENV, None)
+
+    def _log_sweep_parent(self, out: Path, config: DictConfig) -> None:
+        """The sweep parent run's page: its aggregate report as the description, the config the
+        jobs share as params (a swept key as the values it went through), the per-segmenter
+        means as metrics, and the aggregate's files with an ``index.html`` that shows the figures."""
+        import pandas as pd
+
+        from pipeline.stages.report_html import write_report_html
+        from pipeline.stages.tracking import NOTE_TAG, run_params, split_machine_params, sweep_metrics, sweep_note
+
+        index = out / "index.md"
+        if index.is_file():
+            write_report_html(index, f"tumbench {config.experiment.name} (sweep)")
+        params, path_tags = split_machine_params(run_params(config, partial=True))
+        overrides = list(config.hydra.overrides.task) if "hydra" in config else []
+        swept = {k: v for k, v in (o.split("=", 1) for o in overrides if "=" in o)
+                 if k.lstrip("+~") in swept_keys(config)}
+        params.update({k.lstrip("+~"): v for k, v in swept.items()})
+        table = out / "sweep_results.csv"
+        frame = pd.read_csv(table) if table.is_file() else None
+        self.tracker.log(self.parent_id, params=params, metrics=sweep_metrics(frame),
+                         tags={NOTE_TAG: sweep_note(index.read_text()) if index.is_file() else "", **path_tags})
+        for path in sorted(out.iterdir()):  # the aggregate, not the job folders beside it
+            if path.is_file() and not path.name.startswith("."):
+                self.tracker.log_artifact(self.parent_id, path, "report")
 
     def _finish(self, sweep_dir: Path, aggregated: bool, strict: bool) -> None:
         """The sweep's run.json and exit code, from its jobs' run.json files."""

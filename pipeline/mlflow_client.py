@@ -194,7 +194,7 @@ class Tracker:
     """
 
     def __init__(self, uri: str, experiment_name: str, artifact_root: str | Path | None = None,
-                 description: str | None = None):
+                 description: str | None = None, experiment_tags: Mapping[str, str] | None = None):
         from mlflow.tracking import MlflowClient
 
         self.uri = uri
@@ -212,11 +212,11 @@ class Tracker:
                 # The store (and with it the schema and its migrations) is made on first use.
                 _retry(self.client.search_experiments, max_results=1)
                 self.experiment_id = self._experiment()
-                self._describe_experiment(description)
+                self._describe_experiment(description, experiment_tags)
         else:
             self.client = _retry(MlflowClient, tracking_uri=uri)
             self.experiment_id = self._experiment()
-            self._describe_experiment(description)
+            self._describe_experiment(description, experiment_tags)
 
     def _experiment(self) -> str:
         exp = _retry(self.client.get_experiment_by_name, self.experiment_name)
@@ -231,10 +231,10 @@ class Tracker:
                 raise
             return exp.experiment_id
 
-    def _describe_experiment(self, description: str | None) -> None:
-        """Set the experiment's kind (and description) once; a no-op when already set."""
+    def _describe_experiment(self, description: str | None, tags: Mapping[str, str] | None = None) -> None:
+        """Set the experiment's kind (and description, and ``tags``) once; a no-op when already set."""
         exp = _retry(self.client.get_experiment, self.experiment_id)
-        wanted = {EXPERIMENT_KIND_TAG: EXPERIMENT_KIND}
+        wanted = {EXPERIMENT_KIND_TAG: EXPERIMENT_KIND, **(tags or {})}
         if description:
             wanted[NOTE_TAG] = description
         for key, value in wanted.items():
@@ -294,9 +294,16 @@ class Tracker:
             _retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
 
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
+        """Log a file, or a folder's files under ``artifact_path``; a folder's hidden entries
+        (tumbench's ``.tumbench-written`` marker, Hydra's ``.hydra/``) are not artifacts."""
         path = Path(path)
         if path.is_dir():
-            _retry(self.client.log_artifacts, run_id, str(path), artifact_path)
+            for root, dirs, files in os.walk(path):
+                dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+                sub = Path(root).relative_to(path)
+                dest = "/".join(p for p in (artifact_path, *sub.parts) if p) or None
+                for name in sorted(f for f in files if not f.startswith(".")):
+                    _retry(self.client.log_artifact, run_id, os.path.join(root, name), dest)
         elif path.exists():
             _retry(self.client.log_artifact, run_id, str(path), artifact_path)
 

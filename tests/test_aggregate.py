@@ -134,9 +134,12 @@ def test_headline_curves_keep_the_configured_reading():
 def test_headline_metrics_average_every_registered_metric_over_successes():
     head = headline_metrics([_rec("e1", "a", 0.8), _rec("e2", "a", 0.4), _rec("e3", "a", None, status="timeout")])
     assert (head["n_success"], head["n_failed"], head["n_episodes"]) == (2, 1, 3)
-    assert head["mean.similarity"] == pytest.approx(0.6) and head["mean.count_difference"] == -4
+    assert head["similarity"] == pytest.approx(60.0) and head["count_difference"] == -4
     keys = mlflow_keys()
-    assert keys["count_difference"] == "count_difference" and "random_boundary_f1_se" in keys
+    assert keys["count_difference"] == "count_difference"
+    # Controls under their metric's key, sorting right after it.
+    assert keys["random_boundary_f1_se"] == "boundary_f1/chance.se" and keys["similarity_lift"] == "similarity/lift"
+    assert len(set(keys.values())) == len(keys)
     assert all(METRICS[f].mlflow_key for f in keys if f in METRICS)
     assert not any(math.isnan(v) for v in head.values())
 

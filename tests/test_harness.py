@@ -79,18 +79,23 @@ def test_fig13_end_to_end_reports_and_mlflow(project, data_mirror):
     assert parents[0].info.status == "FINISHED"
     child00 = next(r for r in children if r.data.tags["episode"] == "0-0")
     assert child00.data.params["segmenter.step"] == "20"
-    assert child00.data.metrics["similarity"] == pytest.approx(recs["0-0"]["similarity"])
+    assert child00.data.metrics["similarity"] == pytest.approx(100 * recs["0-0"]["similarity"], abs=0.005)
     assert "mlflow.source.git.commit" in parents[0].data.tags and "version.numpy" in parents[0].data.tags
-    hist = _client(f"sqlite:///{project / 'mlflow.db'}").get_metric_history(child00.info.run_id, "similarity_at_tolerance")
+    hist = _client(f"sqlite:///{project / 'mlflow.db'}").get_metric_history(child00.info.run_id, "curve/similarity")
     assert sorted(m.step for m in hist) == list(range(11))
     # Chance level: in the record, MLflow and both tables.
     r00 = recs["0-0"]
-    for key in ("uniform_similarity", "random_similarity_mean", "random_similarity_low", "random_similarity_high",
-                "similarity_lift", "similarity_p_value", "similarity_averaged", "covering_p_value"):
+    # In MLflow under the metric's own key, in percent (points for the lift); a p-value as it is.
+    for key, logged, scale in (("uniform_similarity", "similarity/chance.uniform", 100),
+                               ("random_similarity_mean", "similarity/chance.mean", 100),
+                               ("random_similarity_low", "similarity/chance.low", 100),
+                               ("random_similarity_high", "similarity/chance.high", 100),
+                               ("similarity_lift", "similarity/lift", 100), ("similarity_averaged", "similarity_averaged", 100),
+                               ("similarity_p_value", "similarity/p_value", 1), ("covering_p_value", "covering/p_value", 1)):
         assert r00[key] is not None, key
-        assert child00.data.metrics[key] == pytest.approx(r00[key]), key
+        assert child00.data.metrics[logged] == pytest.approx(scale * r00[key], rel=1e-3, abs=0.005), key
     hist = _client(f"sqlite:///{project / 'mlflow.db'}").get_metric_history(child00.info.run_id,
-                                                                           "random_similarity_mean_at_tolerance")
+                                                                           "curve/similarity.chance.mean")
     assert sorted(m.step for m in hist) == list(range(11))
     md = (rep / "table.md").read_text()
     assert "| 0-0 | **both_ends** (headline) |" in md and "| 0-0 | start_points |" in md
@@ -156,6 +161,18 @@ def test_joblib_multirun_logs_every_child(project, data_mirror):
     assert sorted(c.info.run_name for c in children if c.data.tags["episode"] == "0-0") == [
         "0-0 · toy · segmenter.step=20", "0-0 · toy · segmenter.step=30"]
     assert sweeps[0].info.status == "FINISHED" and sweeps[0].info.run_name.endswith("(sweep)")
+    # The sweep parent's page: the aggregate as its description (no dead links), what it swept
+    # as params, per-segmenter means as metrics, and a report page with its figures.
+    sweep = sweeps[0]
+    note = sweep.data.tags["mlflow.note.content"]
+    assert note.startswith("# fig13") and "](runs/)" not in note and "](" not in note.split("https://")[0], note[:300]
+    assert sweep.data.params["segmenter.step"] == "20,30" and "dataset.episodes" in sweep.data.params
+    assert sweep.data.metrics["by_segmenter/toy/similarity"] == pytest.approx(
+        100 * pd.read_csv(sweep_folder(out) / "sweep_results.csv").query("status == 'success'")["similarity"].mean(),
+        abs=0.005)
+    arts = [a.path for a in _client(f"sqlite:///{project / 'mlflow.db'}").list_artifacts(sweep.info.run_id, "report")]
+    assert "report/index.html" in arts and "report/index.md" in arts, arts
+    assert "by segmenter: http://127.0.0.1:5000/#/experiments/" in out.stdout
     agg_dir = sweep_folder(out)  # the sweep's own folder: multirun/fig13/<sweep>/, jobs under runs/
     assert agg_dir.parent == project / "multirun" / "fig13" and not (project / "reports").exists()
     assert sorted(p.name for p in (agg_dir / "runs").iterdir()) == ["0", "1"]
@@ -266,26 +283,35 @@ def test_real_mlflow_server(project, data_mirror):
         parent_name = next(n for n, t in tags.items() if "mlflow.parentRunId" not in t)
         assert parent_name.startswith("fig13 ") and "segmenter.step=25" in parent_name, parent_name
         assert "hydra.searchpath" not in parent_name and "progress" not in parent_name
-        assert set(by_name) == {parent_name, "0-0 · toy", "0-2 · toy · [labels only: no motion]"}, set(by_name)
+        assert set(by_name) == {parent_name, "0-0 · toy", "[labels only: no motion] 0-2 · toy"}, set(by_name)
         for name, t in tags.items():
             assert t["mlflow.source.git.commit"] and not t["mlflow.source.git.commit"].endswith("-dirty"), name
             assert t["mlflow.source.name"] == "tumbench experiment=fig13" and t["mlflow.user"], name
             assert all(v != "" for v in t.values()), f"{name}: empty tags {[k for k, v in t.items() if v == '']}"
         assert by_name["0-0 · toy"]["info"]["status"] == "FINISHED"
-        assert by_name["0-2 · toy · [labels only: no motion]"]["info"]["status"] == "KILLED"
+        assert by_name["[labels only: no motion] 0-2 · toy"]["info"]["status"] == "KILLED"
+        # The runs table opens on the headline: the shared views are experiment tags.
+        assert json.loads(exp_tags["mlflow.sharedViewState.tumbench"])["selectedColumns"][0] == "metrics.`similarity`"
+        assert "mlflow.sharedViewState.tumbench-by-segmenter" in exp_tags
+        assert f"#/experiments/{exp['experiment_id']}/runs?workflowType=machine_learning&viewStateShareKey=tumbench" in out.stdout
+        # No machine path among the params (they differ between machines for one setting): tags.
+        params = {p["key"]: p["value"] for p in by_name["0-0 · toy"]["data"].get("params", [])}
+        assert not [k for k, v in params.items() if v.startswith("/")], params
+        assert tags["0-0 · toy"]["path.dataset.mirror"] == str(data_mirror)
 
         parent = by_name[parent_name]
         metrics = {m["key"]: m["value"] for m in parent["data"]["metrics"]}
         assert metrics["n_success"] == 1 and metrics["n_labels_only"] == 1 and metrics["n_failed"] == 0
         child = by_name["0-0 · toy"]
         child_metrics = {m["key"]: m["value"] for m in child["data"]["metrics"]}
-        assert metrics["mean.similarity"] == pytest.approx(child_metrics["similarity"])
+        assert metrics["similarity"] == pytest.approx(child_metrics["similarity"])  # one column per quantity
         note = tags[parent_name]["mlflow.note.content"]
-        assert "| similarity % |" in note and "1 of 2 episode(s) segmented" in note
+        assert "| episode | segmenter | status |" in note and "1 of 2 episode(s) segmented" in note
+        assert "| tum_kitchen/0-2 | toy | labels_only |" in note
 
         child_id = child["info"]["run_id"]
         # One curve per (reading, rule) of the run, and the headline's under the plain name.
-        for key in ("similarity_at_tolerance", *(f"similarity_at_tolerance.{reading}.{rule}"
+        for key in ("curve/similarity", *(f"curve/similarity.{reading}.{rule}"
                                                   for reading in ("both_ends", "averaged", "start_points")
                                                   for rule in ("optimal", "greedy_reference"))):
             hist = _rest(url, "metrics/get-history", run_id=child_id, metric_key=key)["metrics"]
@@ -297,6 +323,7 @@ def test_real_mlflow_server(project, data_mirror):
 
         arts = [a["path"] for a in _rest(url, "artifacts/list", run_id=child_id, path="episode").get("files", [])]
         assert "episode/timeline.png" in arts and "episode/display.png" in arts
+        assert not [a for a in arts if a.split("/")[-1].startswith(".")], arts  # no internal marker
         report = [a["path"] for a in _rest(url, "artifacts/list", run_id=parent["info"]["run_id"],
                                              path="report").get("files", [])]
         assert "report/index.html" in report and "report/index.md" in report

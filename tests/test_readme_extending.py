@@ -141,7 +141,7 @@ def test_adding_a_metric_in_process(user_folder, registry_restored):
     assert record["longest_segment"] == 50
     assert results_frame([record])["longest_segment"].tolist() == [50]
     assert "longest_segment" in leaderboard(results_frame([record]))
-    assert headline_metrics([record])["mean.longest_segment"] == 50
+    assert headline_metrics([record])["longest_segment"] == 50
     md = format_table_markdown(build_fig13_table([fig13_row_from_record(record)]), TableSettings("a", 3, 4, "optimal"))
     assert "| e | longest predicted segment (frames) | 50 |" in md
 

@@ -27,12 +27,12 @@ def test_invocation_name_says_what_differs_and_hides_plumbing():
     assert len(track.invocation_name("fig13", [f"segmenter.x{i}={'9' * 40}" for i in range(20)])) <= 250
 
 
-@pytest.mark.parametrize("status,marker", [("success", ""), ("labels_only", " · [labels only: no motion]"),
-                                           ("failed", " · [failed]"), ("timeout", " · [timed out]"),
-                                           ("data_error", " · [data error]")])
+@pytest.mark.parametrize("status,marker", [("success", ""), ("labels_only", "[labels only: no motion] "),
+                                           ("failed", "[failed] "), ("timeout", "[timed out] "),
+                                           ("data_error", "[data error] ")])
 def test_child_name_marks_everything_but_a_success(status, marker):
     rec = {"episode": "0-0", "segmenter": "pca_bic_gmm", "status": status}
-    assert track.child_name(rec) == "0-0 · pca_bic_gmm" + marker
+    assert track.child_name(rec) == marker + "0-0 · pca_bic_gmm"
     mlflow_status = track.STATUS_DISPLAY[status][0]
     assert (mlflow_status == "FINISHED") == (status == "success")
 
@@ -48,15 +48,24 @@ def test_curve_series_gives_one_curve_per_rule_and_the_headline():
         {"tolerance": t, "similarity": s, "rule": r} for r, base in (("optimal", 0.1), ("greedy_reference", 0.2))
         for t, s in ((0, base), (1, base + 0.1))]}
     series = track.curve_series(rec)
-    assert series == {"similarity_at_tolerance": {0: 0.1, 1: pytest.approx(0.2)},
-                      "similarity_at_tolerance.optimal": {0: 0.1, 1: pytest.approx(0.2)},
-                      "similarity_at_tolerance.greedy_reference": {0: 0.2, 1: pytest.approx(0.3)}}
+    # Step = the tolerance in frames, value in percent as in the reports, under curve/.
+    assert series == {"curve/similarity": {0: 10.0, 1: 20.0},
+                      "curve/similarity.optimal": {0: 10.0, 1: 20.0},
+                      "curve/similarity.greedy_reference": {0: 20.0, 1: 30.0}}
     with_reading = {"rule": "optimal", "reading": "averaged", "curve": [
         {"tolerance": 0, "similarity": 0.5, "rule": "optimal", "reading": "averaged"},
         {"tolerance": 0, "similarity": 0.4, "rule": "optimal", "reading": "both_ends"}]}
-    assert track.curve_series(with_reading) == {"similarity_at_tolerance.averaged.optimal": {0: 0.5},
-                                                "similarity_at_tolerance": {0: 0.5},
-                                                "similarity_at_tolerance.both_ends.optimal": {0: 0.4}}
+    assert track.curve_series(with_reading) == {"curve/similarity.averaged.optimal": {0: 50.0},
+                                                "curve/similarity": {0: 50.0},
+                                                "curve/similarity.both_ends.optimal": {0: 40.0}}
+    # The headline curve's chance level and p-value beside it, in the same section and units.
+    chance = {"rule": "optimal", "curve": [{"tolerance": 3, "similarity": 0.5, "rule": "optimal",
+                                            "uniform_similarity": 0.25, "random_similarity_mean": 0.123456,
+                                            "similarity_p_value": 0.0123456}]}
+    assert track.curve_series(chance) == {"curve/similarity": {3: 50.0}, "curve/similarity.optimal": {3: 50.0},
+                                          "curve/similarity.chance.uniform": {3: 25.0},
+                                          "curve/similarity.chance.mean": {3: 12.35},
+                                          "curve/similarity.p_value": {3: 0.01235}}
 
 
 def test_headline_counts_statuses_and_averages_successes_only():
@@ -66,8 +75,9 @@ def test_headline_counts_statuses_and_averages_successes_only():
             {"status": "timeout"}, {"status": "data_error"}]
     head = track.headline_metrics(recs)
     assert head["n_episodes"] == 5 and head["n_success"] == 2 and head["n_failed"] == 2 and head["n_labels_only"] == 1
-    assert head["mean.similarity"] == pytest.approx(0.6) and head["mean.n_segments"] == 15
-    assert "mean.n_reference" not in head                     # labels-only rows do not enter the means
+    # One key per quantity: a parent's mean sits in its children's column, in percent like them.
+    assert head["similarity"] == pytest.approx(60.0) and head["n_segments"] == 15
+    assert "n_reference" not in head                          # labels-only rows do not enter the means
 
 
 def test_html_report_renders_tables_and_inlines_only_its_own_figures(tmp_path):
@@ -141,3 +151,92 @@ def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_pa
     assert len(tracker.client.get_metric_history(big, "s")) == 1001
     tracker.log(big)  # nothing to log: no request
     assert len(calls) == 2
+
+
+def test_mlflow_values_are_in_the_units_of_the_reports():
+    from evaluation.metrics.registry import METRICS, mlflow_value
+
+    sim, hd, runtime = METRICS["similarity"], METRICS["hausdorff"], METRICS["runtime_s"]
+    assert mlflow_value(sim, "ours", 0.24137931) == 24.14           # a fraction in percent, 2 decimals
+    assert mlflow_value(sim, "lift", -0.0912) == -9.12               # a lift in points
+    assert mlflow_value(sim, "p_value", 0.024975) == 0.02498         # a p-value is a probability
+    assert mlflow_value(hd, "mean", 32.2817) == 32.28 and mlflow_value(runtime, "ours", 0.12345) == 0.12
+    rec = {"similarity": 0.5, "random_similarity_mean": 0.25, "similarity_lift": 0.25, "similarity_p_value": 0.001,
+           "n_segments": 7, "status": "success", "cached": True}
+    assert track.record_metrics(rec) == {"similarity": 50.0, "similarity/chance.mean": 25.0, "similarity/lift": 25.0,
+                                         "similarity/p_value": 0.001, "n_segments": 7}
+
+
+def test_shared_views_open_the_runs_table_on_the_headline():
+    """MLflow 3 keeps a shared view of the runs table as the experiment tag
+    mlflow.sharedViewState.<key> (a JSON state; its UI opens it with ?viewStateShareKey=<key>)."""
+    import json
+
+    views = track.shared_views()
+    assert set(views) == {f"mlflow.sharedViewState.{track.VIEW_RUNS}", f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"}
+    runs = json.loads(views[f"mlflow.sharedViewState.{track.VIEW_RUNS}"])
+    assert runs["selectedColumns"][:3] == ["metrics.`similarity`", "metrics.`similarity/chance.mean`",
+                                           "metrics.`similarity/lift`"]
+    assert runs["runsHiddenMode"] == "SHOW_ALL"
+    from evaluation.metrics.registry import mlflow_keys
+
+    logged = set(mlflow_keys().values())
+    assert all(c[len("metrics.`"):-1] in logged for c in runs["selectedColumns"] if c.startswith("metrics."))
+    grouped = json.loads(views[f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"])
+    assert grouped["groupBy"]["groupByKeys"] == [{"mode": "tag", "groupByData": "segmenter"}]
+    assert all(len(v) <= track.NOTE_MAX for v in views.values())
+
+
+def test_ui_links_open_model_training_mode_on_the_runs_and_the_run():
+    lines = track.ui_links("sqlite:////w/mlflow.db", "3", "abc")
+    assert lines[0] == "mlflow:  sqlite:////w/mlflow.db  (parent run abc)"
+    assert "mlflow ui --backend-store-uri sqlite:////w/mlflow.db" in lines[1]
+    assert any(line.endswith("http://127.0.0.1:5000/#/experiments/3/runs?workflowType=machine_learning"
+                             "&viewStateShareKey=tumbench") for line in lines)
+    assert lines[-1].endswith("http://127.0.0.1:5000/#/experiments/3/runs/abc?workflowType=machine_learning")
+    served = track.ui_links("http://10.0.0.2:5000/", "3", "abc")
+    assert not any("mlflow ui" in line for line in served)
+    assert served[-1].endswith("http://10.0.0.2:5000/#/experiments/3/runs/abc?workflowType=machine_learning")
+    assert track.ui_links("sqlite:////w/mlflow.db", None, "abc") == ["mlflow:  sqlite:////w/mlflow.db  (parent run abc)"]
+
+
+def test_machine_paths_are_tags_not_params():
+    params, tags = track.split_machine_params({"dataset.mirror": "/home/me/data", "dataset.episodes": "[0-0]",
+                                               "segmenter.n_dims": 4, "cache_dir": "~/c"})
+    assert params == {"dataset.episodes": "[0-0]", "segmenter.n_dims": 4}
+    assert tags == {"path.dataset.mirror": "/home/me/data", "path.cache_dir": "~/c"}
+
+
+def test_a_sweep_description_shows_no_dead_links_and_fits_mlflow(tmp_path):
+    md = "# s\n\nPer-job reports: [runs/](runs/). Site: [x](https://e.org).\n\n![mean rank](ranks.png)\n"
+    note = track.sweep_note(md)
+    assert "runs/" in note and "](runs/)" not in note and "[x](https://e.org)" in note
+    assert "figure: mean rank" in note and "](ranks.png)" not in note
+    long = track.sweep_note("| a |\n" * 5000)
+    assert len(long) <= track.NOTE_MAX and long.endswith("report/index.html)")
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "t.csv").write_text("a\n")
+    page = markdown_to_html("[runs/](runs/) [t](t.csv) [gone](gone.csv) [w](https://e.org)", tmp_path, "t")
+    assert '<a href="t.csv">t</a>' in page and '<a href="https://e.org">w</a>' in page
+    assert 'href="runs/"' not in page and 'href="gone.csv"' not in page and "runs/" in page
+
+
+def test_sweep_metrics_are_per_segmenter_means_over_successes():
+    import pandas as pd
+
+    frame = pd.DataFrame({"segmenter": ["a", "a", "b", "b"], "status": ["success", "success", "success", "failed"],
+                          "similarity": [0.5, 0.3, 0.2, None], "covering": [0.5, 0.5, 0.1, None]})
+    out = track.sweep_metrics(frame)
+    assert out["by_segmenter/a/similarity"] == 40.0 and out["by_segmenter/b/similarity"] == 20.0
+    assert out["by_segmenter/b/covering"] == 10.0 and out["n_records"] == 4
+
+
+def test_the_fig13_description_is_one_row_per_episode():
+    rows = track.episode_table([
+        {"dataset": "tum_kitchen", "episode": "0-0", "segmenter": "pca_bic_gmm", "status": "success", "n_dims": 8,
+         "n_components": 9, "n_similar": 5, "n_reference": 87, "similarity": 0.0575, "random_similarity_mean": 0.0651,
+         "similarity_lift": -0.0076, "similarity_p_value": 0.77},
+        {"dataset": "tum_kitchen", "episode": "0-2", "segmenter": "pca_bic_gmm", "status": "labels_only"}], 4)
+    assert rows[2].count("|") == 12 and len(rows) == 6
+    assert rows[4] == "| tum_kitchen/0-0 | pca_bic_gmm | success | 8 | 9 | 5/87 | 5.75 | 90.54 | 6.51 | -0.76 | 0.77 |"
+    assert rows[5].startswith("| tum_kitchen/0-2 | pca_bic_gmm | labels_only |") and "| 89.79 |" in rows[5]

@@ -61,7 +61,8 @@ class Metric:
     aggregate : str
         How it aggregates over episodes (:data:`AGGREGATES`).
     mlflow_key : str or None
-        The metric's key in MLflow; ``""`` (default) = ``name``; None = not logged.
+        The metric's key in MLflow; ``""`` (default) = ``name``; None = not logged. Its controls
+        are logged under it (:data:`MLFLOW_CONTROL_KEYS`), in the units of :func:`mlflow_value`.
     results : bool
         A column of ``results.csv`` (and of a sweep's ``sweep_results.csv``).
     leaderboard : tuple of str
@@ -189,13 +190,41 @@ def computed_metrics() -> list[Metric]:
     return [m for m in METRICS.values() if m.compute is not None]
 
 
-def mlflow_keys() -> dict[str, str]:
-    """Record field -> MLflow key of every logged metric and control field, in registry order."""
+#: Where a control of a metric is logged in MLflow, under the metric's own key: ``similarity`` is
+#: ours, ``similarity/lift`` and ``similarity/chance.mean`` its controls. The ``/`` puts them in a
+#: section of their own in MLflow's charts and sorts them right after the headline in its column
+#: picker (before ``similarity_averaged``), where the record's ``random_similarity_mean`` sorted first.
+MLFLOW_CONTROL_KEYS = {"uniform": "chance.uniform", "mean": "chance.mean", "low": "chance.low",
+                       "high": "chance.high", "se": "chance.se", "lift": "lift", "p_value": "p_value"}
+
+
+def mlflow_fields() -> dict[str, tuple[str, Metric, str]]:
+    """Record field -> (its MLflow key, its metric, its part: ``ours`` or a control) of every
+    logged metric and control field, in registry order (the names of :data:`MLFLOW_CONTROL_KEYS`)."""
     out = {}
     for m in METRICS.values():
         if m.mlflow_key is not None:
-            out.update({f: f if f != m.name else m.mlflow_key for f in m.fields().values()})
+            for part, f in m.fields().items():
+                out[f] = (m.mlflow_key if part == "ours" else f"{m.mlflow_key}/{MLFLOW_CONTROL_KEYS[part]}", m, part)
     return out
+
+
+def mlflow_keys() -> dict[str, str]:
+    """Record field -> MLflow key of every logged metric and control field, in registry order."""
+    return {f: key for f, (key, _, _) in mlflow_fields().items()}
+
+
+def mlflow_value(metric: Metric, part: str, value: float) -> float:
+    """``value`` as MLflow shows it, in the reports' units: a fraction (ours, its chance levels and
+    interval, its lift in points) in percent to 2 decimals, as every report writes similarity and
+    TSSB writes covering; a p-value to 4 significant digits; any other unit to the metric's
+    ``decimals``, and at least 2 (a parent run's mean of a count). The record keeps the full value."""
+    value = float(value)
+    if part == "p_value":
+        return float(f"{value:.4g}")
+    if metric.unit == "fraction":
+        return round(100.0 * value, 2)
+    return round(value, max(metric.decimals, 2))
 
 
 def leaderboard_columns() -> list[str]:

@@ -45,14 +45,33 @@ def _inline_images(body: str, root: Path) -> str:
     return _IMG_SRC.sub(repl, body)
 
 
+_LINK = re.compile(r'<a\b[^>]*?\bhref="([^"]+)"[^>]*>(.*?)</a>', re.S)
+
+
+def _unlink_folders(body: str, root: Path) -> str:
+    """Keep a relative link only where it names a file under ``root`` (one the page's viewer can
+    open beside it); a link to a folder (``runs/``) or to nothing becomes its text."""
+    root = root.resolve()
+
+    def repl(m: re.Match) -> str:
+        href = html.unescape(m.group(1))
+        if "://" in href or href.startswith(("#", "mailto:", "data:")):
+            return m.group(0)
+        path = (root / href.split("#", 1)[0]).resolve()
+        return m.group(0) if path.is_file() and root in path.parents else m.group(2)
+
+    return _LINK.sub(repl, body)
+
+
 def markdown_to_html(markdown_text: str, root: Path, title: str) -> str:
-    """A standalone HTML page of ``markdown_text``, its PNG figures (relative to ``root``) inlined."""
+    """A standalone HTML page of ``markdown_text``, its PNG figures (relative to ``root``) inlined
+    and its links to folders made text."""
     import markdown
 
     body = markdown.markdown(markdown_text, extensions=["tables"], output_format="html")
     return ("<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\">"
             f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head>\n<body>\n"
-            f"{_inline_images(body, root)}\n</body></html>\n")
+            f"{_unlink_folders(_inline_images(body, root), root)}\n</body></html>\n")
 
 
 def write_report_html(index_md: Path, title: str) -> Path:

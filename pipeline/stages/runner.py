@@ -45,6 +45,7 @@ class RunResult:
     report_dir: Path | None = None
     tracking_uri: str | None = None
     parent_run_id: str | None = None
+    experiment_id: str | None = None
     wall_time_s: float = 0.0
     #: The process's exit code for this run (see pipeline.app).
     exit_code: int = 0
@@ -168,6 +169,8 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
 
     tracking = RunTracking.open(cfg)
     result.tracking_uri, result.parent_run_id = tracking.uri, tracking.parent_id
+    # A sweep's job names the sweep's parent run; the sweep's own summary gives the links.
+    result.experiment_id = tracking.tracker.experiment_id if tracking.tracker and tracking.owns_parent else None
     ok = False
     try:
         from tqdm.auto import tqdm
@@ -263,5 +266,7 @@ def _print_summary(result: RunResult, cfg: DictConfig) -> None:
             "strict=true and an episode failed"
         print(f"  exit code {result.exit_code}: {why}")
     if result.tracking_uri:
-        print(f"  mlflow:  {result.tracking_uri}  (parent run {result.parent_run_id}); "
-              f"browse with: mlflow ui --backend-store-uri {result.tracking_uri}")
+        from pipeline.stages.tracking import ui_links
+
+        for line in ui_links(result.tracking_uri, result.experiment_id, result.parent_run_id):
+            print(f"  {line}")

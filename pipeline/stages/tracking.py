@@ -7,10 +7,11 @@ from __future__ import annotations
 import getpass
 import logging
 import os
+import re
 
 from omegaconf import DictConfig, OmegaConf
 
-from evaluation.metrics.registry import mlflow_keys
+from evaluation.metrics.registry import METRICS, mlflow_fields, mlflow_value
 from pipeline.hydra_context import SWEEP_KEYS_ENV, task_overrides
 from pipeline.mlflow_client import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE_NAME_TAG, SOURCE_TYPE_TAG, USER_TAG,
                                     Tracker, flatten)
@@ -24,11 +25,14 @@ log = logging.getLogger("tumbench")
 PACKAGES = ("tumbench", "numpy", "scipy", "scikit-learn", "pandas", "hydra-core", "omegaconf", "mlflow",
             "matplotlib", "ruptures", "hmmlearn", "joblib")
 
-#: Chance columns of the headline curve logged as a series over the tolerance (metric name ->
-#: curve column); the similarity curves themselves come from :func:`curve_series`.
-CURVE_SERIES = {"uniform_similarity_at_tolerance": "uniform_similarity",
-                "random_similarity_mean_at_tolerance": "random_similarity_mean",
-                "similarity_p_value_at_tolerance": "similarity_p_value"}
+#: The tolerance curves are logged as metric series whose step is the tolerance in frames, under
+#: ``curve/`` (one section of MLflow's charts): ``curve/similarity`` the headline rule and reading,
+#: ``curve/similarity.<reading>.<rule>`` (or ``.<rule>``) every curve, and the headline curve's
+#: chance level and p-value (metric name -> curve column), all in the units of the reports.
+CURVE_PREFIX = "curve/similarity"
+CURVE_SERIES = {f"{CURVE_PREFIX}.chance.uniform": "uniform_similarity",
+                f"{CURVE_PREFIX}.chance.mean": "random_similarity_mean",
+                f"{CURVE_PREFIX}.p_value": "similarity_p_value"}
 
 
 #: Statuses of a record that are not a finished segmentation, and how a child run shows them:
@@ -94,57 +98,101 @@ def swept_overrides(overrides) -> list[str]:
 
 
 def child_name(rec: dict, overrides=()) -> str:
-    """``<episode> · <segmenter>``, then the setting (the variant or the job's overrides) and,
-    for anything but a success, what happened."""
+    """For anything but a success what happened first (``[failed]``: the UI cuts long names at the
+    end), then ``<episode> · <segmenter>`` and the setting (the variant or the job's overrides)."""
+    marker = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))[1]
     parts = [f"{rec['episode']} · {rec['segmenter']}"]
     keys = [(o, o.split("=", 1)[0].lstrip("+~")) for o in overrides]
     setting = rec.get("variant") or rec.get("setting_id") or " ".join(
         o for o, key in keys if _shown_in_name(key) and key != "segmenter")
     if setting:
         parts.append(str(setting))
-    marker = STATUS_DISPLAY.get(rec["status"], ("FAILED", rec["status"]))[1]
-    if marker:
-        parts.append(f"[{marker}]")
-    name = " · ".join(parts)
+    name = (f"[{marker}] " if marker else "") + " · ".join(parts)
     return name if len(name) <= 250 else name[:247] + "..."
 
 
 def curve_series(rec: dict) -> dict[str, dict[int, float]]:
-    """The similarity-against-tolerance curves of a record as MLflow metric series, step =
-    tolerance: ``similarity_at_tolerance`` for the configured rule (and reading) and one
-    ``similarity_at_tolerance.<reading>.<rule>`` (or ``.<rule>``) per curve, so that runs can be
-    compared on every curve in the UI's charts."""
+    """The similarity-against-tolerance curves of a record as MLflow metric series (step = the
+    tolerance in frames, value in percent; see :data:`CURVE_SERIES`): ``curve/similarity`` for
+    the configured rule and reading, one ``curve/similarity.<reading>.<rule>`` (or ``.<rule>``)
+    per curve, and the headline curve's chance level and p-value, so that runs can be compared
+    on every curve in the UI's charts."""
+    similarity = METRICS["similarity"]
     out: dict[str, dict[int, float]] = {}
     for row in rec.get("curve", []):
         rule, reading = row.get("rule", rec.get("rule")), row.get("reading")
-        key = "similarity_at_tolerance." + (f"{reading}.{rule}" if reading else f"{rule}")
-        out.setdefault(key, {})[int(row["tolerance"])] = row["similarity"]
+        tol, value = int(row["tolerance"]), mlflow_value(similarity, "ours", row["similarity"])
+        out.setdefault(f"{CURVE_PREFIX}." + (f"{reading}.{rule}" if reading else f"{rule}"), {})[tol] = value
         if rule == rec.get("rule") and reading in (None, rec.get("reading")):
-            out.setdefault("similarity_at_tolerance", {})[int(row["tolerance"])] = row["similarity"]
+            out.setdefault(CURVE_PREFIX, {})[tol] = value
+            for name, column in CURVE_SERIES.items():
+                if row.get(column) is not None:
+                    part = "p_value" if column.endswith("p_value") else "mean"
+                    out.setdefault(name, {})[tol] = mlflow_value(similarity, part, row[column])
     return out
+
+
+def record_metrics(rec: dict) -> dict[str, float]:
+    """A child run's metrics: every registry field of the record under its MLflow key, in the
+    units of :func:`evaluation.metrics.registry.mlflow_value`."""
+    return {key: mlflow_value(metric, part, rec[f]) for f, (key, metric, part) in mlflow_fields().items()
+            if isinstance(rec.get(f), (int, float)) and not isinstance(rec.get(f), bool)}
 
 
 def headline_metrics(records: list[dict]) -> dict[str, float]:
     """A parent run's headline: how many episodes succeeded, failed or had no motion, and the
-    mean over the successful ones of every metric a child logs (``mean.<metric>``)."""
+    mean over the successful ones of every metric a child logs, under the child's key (one
+    column per quantity in the runs table), in the same units."""
     ok = [r for r in records if r["status"] == "success"]
     out = {"n_episodes": len(records), "n_success": len(ok),
            "n_failed": sum(r["status"] in FAILURE_STATUSES for r in records),
            "n_labels_only": sum(r["status"] == "labels_only" for r in records)}
-    for field, key in mlflow_keys().items():  # every metric aggregates by its mean (the registry's rule)
+    for field, (key, metric, part) in mlflow_fields().items():  # every metric aggregates by its mean
         values = [float(r[field]) for r in ok if isinstance(r.get(field), (int, float)) and r[field] == r[field]]
         if values:
-            out[f"mean.{key}"] = sum(values) / len(values)
+            out[key] = mlflow_value(metric, part, sum(values) / len(values))
     return out
 
 
-def run_params(cfg: DictConfig) -> dict:
-    """The flattened config a child run records: what decides its numbers."""
-    c = OmegaConf.to_container(cfg, resolve=True)
-    keep = {k: c[k] for k in ("dataset", "segmenter", "matching", "experiment", "seed") if k in c}
-    keep.get("experiment", {}).pop("variants", None)
+#: The config groups and keys whose values decide a run's numbers: its params.
+PARAM_KEYS = ("dataset", "segmenter", "matching", "experiment", "seed")
+
+
+def run_params(cfg: DictConfig, partial: bool = False) -> dict:
+    """The flattened config a child run records: what decides its numbers. ``partial``: leave
+    out a key that does not resolve (a sweep's config, before its jobs fill it in) rather than raise."""
+    keep = {}
+    for key in PARAM_KEYS:
+        if key not in cfg:
+            continue
+        try:
+            keep[key] = OmegaConf.to_container(cfg[key], resolve=True) if OmegaConf.is_config(cfg[key]) else cfg[key]
+        except Exception:
+            if not partial:
+                raise
+    if isinstance(keep.get("experiment"), dict):
+        keep["experiment"].pop("variants", None)
     # The old name of a renamed key holds a placeholder: its value is under the new name.
     return {k: v for k, v in flatten(keep).items() if not (isinstance(v, str) and v == RENAMED)}
+
+
+#: Where a param that names this machine's files is logged instead (a tag: provenance, not a
+#: setting to compare runs by): ``path.<key>``.
+PATH_TAG_PREFIX = "path."
+
+
+def split_machine_params(params: dict) -> tuple[dict, dict]:
+    """``(params, tags)``: the params that decide a run's numbers, and as ``path.<key>`` tags those
+    that name files of this machine (an absolute path: the data mirror, a download or cache
+    folder), which differ between machines for the same setting and would crowd the compare
+    view's axes."""
+    keep, tags = {}, {}
+    for key, value in params.items():
+        if isinstance(value, str) and value.startswith(("/", "~")):
+            tags[PATH_TAG_PREFIX + key] = value
+        else:
+            keep[key] = value
+    return keep, tags
 
 
 def setting_params(rec: dict) -> dict:
@@ -173,7 +221,7 @@ class RunTracking:
         if not tcfg or not tcfg.get("enabled", False):
             return cls()
         tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name),
-                          description=experiment_description(cfg))
+                          description=experiment_description(cfg), experiment_tags=shared_views())
         parent = os.environ.get(PARENT_ENV)
         if parent:  # a job of a sweep: the sweep's callback made the parent run
             return cls(tracker, parent, owns_parent=False)
@@ -185,7 +233,7 @@ class RunTracking:
     def log_outcomes(self, result, cfg: DictConfig) -> None:
         if not self.tracker:
             return
-        params = run_params(cfg)
+        params, path_tags = split_machine_params(run_params(cfg))
         source = source_tags(str(cfg.experiment.name))
         for outcome in result.outcomes:
             rec = outcome.record
@@ -199,27 +247,20 @@ class RunTracking:
                 **source, "dataset": rec["dataset"], "episode": rec["episode"], "segmenter": rec["segmenter"],
                 "status": rec["status"], "error": rec.get("error"), "data_checksum": rec.get("data_checksum"),
                 "cache_key": rec.get("cache_key"), "cached": "true" if rec.get("cached") else "",
-                "overrides": " ".join(rec.get("overrides", [])), **unverified_tag(rec),
+                "overrides": " ".join(rec.get("overrides", [])), **unverified_tag(rec), **path_tags,
             })
             try:
                 # One curve per rule and reading; the headline's chance level beside its curve.
-                series = dict(curve_series(rec))
-                rows = [row for row in rec.get("curve", []) if row.get("rule", rec.get("rule")) == rec.get("rule")
-                        and row.get("reading", rec.get("reading")) == rec.get("reading")]
-                for name, column in CURVE_SERIES.items():
-                    values = {row["tolerance"]: row[column] for row in rows if row.get(column) is not None}
-                    if values:
-                        series[name] = values
-                self.tracker.log(run_id, params={**params, **setting_params(rec)}, series=series,
-                                 metrics={key: rec[f] for f, key in mlflow_keys().items() if rec.get(f) is not None})
+                self.tracker.log(run_id, params={**params, **setting_params(rec)}, series=curve_series(rec),
+                                 metrics=record_metrics(rec))
                 ep_dir = episode_dir(result.report_dir, rec)
                 self.tracker.log_artifact(run_id, ep_dir, "episode")
             finally:
                 self.tracker.end_run(run_id, status, end_time=rec.get("finished_at"))
         if self.owns_parent:
-            self._log_parent(result, cfg, params)
+            self._log_parent(result, cfg, params, path_tags)
 
-    def _log_parent(self, result, cfg: DictConfig, params: dict) -> None:
+    def _log_parent(self, result, cfg: DictConfig, params: dict, path_tags: dict) -> None:
         t = self.tracker
         head = headline_metrics(result.records)
         t.log(self.parent_id, params=params, metrics={"wall_time_s": result.wall_time_s, **head},
@@ -227,7 +268,7 @@ class RunTracking:
                     NOTE_TAG: run_note(result, cfg, head),
                     "data_checksums": " ".join(sorted({f"{r['episode']}={r.get('data_checksum', '-')}"
                                                        for r in result.records})),
-                    **unverified_tag(*result.records)})
+                    **unverified_tag(*result.records), **path_tags})
         if result.report_dir and result.report_dir.exists():
             for path in sorted(result.report_dir.iterdir()):
                 if not path.name.startswith("."):  # not Hydra's .hydra/ (its config is in config.yaml)
@@ -240,6 +281,64 @@ class RunTracking:
                 self.tracker.log(self.parent_id, metrics={"wall_time_s": result.wall_time_s})
             finally:
                 self.tracker.end_run(self.parent_id, status)
+
+
+#: The address ``mlflow ui`` serves on by default (its ``--port`` 5000 on 127.0.0.1).
+MLFLOW_UI_DEFAULT = "http://127.0.0.1:5000"
+#: The shared view of the runs table with the headline in view (``?viewStateShareKey=``).
+VIEW_RUNS = "tumbench"
+#: The same, grouped by segmenter, each group's row the mean of its runs: the leaderboard.
+VIEW_BY_SEGMENTER = "tumbench-by-segmenter"
+#: The runs table's columns in the shared views: ours, chance and lift of the headline, the
+#: other controlled scores, then what each run is.
+VIEW_METRICS = ("similarity", "similarity/chance.mean", "similarity/lift", "similarity/p_value",
+                "boundary_f1", "covering", "n_segments", "n_reference")
+VIEW_TAGS = ("dataset", "episode", "segmenter", "status")
+#: The query that opens MLflow 3's experiment pages on training runs: without it the UI opens
+#: on its GenAI pages (a browser-wide switch, kept in local storage, that defaults to GenAI and
+#: overrides the experiment's ``mlflow.experimentKind``).
+ML_WORKFLOW = "workflowType=machine_learning"
+
+
+def shared_views() -> dict[str, str]:
+    """Experiment tags ``mlflow.sharedViewState.<key>`` of MLflow 3's shared views, opened by
+    ``#/experiments/<id>/runs?viewStateShareKey=<key>``: the headline columns (in percent, see
+    :func:`evaluation.metrics.registry.mlflow_value`), every run shown in the charts (MLflow
+    shows the first 10 by default), newest first; and the same grouped by segmenter."""
+    import json
+
+    columns = [f"metrics.`{k}`" for k in VIEW_METRICS] + [f"tags.`{t}`" for t in VIEW_TAGS]
+    runs = {"selectedColumns": columns, "columnOrder": columns, "runsHiddenMode": "SHOW_ALL",
+            "orderByKey": "attributes.start_time", "orderByAsc": False}
+    grouped = {**runs, "orderByKey": "metrics.`similarity`", "groupBy": {
+        "aggregateFunction": "average", "groupByKeys": [{"mode": "tag", "groupByData": "segmenter"}]}}
+    return {f"mlflow.sharedViewState.{key}": json.dumps(view, sort_keys=True)
+            for key, view in ((VIEW_RUNS, runs), (VIEW_BY_SEGMENTER, grouped))}
+
+
+def ui_base(uri: str) -> tuple[str, str | None]:
+    """``(address of the UI, the command that serves it or None)`` for tracking ``uri``: a
+    server's own address, or ``mlflow ui`` on an SQLite store at its default address."""
+    if uri.startswith(("http://", "https://")):
+        return uri.rstrip("/"), None
+    return MLFLOW_UI_DEFAULT, f"mlflow ui --backend-store-uri {uri}"
+
+
+def ui_links(uri: str, experiment_id: str | None, run_id: str | None) -> list[str]:
+    """The lines a run's summary ends with: where its runs are and how to open them in a browser,
+    on the runs table (model-training mode, the headline columns) and on this run's page; only
+    the first without ``experiment_id`` (a sweep's job: the sweep's summary gives the links)."""
+    base, serve = ui_base(uri)
+    lines = [f"mlflow:  {uri}  (parent run {run_id})"]
+    if experiment_id:
+        if serve:
+            lines.append(f"  browse: {serve}   then open")
+        exp = f"{base}/#/experiments/{experiment_id}"
+        lines += [f"  runs:   {exp}/runs?{ML_WORKFLOW}&viewStateShareKey={VIEW_RUNS}",
+                  f"  by segmenter: {exp}/runs?{ML_WORKFLOW}&viewStateShareKey={VIEW_BY_SEGMENTER}"]
+        if run_id:
+            lines.append(f"  this run: {exp}/runs/{run_id}?{ML_WORKFLOW}")
+    return lines
 
 
 def unverified_tag(*records: dict) -> dict:
@@ -272,14 +371,87 @@ def experiment_description(cfg: DictConfig) -> str:
 
 def run_note(result, cfg: DictConfig, head: dict) -> str:
     """A parent run's description (Markdown, shown on its page): the headline (``head``, from
-    :func:`headline_metrics`) and the Fig. 13 table of this run's report."""
+    :func:`headline_metrics`) and one row per episode of the similarity beside the paper's and
+    chance (:func:`episode_table`)."""
     lines = [f"**{cfg.experiment.name}**: {head['n_success']} of {head['n_episodes']} episode(s) segmented, "
              f"{head['n_failed']} failed, {head['n_labels_only']} labels only."]
-    if "mean.similarity" in head:
-        lines[0] += f" Mean similarity {100 * head['mean.similarity']:.2f}%."
-    table = result.report_dir / "table.md" if result.report_dir else None
-    if table is not None and table.exists():
-        lines += ["", table.read_text()]
+    if "similarity" in head:
+        lines[0] += f" Mean similarity {head['similarity']:.2f}%."
+    lines += ["", *episode_table(result.records, float(cfg.matching.tolerance))]
     lines += ["", "The full report is under Artifacts > report (index.html)."]
-    return "\n".join(lines)[:8000]
+    return "\n".join(lines)[:NOTE_MAX]
 
+
+#: MLflow's longest tag value (a run's description is its ``mlflow.note.content`` tag).
+NOTE_MAX = 8000
+
+
+def _pct(value) -> str:
+    return "" if not isinstance(value, (int, float)) or value != value else f"{100 * value:.2f}"
+
+
+def episode_table(records: list[dict], tolerance: float) -> list[str]:
+    """One row per episode (a Markdown table narrow enough for MLflow's description panel):
+    status, D' and K, similar / counted, similarity beside the paper's Fig. 13 value and the
+    random-split chance level, lift and p-value."""
+    from evaluation.tables import PAPER_DATASET, load_paper_fig13, paper_similarity_percent
+
+    paper = load_paper_fig13()
+    lines = [f"Similarity (%) at tolerance {tolerance:g} frames beside chance (random splits, same count):", "",
+             "| episode | segmenter | status | D' | K | similar | similarity | paper | chance | lift | p |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in records:
+        theirs = paper_similarity_percent(paper, r.get("dataset") if r.get("dataset") == PAPER_DATASET else None,
+                                          r.get("episode"))
+        similar = f"{r['n_similar']}/{r['n_reference']}" if "n_similar" in r and "n_reference" in r else ""
+        lines.append("| " + " | ".join(str(x) for x in (
+            f"{r.get('dataset')}/{r.get('episode')}", r.get("segmenter", ""), r.get("status", ""),
+            r.get("n_dims", ""), r.get("n_components", ""), similar, _pct(r.get("similarity")),
+            "" if theirs is None else f"{theirs:.2f}", _pct(r.get("random_similarity_mean")),
+            _pct(r.get("similarity_lift")),
+            "" if r.get("similarity_p_value") is None else f"{r['similarity_p_value']:.3g}")) + " |")
+    return lines
+
+
+_IMAGE = re.compile(r"!\[([^\]]*)\]\(([^)\s]+)\)")
+_LOCAL_LINK = re.compile(r"\[([^\]]*)\]\((?![a-z]+://)([^)\s]+)\)")
+
+
+def note_markdown(text: str) -> str:
+    """Markdown of a report for an MLflow description: its figures and relative links, which the
+    description cannot show or follow, become text pointing at the report artifact."""
+    text = _IMAGE.sub(lambda m: f"*(figure: {m.group(1)}; in Artifacts > report/index.html)*", text)
+    return _LOCAL_LINK.sub(lambda m: m.group(1), text)
+
+
+def sweep_note(index_md: str) -> str:
+    """A sweep parent run's description: its aggregate report (the leaderboard or the ablation
+    table), made fit for the description panel by :func:`note_markdown`, cut at a line within
+    MLflow's limit."""
+    tail = "\n\n(cut here: the full report is under Artifacts > report/index.html)"
+    text = note_markdown(index_md).strip() + "\n\nThe full report, with its figures: Artifacts > report/index.html."
+    if len(text) <= NOTE_MAX:
+        return text
+    return text[:text.rfind("\n", 0, NOTE_MAX - len(tail))] + tail
+
+
+#: The metrics a sweep parent logs per segmenter (``<segmenter>/<key>``): its mean over its
+#: successful episodes, as the leaderboard.
+SWEEP_METRICS = ("similarity", "similarity_lift", "boundary_f1", "covering")
+
+
+def sweep_metrics(frame) -> dict[str, float]:
+    """Per-segmenter means of :data:`SWEEP_METRICS` over the successful records of a sweep
+    (``frame``: its sweep_results.csv), under ``by_segmenter/<segmenter>/<key>`` in the units of
+    the child runs; and the number of jobs' records."""
+    fields = mlflow_fields()
+    out = {"n_records": float(len(frame))}
+    if frame is None or "segmenter" not in frame or "status" not in frame:
+        return out
+    ok = frame[frame["status"] == "success"]
+    for segmenter, rows in ok.groupby("segmenter"):
+        for name in SWEEP_METRICS:
+            if name in rows and rows[name].notna().any():
+                key, metric, part = fields[name]
+                out[f"by_segmenter/{segmenter}/{key}"] = mlflow_value(metric, part, rows[name].mean())
+    return out
