@@ -339,7 +339,7 @@ class SweepCallback(Callback):
         finally:
             if self.tracker:
                 try:
-                    self.tracker.log(self.parent_id, metrics={"wall_time_s": time.perf_counter() - self.t0})
+                    self.tracker.log(self.parent_id, metrics={"wall_time_s": round(time.perf_counter() - self.t0, 2)})
                 finally:
                     self._end_if_open("FINISHED" if ok else None)
             self._finish(root, ok, bool(config.get("strict", False)))

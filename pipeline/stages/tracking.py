@@ -263,7 +263,7 @@ class RunTracking:
     def _log_parent(self, result, cfg: DictConfig, params: dict, path_tags: dict) -> None:
         t = self.tracker
         head = headline_metrics(result.records)
-        t.log(self.parent_id, params=params, metrics={"wall_time_s": result.wall_time_s, **head},
+        t.log(self.parent_id, params=params, metrics={"wall_time_s": round(result.wall_time_s, 2), **head},
               tags={**{f"version.{k}": v for k, v in package_versions().items()},
                     NOTE_TAG: run_note(result, cfg, head),
                     "data_checksums": " ".join(sorted({f"{r['episode']}={r.get('data_checksum', '-')}"
@@ -278,7 +278,7 @@ class RunTracking:
         """End the parent run (when this run owns it) with MLflow's ``status``: FINISHED, FAILED or KILLED."""
         if self.tracker and self.owns_parent:
             try:
-                self.tracker.log(self.parent_id, metrics={"wall_time_s": result.wall_time_s})
+                self.tracker.log(self.parent_id, metrics={"wall_time_s": round(result.wall_time_s, 2)})
             finally:
                 self.tracker.end_run(self.parent_id, status)
 
