@@ -364,9 +364,12 @@ def experiment_description(cfg: DictConfig) -> str:
     """The MLflow experiment's description: what tumbench is and what each run holds."""
     return ("tumbench: segmentations of motion-capture episodes scored against the label segments "
             "(Lee, Suh, Calinon & Johansson, Humanoids 2012, Fig. 13). One parent run per invocation or sweep "
-            "(its description holds the Fig. 13 table; headline metrics n_success, n_failed, mean.similarity); "
-            "one child run per episode and setting (metrics, similarity_at_tolerance curves, the episode's "
-            "figures under Artifacts > episode).")
+            "(its description holds one row per episode; its metrics are the means of its children's, under the "
+            "same keys); one child run per episode and setting (metrics, the tolerance curves under curve/ with "
+            "step = tolerance in frames, the episode's figures under Artifacts > episode). Fractions (similarity, "
+            "F1, covering) are in percent; a metric's chance level, lift and p-value are <metric>/chance.mean, "
+            "<metric>/lift, <metric>/p_value. Views > tumbench shows them as columns; tumbench-by-segmenter "
+            "groups the runs by segmenter.")
 
 
 def run_note(result, cfg: DictConfig, head: dict) -> str:
