@@ -291,7 +291,8 @@ def test_real_mlflow_server(project, data_mirror):
         assert by_name["0-0 · toy"]["info"]["status"] == "FINISHED"
         assert by_name["[labels only: no motion] 0-2 · toy"]["info"]["status"] == "KILLED"
         # The runs table opens on the headline: the shared views are experiment tags.
-        assert json.loads(exp_tags["mlflow.sharedViewState.tumbench"])["selectedColumns"][0] == "metrics.`similarity`"
+        view = json.loads(json.loads(exp_tags["mlflow.sharedViewState.tumbench"])["state"])
+        assert view["selectedColumns"][0] == "metrics.`similarity`"
         assert "mlflow.sharedViewState.tumbench-by-segmenter" in exp_tags
         assert f"#/experiments/{exp['experiment_id']}/runs?workflowType=machine_learning&viewStateShareKey=tumbench" in out.stdout
         # No machine path among the params (they differ between machines for one setting): tags.

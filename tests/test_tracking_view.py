@@ -174,7 +174,9 @@ def test_shared_views_open_the_runs_table_on_the_headline():
 
     views = track.shared_views()
     assert set(views) == {f"mlflow.sharedViewState.{track.VIEW_RUNS}", f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"}
-    runs = json.loads(views[f"mlflow.sharedViewState.{track.VIEW_RUNS}"])
+    envelope = json.loads(views[f"mlflow.sharedViewState.{track.VIEW_RUNS}"])
+    assert envelope["name"] == "tumbench: headline" and isinstance(envelope["createdAt"], int)
+    runs = json.loads(envelope["state"])
     assert runs["selectedColumns"][:3] == ["metrics.`similarity`", "metrics.`similarity/chance.mean`",
                                            "metrics.`similarity/lift`"]
     assert runs["runsHiddenMode"] == "SHOW_ALL"
@@ -182,7 +184,7 @@ def test_shared_views_open_the_runs_table_on_the_headline():
 
     logged = set(mlflow_keys().values())
     assert all(c[len("metrics.`"):-1] in logged for c in runs["selectedColumns"] if c.startswith("metrics."))
-    grouped = json.loads(views[f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"])
+    grouped = json.loads(json.loads(views[f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"])["state"])
     assert grouped["groupBy"]["groupByKeys"] == [{"mode": "tag", "groupByData": "segmenter"}]
     assert all(len(v) <= track.NOTE_MAX for v in views.values())
 

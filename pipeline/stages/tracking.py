@@ -312,8 +312,18 @@ def shared_views() -> dict[str, str]:
             "orderByKey": "attributes.start_time", "orderByAsc": False}
     grouped = {**runs, "orderByKey": "metrics.`similarity`", "groupBy": {
         "aggregateFunction": "average", "groupByKeys": [{"mode": "tag", "groupByData": "segmenter"}]}}
-    return {f"mlflow.sharedViewState.{key}": json.dumps(view, sort_keys=True)
-            for key, view in ((VIEW_RUNS, runs), (VIEW_BY_SEGMENTER, grouped))}
+    # The envelope of MLflow's saved views ({name, createdAt, updatedAt, state}) also lists them
+    # by name under the runs table's Views menu; createdAt is fixed so that the tag, compared
+    # before it is set, is written once per experiment.
+    return {f"mlflow.sharedViewState.{key}": json.dumps(
+        {"name": name, "createdAt": VIEWS_DEFINED_MS, "updatedAt": VIEWS_DEFINED_MS,
+         "state": json.dumps(view, sort_keys=True)}, sort_keys=True)
+        for key, name, view in ((VIEW_RUNS, "tumbench: headline", runs),
+                                (VIEW_BY_SEGMENTER, "tumbench: by segmenter", grouped))}
+
+
+#: When the shared views were last defined (ms since the epoch, 2026-12-18).
+VIEWS_DEFINED_MS = 1797552000000
 
 
 def ui_base(uri: str) -> tuple[str, str | None]:
@@ -368,8 +378,8 @@ def experiment_description(cfg: DictConfig) -> str:
             "same keys); one child run per episode and setting (metrics, the tolerance curves under curve/ with "
             "step = tolerance in frames, the episode's figures under Artifacts > episode). Fractions (similarity, "
             "F1, covering) are in percent; a metric's chance level, lift and p-value are <metric>/chance.mean, "
-            "<metric>/lift, <metric>/p_value. Views > tumbench shows them as columns; tumbench-by-segmenter "
-            "groups the runs by segmenter.")
+            "<metric>/lift, <metric>/p_value. The runs table's Views menu: \"tumbench: headline\" shows them as columns, "
+            "\"tumbench: by segmenter\" groups the runs by segmenter.")
 
 
 def run_note(result, cfg: DictConfig, head: dict) -> str:
