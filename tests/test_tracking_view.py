@@ -195,7 +195,8 @@ def test_shared_views_open_the_runs_table_on_the_headline():
     import json
 
     views = track.shared_views()
-    assert set(views) == {f"mlflow.sharedViewState.{track.VIEW_RUNS}", f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"}
+    assert set(views) == {f"mlflow.sharedViewState.{k}" for k in (track.VIEW_RUNS, track.VIEW_BY_SEGMENTER,
+                                                                   track.VIEW_CURVES)}
     envelope = json.loads(views[f"mlflow.sharedViewState.{track.VIEW_RUNS}"])
     assert envelope["name"] == "tumbench: headline" and isinstance(envelope["createdAt"], int)
     runs = json.loads(envelope["state"])
@@ -209,6 +210,16 @@ def test_shared_views_open_the_runs_table_on_the_headline():
     grouped = json.loads(json.loads(views[f"mlflow.sharedViewState.{track.VIEW_BY_SEGMENTER}"])["state"])
     assert grouped["groupBy"]["groupByKeys"] == [{"mode": "tag", "groupByData": "segmenter"}]
     assert all(len(v) <= track.NOTE_MAX for v in views.values())
+
+
+def test_a_parent_curve_is_the_mean_of_its_successful_childrens():
+    def rec(status, sim):
+        return {"status": status, "rule": "optimal", "curve": [
+            {"tolerance": t, "similarity": sim + t / 10, "rule": "optimal", "similarity_p_value": 0.5} for t in (0, 1)]}
+
+    curves = track.mean_curves([rec("success", 0.1), rec("success", 0.3), rec("failed", 0.9)])
+    assert curves["curve/similarity"] == {0: 20.0, 1: 30.0} and curves["curve/similarity.p_value"] == {0: 0.5, 1: 0.5}
+    assert track.mean_curves([rec("labels_only", 0.2)]) == {}
 
 
 def test_ui_links_open_model_training_mode_on_the_runs_and_the_run():

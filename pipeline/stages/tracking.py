@@ -132,6 +132,21 @@ def curve_series(rec: dict) -> dict[str, dict[int, float]]:
     return out
 
 
+def mean_curves(records: list[dict]) -> dict[str, dict[int, float]]:
+    """A parent run's tolerance curves: at each tolerance, the mean of its successful children's
+    :func:`curve_series` (one curve per key, over the children that have it), so that the runs
+    table's chart view shows a curve for a parent whose children are folded under it."""
+    sums: dict[str, dict[int, list[float]]] = {}
+    for rec in records:
+        if rec.get("status") == "success":
+            for key, points in curve_series(rec).items():
+                for tol, value in points.items():
+                    sums.setdefault(key, {}).setdefault(tol, []).append(value)
+    # The children's values are already in percent (or a p-value): the mean keeps their rounding.
+    return {key: {tol: float(f"{sum(v) / len(v):.4g}") if key.endswith("p_value") else round(sum(v) / len(v), 2)
+                  for tol, v in sorted(points.items())} for key, points in sums.items()}
+
+
 def record_metrics(rec: dict) -> dict[str, float]:
     """A child run's metrics: every registry field of the record under its MLflow key, in the
     units of :func:`evaluation.metrics.registry.mlflow_value`."""
@@ -264,6 +279,7 @@ class RunTracking:
         t = self.tracker
         head = headline_metrics(result.records)
         t.log(self.parent_id, params=params, metrics={"wall_time_s": round(result.wall_time_s, 2), **head},
+              series=mean_curves(result.records),
               tags={**{f"version.{k}": v for k, v in package_versions().items()},
                     NOTE_TAG: run_note(result, cfg, head),
                     "data_checksums": " ".join(sorted({f"{r['episode']}={r.get('data_checksum', '-')}"
@@ -289,6 +305,8 @@ MLFLOW_UI_DEFAULT = "http://127.0.0.1:5000"
 VIEW_RUNS = "tumbench"
 #: The same, grouped by segmenter, each group's row the mean of its runs: the leaderboard.
 VIEW_BY_SEGMENTER = "tumbench-by-segmenter"
+#: The tolerance curves in the chart view (``&compareRunsMode=CHART``): ours and chance in one section.
+VIEW_CURVES = "tumbench-curves"
 #: The runs table's columns in the shared views: ours, chance and lift of the headline, the
 #: other controlled scores, then what each run is.
 VIEW_METRICS = ("similarity", "similarity/chance.mean", "similarity/lift", "similarity/p_value",
@@ -310,8 +328,10 @@ def shared_views() -> dict[str, str]:
     columns = [f"metrics.`{k}`" for k in VIEW_METRICS] + [f"tags.`{t}`" for t in VIEW_TAGS]
     runs = {"selectedColumns": columns, "columnOrder": columns, "runsHiddenMode": "SHOW_ALL",
             "orderByKey": "attributes.start_time", "orderByAsc": False}
-    grouped = {**runs, "orderByKey": "metrics.`similarity`", "groupBy": {
+    # In the chart view (compareRunsMode=CHART) a group is one mean curve with a band.
+    grouped = {**runs, "orderByKey": "metrics.`similarity`", "chartsSearchFilter": CURVE_PREFIX, "groupBy": {
         "aggregateFunction": "average", "groupByKeys": [{"mode": "tag", "groupByData": "segmenter"}]}}
+    curves = {**runs, "chartsSearchFilter": CURVE_PREFIX}
     # The envelope of MLflow's saved views ({name, createdAt, updatedAt, state}) also lists them
     # by name under the runs table's Views menu; createdAt is fixed so that the tag, compared
     # before it is set, is written once per experiment.
@@ -319,7 +339,8 @@ def shared_views() -> dict[str, str]:
         {"name": name, "createdAt": VIEWS_DEFINED_MS, "updatedAt": VIEWS_DEFINED_MS,
          "state": json.dumps(view, sort_keys=True)}, sort_keys=True)
         for key, name, view in ((VIEW_RUNS, "tumbench: headline", runs),
-                                (VIEW_BY_SEGMENTER, "tumbench: by segmenter", grouped))}
+                                (VIEW_BY_SEGMENTER, "tumbench: by segmenter", grouped),
+                                (VIEW_CURVES, "tumbench: tolerance curves", curves))}
 
 
 #: When the shared views were last defined (ms since the epoch, 2026-12-18).
@@ -345,7 +366,8 @@ def ui_links(uri: str, experiment_id: str | None, run_id: str | None) -> list[st
             lines.append(f"  browse: {serve}   then open")
         exp = f"{base}/#/experiments/{experiment_id}"
         lines += [f"  runs:   {exp}/runs?{ML_WORKFLOW}&viewStateShareKey={VIEW_RUNS}",
-                  f"  by segmenter: {exp}/runs?{ML_WORKFLOW}&viewStateShareKey={VIEW_BY_SEGMENTER}"]
+                  f"  by segmenter: {exp}/runs?{ML_WORKFLOW}&viewStateShareKey={VIEW_BY_SEGMENTER}",
+                  f"  curves: {exp}/runs?{ML_WORKFLOW}&viewStateShareKey={VIEW_CURVES}&compareRunsMode=CHART"]
         if run_id:
             lines.append(f"  this run: {exp}/runs/{run_id}?{ML_WORKFLOW}")
     return lines
