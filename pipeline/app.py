@@ -14,6 +14,7 @@ and the other jobs go on. 130 after Ctrl-C (the run.json says ``interrupted``).
 from __future__ import annotations
 
 import logging
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -68,28 +69,37 @@ def run(cfg: DictConfig):
 def _discard_run_folder(folder: Path | None) -> None:
     """Remove what a run that failed validation made, and nothing else: the files Hydra wrote in
     its folder (``hydra.output_subdir``, the job's log: :func:`pipeline.run_folder.hydra_files`),
-    then that folder and the folders above it that did not exist before the run
-    (:func:`pipeline.run_folder.folders_made`, recorded before Hydra made them). A folder that
-    existed (empty) is kept, emptied again; one that was not recorded, or holds anything besides
-    Hydra's files, is left as it is."""
-    from pipeline.run_folder import folders_made, hydra_files
+    then that folder and the folders above it that the run made
+    (:func:`pipeline.run_folder.folders_made`, made before Hydra wrote there). A folder that
+    existed (empty) is kept, emptied again; one that was not recorded, holds anything besides
+    Hydra's files, or is no longer the folder the run made (moved, or replaced by a link:
+    :func:`pipeline.run_folder.check_own_folder_kept`), is left as it is. What is removed is
+    removed through the folder's descriptor, never through its path."""
+    import stat
+
+    from pipeline.run_folder import check_own_folder_kept, folders_made, hydra_files, own_folder_fd
 
     made = folders_made(folder) if folder is not None else None
-    if made is None or not folder.is_dir():
+    fd = own_folder_fd(folder) if made is not None else None
+    if fd is None:
         return
-    contents = list(folder.iterdir())
+    try:
+        check_own_folder_kept()
+    except ConfigError:
+        return
+    contents = os.listdir(fd)
     hydras = hydra_files(folder)
-    if not all(p.name in hydras for p in contents):
+    if not all(name in hydras for name in contents):
         return
     _close_logs_in(folder)  # the job's log file lives there
-    for path in contents:
-        if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path, ignore_errors=True)
+    for name in contents:
+        if stat.S_ISDIR(os.stat(name, dir_fd=fd, follow_symlinks=False).st_mode):
+            shutil.rmtree(name, dir_fd=fd, ignore_errors=True)
         else:
-            path.unlink(missing_ok=True)
+            os.unlink(name, dir_fd=fd)
     for made_folder in made:  # the deepest first; each is empty once what it held is gone
         try:
-            made_folder.rmdir()
+            made_folder.rmdir()  # (rmdir removes neither a link nor a folder that holds anything)
         except OSError:
             break
 
@@ -106,7 +116,16 @@ def _close_logs_in(folder: Path) -> None:
 
 
 def _task(cfg: DictConfig):
+    from pipeline.run_folder import check_own_folder_kept
+
     EXIT["started"] = True
+    try:
+        # Hydra wrote .hydra/ and the job's log by path into the folder the run made: still it?
+        check_own_folder_kept(", before the job started")
+    except ConfigError as exc:  # moved or replaced: nothing more is written, nothing removed
+        print(f"tumbench: {exc}", file=sys.stderr)
+        EXIT["code"] = EXIT_BAD_CONFIG
+        return None
     try:
         result = run(cfg)
     except ConfigError as exc:
@@ -146,7 +165,7 @@ def main():
         # group option that does not exist), before any of tumbench's code runs: that is a bad
         # setting, exit code 2 like every other (Hydra's message, naming the key, is above).
         if exc.code == 1 and not EXIT["started"]:
-            print(_HYDRA_REFUSED, file=sys.stderr)
+            print(_refused_message(), file=sys.stderr)
             sys.exit(EXIT_BAD_CONFIG)
         raise
     except KeyboardInterrupt:
@@ -166,9 +185,24 @@ def main():
         import traceback
 
         traceback.print_exc()
-        print(_HYDRA_REFUSED, file=sys.stderr)
+        print(_refused_message(), file=sys.stderr)
         sys.exit(EXIT_BAD_CONFIG)
     sys.exit(EXIT["code"])
+
+
+def _refused_message() -> str:
+    """What to say when Hydra stopped before tumbench's task ran; if the run had made its folder
+    by then (Hydra stopped as it set up the job: its log, its copy of the config), that folder is
+    removed again, as a bad setting's is (:func:`_discard_run_folder`)."""
+    from pipeline.run_folder import recorded_own_folder
+
+    key, folder = recorded_own_folder() or (None, None)
+    if key != "hydra.run.dir":
+        return _HYDRA_REFUSED
+    _discard_run_folder(folder)
+    return (f"tumbench: bad setting: Hydra stopped after tumbench checked and made the run's folder {folder}, "
+            "as it set up the job (its message above says why: most often hydra.job_logging, the job's log, or "
+            "hydra.output_subdir); the folder is removed again. Leave hydra/job_logging at its default")
 
 
 _HYDRA_REFUSED = ("tumbench: bad setting: Hydra stopped before tumbench ran, most often because the config cannot "

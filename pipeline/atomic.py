@@ -12,13 +12,16 @@ link (or by another folder) after the check is therefore not written through: th
 keep going into the folder it opened, wherever it now is; a sub-folder replaced by a link is an
 error, nothing written. What this does not cover: the window between the own-folder check and
 the opening (closed by :func:`guard_folder` refusing a link, and by the caller's check that the
-opened folder holds nothing unexpected), Hydra's own files (``.hydra/``, the job log), which Hydra
-writes by path, and reads: a file read back by path after a swap is read from the new target.
+opened folder holds nothing unexpected), and Hydra's own files (``.hydra/``, the job log), which
+Hydra writes by path (the run checks that the path still names its folder when the job starts:
+:func:`pipeline.run_folder.check_own_folder_kept`). A file the run reads back from a guarded
+folder (:func:`read_bytes`) is read through the same descriptor.
 """
 
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 import threading
 from pathlib import Path
@@ -63,13 +66,15 @@ _GUARDS: dict[str, tuple[tuple[Path, ...], int]] = {}
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0)
 
 
-def guard_folder(folder: Path | str, role: str = "report") -> int:
+def guard_folder(folder: Path | str, role: str = "report", fd: int | None = None) -> int:
     """Open ``folder`` once (``O_DIRECTORY | O_NOFOLLOW``: a symbolic link is refused with
-    ``OSError``) and write every later file below it through that descriptor (module docstring).
+    ``OSError``) and write every later file below it through that descriptor (module docstring);
+    ``fd``: a descriptor of the folder opened already (the run folder made by
+    :func:`pipeline.run_folder.record_own_folder`), used (duplicated) instead of the path.
     Replaces the folder guarded before in the same ``role`` (the previous job of a sweep). Returns
     the descriptor (owned by this module: :func:`release_guard` closes it)."""
     path = Path(os.path.abspath(Path(folder).expanduser()))
-    fd = os.open(path, _DIR_FLAGS)
+    fd = os.open(path, _DIR_FLAGS) if fd is None else os.dup(fd)
     release_guard(role)
     _GUARDS[role] = (tuple(dict.fromkeys((path, Path(os.path.realpath(path))))), fd)
     return fd
@@ -143,6 +148,40 @@ def _write_below(fd: int, parts: tuple[str, ...], path: Path, data: bytes) -> No
             raise
     finally:
         os.close(folder)
+
+
+def is_guarded(path: Path | str) -> bool:
+    """``path`` lies below a guarded folder (:func:`guard_folder`)."""
+    return _guard_for(Path(os.path.abspath(path))) is not None
+
+
+def read_bytes(path: Path | str) -> bytes:
+    """The bytes of the file ``path``; below a guarded folder read through its descriptor (each
+    step ``O_NOFOLLOW``, as :func:`atomic_write_bytes` writes), never through the path, so a
+    folder swapped for a link is not read from. Raises ``OSError`` (``FileNotFoundError`` for a
+    file that is not there)."""
+    path = Path(path)
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)  # a FIFO does not block the open
+    guard = _guard_for(Path(os.path.abspath(path)))
+    if guard is None:
+        fh = os.open(path, flags)
+    else:
+        fd, parts = guard
+        folder = os.dup(fd)
+        try:
+            for part in parts[:-1]:
+                if part in ("", ".", ".."):
+                    raise OSError(f"{path}: '{part}' in a path below a run's folder")
+                step = os.open(part, _DIR_FLAGS, dir_fd=folder)
+                os.close(folder)
+                folder = step
+            fh = os.open(parts[-1], flags | os.O_NOFOLLOW, dir_fd=folder)
+        finally:
+            os.close(folder)
+    with os.fdopen(fh, "rb") as reader:
+        if not stat.S_ISREG(os.fstat(reader.fileno()).st_mode):
+            raise OSError(f"{path} is not a regular file")
+        return reader.read()
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:

@@ -15,6 +15,7 @@ passes on to its workers (joblib's processes, submitit's local or SLURM jobs).
 from __future__ import annotations
 
 import atexit
+import copy
 import logging
 import os
 import sys
@@ -25,7 +26,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from pipeline.hydra_context import SWEEP_ENV, SWEEP_KEYS_ENV
+from pipeline.hydra_context import SWEEP_ENV, SWEEP_KEYS_ENV, task_overrides
 from pipeline.mlflow_client import PARENT_ENV
 
 log = logging.getLogger("tumbench")
@@ -40,7 +41,7 @@ def swept_keys(config: DictConfig) -> list[str]:
     hydra = config.get("hydra") if "hydra" in config else None
     params = (hydra.get("sweeper") or {}).get("params") if hydra is not None else None
     keys += [str(k) for k in (params or {})]
-    task = list(hydra.overrides.task) if hydra is not None else []
+    task = task_overrides(hydra) if hydra is not None else []
     try:
         parsed = OverridesParser.create().parse_overrides(task)
     except Exception:  # Hydra has already parsed them; never fail a sweep over a name
@@ -65,7 +66,7 @@ def job_overrides(config: DictConfig) -> list[list[str]] | None:
         return None
     params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
     parser = OverridesParser.create(config_loader=GlobalHydra.instance().config_loader())
-    overrides = parser.parse_overrides(params + list(config.hydra.overrides.task))
+    overrides = parser.parse_overrides(params + task_overrides(config.hydra))
     return [list(job) for batch in BasicSweeper.split_arguments(overrides, None) for job in batch]
 
 
@@ -107,15 +108,14 @@ def validate_jobs(config: DictConfig) -> int:
                 HydraConfig.instance().set_config(job)  # makes job.hydra read-only
                 check_own_folder("hydra.sweep.subdir", job_dir)
                 check_hydra_paths(job, job_dir)
+                with open_dict(job):
+                    del job["hydra"]  # as Hydra hands the job its config (HydraConfig holds the rest)
                 for key, folder in (("hydra.sweep.subdir", job_dir), ("report.dir", _report_dir(job, job_dir))):
                     other = job_folders.setdefault(folder, num)
                     if other != num:
                         raise ConfigError(key, f"{folder} is also job {other}'s folder: each job of a sweep writes "
                                           "into a folder of its own. Leave report.dir at its default (each job's "
-                                          "folder) or make it depend on the job, e.g. "
-                                          "'report.dir=<folder>/${hydra.job.num}'")
-                with open_dict(job):
-                    del job["hydra"]
+                                          f"folder) or make it depend on the job, e.g. {_REPORT_DIR_EXAMPLE}")
                 try:
                     job = apply_variant(job)
                 except KeyError as exc:
@@ -134,7 +134,9 @@ def validate_jobs(config: DictConfig) -> int:
 
 
 def _sweep_dir(config: DictConfig) -> Path:
-    return Path(str(config.hydra.sweep.dir)).expanduser().resolve()
+    """The sweep's folder, absolute, as named (a link in it is not followed: the folder the sweep
+    made and opened is checked to be still there, :func:`~pipeline.run_folder.check_own_folder_kept`)."""
+    return Path(os.path.abspath(str(config.hydra.sweep.dir)))
 
 
 def check_run_folders(config: DictConfig) -> None:
@@ -150,34 +152,57 @@ def check_run_folders(config: DictConfig) -> None:
 
     try:
         run_dir = Path(os.path.abspath(str(config.hydra.run.dir)))
-        record_own_folder("hydra.run.dir", str(config.hydra.run.dir))  # as written: 'lnk/..' is not abspath's
+        check_own_folder("hydra.run.dir", str(config.hydra.run.dir))  # as written: 'lnk/..' is not abspath's
         # report.dir as the job will read it: Hydra sets runtime.output_dir (to this value) when it
         # makes the folder, after this callback.
         with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
             config.hydra.runtime.output_dir = str(run_dir)
         _enable_hydra_resolver(config, force=True)
-        record_hydra_files(check_hydra_paths(config, run_dir))
-        report_dir = _report_dir(config, run_dir)
+        hydra_paths = check_hydra_paths(config, run_dir)
+        job = copy.deepcopy(config)
+        with read_write(job), open_dict(job):
+            del job["hydra"]  # as Hydra hands the job its config
+        report_dir = _report_dir(job, run_dir)
         if report_dir != run_dir:
             check_own_folder("report.dir", report_dir)
+        # Last, once nothing else can refuse the run here: the run makes its folder before Hydra
+        # does, so that no other process takes it, nor plants a link there, in between.
+        record_own_folder("hydra.run.dir", str(config.hydra.run.dir))
+        record_hydra_files(hydra_paths)
     except ConfigError as exc:
         print(f"tumbench: bad setting: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
 def _report_dir(config: DictConfig, job_dir: Path) -> Path:
-    """``report.dir`` of a job whose folder is ``job_dir`` (Hydra's ``runtime.output_dir`` set to
-    it), absolute; ``job_dir`` when it does not resolve (validation then names the key)."""
-    from pipeline.errors import ConfigError
+    """``report.dir`` of a job whose folder is ``job_dir``, resolved as the job resolves it: from
+    the job's config without its ``hydra`` node, as Hydra hands it to the task, with
+    ``HydraConfig`` set to the job's (``runtime.output_dir`` = ``job_dir``), so that
+    ``${hydra:job.num}`` and ``${matching.tolerance}`` take this job's values. Absolute. Raises
+    ConfigError naming ``report.dir`` when it does not resolve so (``${hydra.job.num}``, which
+    names a node the job's config does not hold) or begins with ``~``."""
+    from omegaconf.errors import OmegaConfBaseException
 
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_not_home_shorthand
+
+    raw = str(OmegaConf.to_container(config.report, resolve=False).get("dir"))
     try:
         value = config.report.dir
-    except Exception:  # an interpolation that does not resolve: validation names it
-        return job_dir
+    except OmegaConfBaseException as exc:
+        hint = (" A job's config does not hold Hydra's (hydra.job.num and the like): read them with the "
+                f"resolver, e.g. {_REPORT_DIR_EXAMPLE}" if "${hydra." in raw else "")
+        raise ConfigError("report.dir", f"{raw!r} does not resolve in the job ({type(exc).__name__}: "
+                          f"{str(exc).splitlines()[0]}).{hint}") from None
     if not isinstance(value, str) or not value.strip():
         raise ConfigError("report.dir", f"got {value!r}; it must be the path of a folder for the run's report "
                           "(leave it at its default, the run's own folder)")
-    return Path(os.path.abspath(Path(value).expanduser()))
+    check_not_home_shorthand("report.dir", value)
+    return Path(os.path.abspath(value))
+
+
+#: A report.dir that names each job's folder of its own.
+_REPORT_DIR_EXAMPLE = "'report.dir=<folder>/${hydra:job.num}'"
 
 
 #: The folder below a sweep's folder whose sub-folders the aggregate reads as its jobs' folders.
@@ -240,7 +265,7 @@ class SweepCallback(Callback):
 
         from pipeline.validation import import_user_modules
 
-        from pipeline.run_folder import check_own_folder
+        from pipeline.run_folder import check_own_folder, record_own_folder
 
         try:  # before any job runs: a sweep whose aggregate cannot exist, or with a bad job, does no work
             check_own_folder("hydra.sweep.dir", str(config.hydra.sweep.dir))
@@ -248,6 +273,8 @@ class SweepCallback(Callback):
             import_user_modules(config)  # the aggregate (in this process) reads their metrics
             aggregate_kind(config)
             validate_jobs(config)
+            # Last: the sweep makes its folder before Hydra's sweeper does (as a run does its own).
+            sweep_fd = record_own_folder("hydra.sweep.dir", str(config.hydra.sweep.dir))
         except ConfigError as exc:
             print(f"tumbench: bad setting: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
@@ -278,8 +305,7 @@ class SweepCallback(Callback):
         os.environ[SWEEP_ENV] = sweep_id
         os.environ[SWEEP_KEYS_ENV] = ",".join(swept_keys(config))
         exp = config.experiment
-        sweep_dir.mkdir(parents=True, exist_ok=True)
-        guard_folder(sweep_dir, role="sweep")  # the aggregate's writes go through this descriptor
+        guard_folder(sweep_dir, role="sweep", fd=sweep_fd)  # the aggregate's writes go through this descriptor
         write_status(sweep_dir, kind="sweep", experiment=str(exp.name), sweep_experiment=bool(exp.get("aggregate")),
                      experiment_datasets=sorted((exp.get("episodes") or {}).keys()), git_commit=commit,
                      strict=bool(config.get("strict", False)), status="running", started_utc=utc_now())
@@ -294,7 +320,7 @@ class SweepCallback(Callback):
             # jobs from racing to create them.
             self.tracker = Tracker(str(tcfg.uri), str(tcfg.experiment_name), description=experiment_description(config))
             self.tracker.reap_dead_runs()
-            overrides = list(config.hydra.overrides.task) if "hydra" in config else []
+            overrides = task_overrides(config.hydra) if "hydra" in config else []
             self.parent_id = self.tracker.start_run(f"{invocation_name(str(config.experiment.name), overrides)} (sweep)",
                                                     kind="sweep", tags={**parent_tags(config), "sweep_id": sweep_id})
             os.environ[PARENT_ENV] = self.parent_id
@@ -306,11 +332,22 @@ class SweepCallback(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from pipeline.stages.aggregate import aggregate_sweep
 
+        from pipeline.errors import ConfigError
+        from pipeline.run_folder import check_own_folder_kept
+
         _enable_hydra_resolver(config)
         sweep_id = os.environ.get(SWEEP_ENV, "")
         root = _sweep_dir(config)
         ok = False
         try:
+            try:  # the aggregate reads its jobs' folders by path
+                check_own_folder_kept(", before the sweep's aggregate read its jobs")
+            except ConfigError as exc:
+                print(f"tumbench: {exc}", file=sys.stderr)
+                from pipeline.run_folder import PROCESS_EXIT
+
+                PROCESS_EXIT["code"] = 2
+                return
             out = aggregate_sweep(root, sweep_id, config, wall_time_s=time.perf_counter() - self.t0)
             if self.tracker and out is not None:
                 for path in sorted(out.iterdir()):  # the aggregate, not the job folders beside it

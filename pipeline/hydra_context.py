@@ -24,10 +24,15 @@ def _hydra():
         return None
 
 
-def task_overrides() -> list[str]:
-    """The command line's overrides of this job (``matching.tolerance=3``); ``[]`` outside Hydra."""
-    hc = _hydra()
-    return [] if hc is None else list(hc.overrides.task)
+def task_overrides(hydra=None) -> list[str]:
+    """The command line's overrides of this job (``matching.tolerance=3``), or of the Hydra
+    config ``hydra`` (a config's ``hydra`` node), as written: an interpolation in one
+    (``report.dir=/x/${hydra:job.num}``) is kept, as Hydra's sweeper reads them, not resolved
+    (it names the job's values, not the overrides'); ``[]`` outside Hydra."""
+    from omegaconf import OmegaConf
+
+    hc = _hydra() if hydra is None else hydra
+    return [] if hc is None else [str(o) for o in OmegaConf.to_container(hc.overrides.task, resolve=False)]
 
 
 def config_choices() -> dict[str, str]:

@@ -10,9 +10,14 @@ invocation on a host, so runs started at the same second never share one. The co
 A run takes as its own only a folder that is new or empty, outside the checkout or under its
 ``outputs/`` or ``multirun/`` (:func:`check_own_folder`): the callback of
 :mod:`pipeline.hydra_callbacks` checks ``hydra.run.dir`` (a sweep's ``hydra.sweep.dir``) and
-``report.dir`` before Hydra makes the folder and writes ``.hydra/`` and the job's log there, and
-records which folders on the way did not exist yet (:func:`record_own_folder`), so that a run
-stopped by a bad setting removes what it made and nothing else (:func:`folders_made`).
+``report.dir``, then makes the run's folder itself before Hydra makes it and writes ``.hydra/``
+and the job's log there (:func:`record_own_folder`: an exclusive ``mkdir`` of each folder that
+did not exist, the folder then opened ``O_NOFOLLOW`` and locked), so that two runs given the same
+folder never share it, a link planted before the ``mkdir`` is never written through, and a run
+stopped by a bad setting removes what it made and nothing else (:func:`folders_made`). Hydra
+writes its own files by path, after that: the run checks that the path still names the folder
+it made when the job starts and before it writes its report (:func:`check_own_folder_kept`),
+and stops (exit code 2, nothing more written) if it was moved or replaced meanwhile.
 
 The same rule holds for every other path Hydra or a run writes: ``hydra.output_subdir`` and the
 job log's files lie inside the run folder (:func:`check_hydra_paths`); ``cache_dir`` lies outside
@@ -62,9 +67,12 @@ _SLUG_MAX = 80
 
 #: The folders of the checkout under which runs make their folders.
 RUN_ROOTS = ("outputs", "multirun")
-#: This process's run folder and the folders that did not exist before it was made (deepest first),
-#: as :func:`record_own_folder` found them before Hydra made any.
+#: This process's run folder (``folder``, named by the config key ``key``), the folders this
+#: process made for it (``made``, deepest first), the descriptor it holds open and locked
+#: (``fd``) and that folder's identity (``id``: device and inode), as :func:`record_own_folder`
+#: made them before Hydra wrote anything.
 _OWN_FOLDER: dict[str, object] = {}
+_DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0)
 
 
 def check_own_folder(key: str, folder: Path | str) -> list[Path]:
@@ -96,7 +104,8 @@ def check_own_folder(key: str, folder: Path | str) -> list[Path]:
     from pipeline import PROJECT_ROOT
     from pipeline.errors import ConfigError
 
-    raw = os.path.join(os.getcwd(), os.path.expanduser(str(folder)))
+    check_not_home_shorthand(key, folder)
+    raw = os.path.join(os.getcwd(), str(folder))
     path = Path(os.path.abspath(raw))
     root = PROJECT_ROOT.resolve()
     # The system resolves ``lnk/..`` as the folder above the link's target, not as the folder
@@ -139,7 +148,31 @@ def check_own_folder(key: str, folder: Path | str) -> list[Path]:
     while not os.path.lexists(path) and path != path.parent:
         made.append(path)
         path = path.parent
+    if made and not path.is_dir():  # Hydra's mkdir(parents=True) would fail there, after this check
+        what = "a broken symbolic link" if os.path.islink(path) and not path.exists() else "not a folder"
+        raise ConfigError(key, f"{path}, on the way to {made[0]}, is {what}, so the run's folder cannot be made "
+                          "there. Give a folder below an existing folder")
     return made
+
+
+def check_not_home_shorthand(key: str, value) -> None:
+    """A path ``value`` of the config key ``key`` does not begin with ``~``: Hydra, and a file
+    opened by the path, take ``~`` as a folder's name (``hydra.run.dir=~/x`` makes a folder named
+    ``~`` in the working directory), not as the home folder a shell makes of it.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key``, saying to write ``${oc.env:HOME}/...`` or an absolute path.
+    """
+    from pipeline.errors import ConfigError
+
+    text = str(value)
+    if text.startswith("~"):
+        rest = text[1:].lstrip("/")
+        raise ConfigError(key, f"{text!r} begins with '~', which Hydra and tumbench take as a folder named '~' "
+                          f"in the working directory, not as your home folder (a shell expands it only unquoted "
+                          f"at the start of a word). Write '{key}=${{oc.env:HOME}}/{rest}' or an absolute path")
 
 
 def check_report_dir(folder: Path | str) -> None:
@@ -164,7 +197,8 @@ def check_inside(key: str, target: str | Path, folder: Path | str, what: str, ba
     """
     from pipeline.errors import ConfigError
 
-    text = os.path.expanduser(str(target))
+    check_not_home_shorthand(key, target)
+    text = str(target)
     folder = Path(os.path.normpath(os.path.abspath(folder)))
     full = Path(os.path.normpath(os.path.join(base if base is not None else folder, text)))
     if ".." in Path(text).parts or folder not in full.parents:
@@ -198,11 +232,59 @@ def check_hydra_paths(config, run_dir: Path | str) -> list[Path]:
                           "hydra/job_logging at its default") from None
     handlers = logging_cfg.get("handlers") if isinstance(logging_cfg, dict) else None
     for name, handler in (handlers or {}).items():
+        if isinstance(handler, dict):
+            check_log_handler(f"hydra.job_logging.handlers.{name}", handler)
         if isinstance(handler, dict) and handler.get("filename") is not None:
             # logging opens a relative file name from the working directory, not the run's folder
             written.append(check_inside(f"hydra.job_logging.handlers.{name}.filename", handler["filename"], run_dir,
                                         "the job's log", base=os.getcwd()))
     return written
+
+
+#: The keys of a handler of a logging config that are not its class's arguments
+#: (:class:`logging.config.DictConfigurator`).
+_HANDLER_KEYS = frozenset({"class", "()", "formatter", "level", "filters", "."})
+
+
+def check_log_handler(key: str, handler: dict) -> None:
+    """A handler of the job's log config (``key``: ``hydra.job_logging.handlers.<name>``) whose
+    class is one of :mod:`logging`'s can be made from its keys: each key besides ``class``,
+    ``formatter``, ``level`` and ``filters`` is an argument of that class, and none it needs is
+    missing. Hydra makes the handlers as it starts the job, after the run's folder is made;
+    a handler of another module is not imported here (Hydra's own message names it then).
+
+    Raises
+    ------
+    ConfigError
+        Naming the key that is not an argument (``...handlers.file.baseFilename``), or the
+        handler, with the arguments its class takes.
+    """
+    import inspect
+    import logging.handlers
+
+    from pipeline.errors import ConfigError
+
+    target = handler.get("()") or handler.get("class")
+    module, _, name = str(target).rpartition(".")
+    cls = {"logging": logging, "logging.handlers": logging.handlers}.get(module)
+    cls = getattr(cls, name, None) if cls is not None else None
+    if not isinstance(cls, type):
+        return
+    signature = inspect.signature(cls)
+    params = signature.parameters
+    takes = ", ".join(params)
+    args = {k: v for k, v in handler.items() if k not in _HANDLER_KEYS}
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        for arg in args:
+            if arg not in params:
+                raise ConfigError(f"{key}.{arg}", f"{target} takes no argument {arg!r} (it takes {takes}), so Hydra "
+                                  "could not start the job's log. Remove the override, or leave hydra/job_logging "
+                                  "at its default")
+    try:
+        signature.bind(**args)
+    except TypeError as exc:
+        raise ConfigError(key, f"{target} cannot be made from {sorted(args)} ({exc}; it takes {takes}). Leave "
+                          "hydra/job_logging at its default") from None
 
 
 #: Inside the checkout, caches live only below this folder of it (the default cache_dir's).
@@ -219,7 +301,8 @@ def check_cache_dir(folder: Path | str, key: str = "cache_dir",
     from pipeline import PROJECT_ROOT
     from pipeline.errors import ConfigError
 
-    resolved = Path(os.path.realpath(os.path.join(os.getcwd(), os.path.expanduser(str(folder)))))
+    check_not_home_shorthand(key, folder)
+    resolved = Path(os.path.realpath(os.path.join(os.getcwd(), str(folder))))
     root = PROJECT_ROOT.resolve()
     if resolved == root or root in resolved.parents:
         parts = resolved.relative_to(root).parts
@@ -230,12 +313,146 @@ def check_cache_dir(folder: Path | str, key: str = "cache_dir",
                               f"run folders. Leave {key} at its default or give a folder outside the checkout")
 
 
-def record_own_folder(key: str, folder: Path | str) -> None:
-    """:func:`check_own_folder`, then remember ``folder`` and what making it creates, for
-    :func:`folders_made`: called before the folder is made."""
-    made = check_own_folder(key, folder)
-    _OWN_FOLDER.clear()  # (what Hydra writes there: record_hydra_files)
-    _OWN_FOLDER.update(folder=Path(os.path.abspath(Path(folder).expanduser())), made=made)
+def claim_own_folder(key: str, folder: Path | str) -> dict:
+    """Take ``folder`` as this run's own: :func:`check_own_folder`, then make it and each folder
+    above it that did not exist (shallowest first, each with an exclusive ``mkdir``), open it
+    ``O_DIRECTORY | O_NOFOLLOW`` and lock it (``flock``, held while the descriptor is open), and
+    check that it is empty. Hydra's later ``mkdir(exist_ok=True)`` finds it made.
+
+    Between the check and the ``mkdir`` another run may take the same new folder, or someone may
+    plant a link or a file there: the exclusive ``mkdir`` (the folder exists now though it did not
+    at the check), the ``O_NOFOLLOW`` open and the lock refuse each, and what this call made is
+    removed again (deepest first, only while empty), nothing else.
+
+    Parameters
+    ----------
+    key : str
+        The config key that names the folder (``hydra.run.dir``, ``hydra.sweep.dir``), for the message.
+    folder : Path or str
+        The folder, absolute or relative to the working directory.
+
+    Returns
+    -------
+    dict
+        ``key``; ``folder`` (absolute, as named); ``made``: the folders this call made, deepest
+        first; ``fd``: the open, locked descriptor (the caller owns it); ``id``: the folder's
+        (device, inode).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``key``: :func:`check_own_folder`'s cases, and a folder made, replaced or filled by
+        another process after the check, or one that cannot be made.
+    """
+    import fcntl
+
+    from pipeline.errors import ConfigError
+
+    missing = check_own_folder(key, folder)
+    path = Path(os.path.abspath(os.path.join(os.getcwd(), str(folder))))
+    made: list[Path] = []
+    fd = None
+    try:
+        for step in reversed(missing):  # shallowest first
+            try:
+                os.mkdir(step)
+            except FileExistsError:
+                if step == path:
+                    raise ConfigError(key, f"{path} did not exist when the run checked it and exists now: another "
+                                      "process (another run given the same folder?) made it, or put something "
+                                      "there, meanwhile. Give a new folder (the default makes one per run)") from None
+                continue  # a folder above it, made by another process meanwhile: not the run's
+            made.append(step)
+        # A folder that existed (empty, perhaps through a link of the user's) is opened where it
+        # is now; one this call made is opened by its name, which must not have become a link.
+        fd = os.open(path if missing else os.path.realpath(path), _DIR_FLAGS)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ConfigError(key, f"{path} is the folder of another tumbench run that is still running: two runs "
+                              "never share a folder. Give a new folder (the default makes one per run)") from None
+        held = sorted(os.listdir(fd))
+        if held:
+            raise ConfigError(key, f"{path} holds files now ({', '.join(held[:5])}) though it was new or empty when "
+                              "the run checked it: something else writes there. Give a new folder")
+        st = os.fstat(fd)
+    except BaseException as exc:
+        if fd is not None:
+            os.close(fd)
+        for step in reversed(made):  # the deepest first, each only while empty
+            try:
+                os.rmdir(step)
+            except OSError:
+                break
+        if isinstance(exc, OSError):
+            raise ConfigError(key, f"cannot make the run's folder {path}: {exc.strerror or exc} (a link or a file "
+                              "put there after the check is never written through). Give a new folder") from None
+        raise
+    return {"key": key, "folder": path, "made": made[::-1], "fd": fd, "id": (st.st_dev, st.st_ino)}
+
+
+def record_own_folder(key: str, folder: Path | str) -> int:
+    """:func:`claim_own_folder`, then remember what it made, for :func:`folders_made`,
+    :func:`check_own_folder_kept` and :func:`own_folder_fd`: called before Hydra makes the
+    folder or writes into it (the folder recorded before, and its lock, are released). Returns
+    the folder's descriptor (owned by this module)."""
+    claim = claim_own_folder(key, folder)
+    release_own_folder()
+    _OWN_FOLDER.update(claim)  # (what Hydra writes there: record_hydra_files)
+    return claim["fd"]
+
+
+def release_own_folder() -> None:
+    """Forget the recorded run folder (closing its descriptor, which releases its lock)."""
+    fd = _OWN_FOLDER.get("fd")
+    _OWN_FOLDER.clear()
+    if fd is not None:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
+def recorded_own_folder() -> tuple[str, Path] | None:
+    """(config key, folder) of the folder :func:`record_own_folder` made; None before."""
+    return (_OWN_FOLDER["key"], _OWN_FOLDER["folder"]) if "fd" in _OWN_FOLDER else None
+
+
+def own_folder_fd(folder: Path | str) -> int | None:
+    """The descriptor :func:`record_own_folder` holds for ``folder``; None when it is not the
+    recorded folder."""
+    if _OWN_FOLDER.get("folder") != Path(os.path.abspath(Path(folder))):
+        return None
+    return _OWN_FOLDER.get("fd")
+
+
+def check_own_folder_kept(when: str = "") -> None:
+    """The recorded run folder (:func:`record_own_folder`) is still the folder that its path
+    names: Hydra writes ``.hydra/`` and the job's log by path, and the run reads back by path,
+    so a folder moved away and replaced (by a link to another folder, or by another folder)
+    after the run made it sends those elsewhere. Called when the job starts and before the
+    report is written; nothing to check when no folder was recorded.
+
+    Raises
+    ------
+    ConfigError
+        Naming the folder's key and where the path leads now: the run stops there.
+    """
+    from pipeline.errors import ConfigError
+
+    if "fd" not in _OWN_FOLDER:
+        return
+    folder, key = _OWN_FOLDER["folder"], _OWN_FOLDER["key"]
+    try:
+        st = os.stat(folder)
+        now = (st.st_dev, st.st_ino)
+    except OSError:
+        now = None
+    if now != _OWN_FOLDER["id"]:
+        where = "is gone" if now is None else f"now leads to {os.path.realpath(folder)}"
+        raise ConfigError(key, f"{folder} {where}: it was moved or replaced after the run made it{when}, so what "
+                          "is written there by path (Hydra's .hydra/ and the job's log) may have gone to another "
+                          "folder. The run stops and writes nothing more; give a new folder")
 
 
 def record_hydra_files(paths: list[Path]) -> None:
@@ -249,7 +466,7 @@ def hydra_files(folder: Path | str) -> set[str]:
     """The names of the entries of ``folder`` that Hydra writes there: the first folder of
     ``hydra.output_subdir`` and the job log's files as :func:`record_hydra_files` recorded them for
     the recorded run folder; Hydra's defaults (``.hydra``, ``<job>.log``) otherwise."""
-    folder = Path(os.path.abspath(Path(folder).expanduser()))
+    folder = Path(os.path.abspath(Path(folder)))
     if _OWN_FOLDER.get("folder") != folder or "hydra" not in _OWN_FOLDER:
         return {".hydra"} | {p.name for p in folder.glob("*.log")}
     return {p.relative_to(folder).parts[0] for p in _OWN_FOLDER["hydra"] if folder in p.parents}
@@ -260,7 +477,7 @@ def folders_made(folder: Path | str) -> list[Path] | None:
     first when it is one of them, then the folders above it), as :func:`record_own_folder`
     recorded them; ``[]`` for a folder that existed, empty; None when ``folder`` was not recorded
     (what is in it then may not be the run's)."""
-    if _OWN_FOLDER.get("folder") != Path(os.path.abspath(Path(folder).expanduser())):
+    if _OWN_FOLDER.get("folder") != Path(os.path.abspath(Path(folder))):
         return None
     return list(_OWN_FOLDER["made"])
 
@@ -334,14 +551,24 @@ def run_identity(cfg, dataset_name: str) -> dict:
             "tumbench_version": __version__}
 
 
+#: The last run.json this process wrote in each guarded folder (:func:`write_status`).
+_STATUS: dict[Path, dict] = {}
+
+
 def write_status(folder: Path, **fields) -> dict:
-    """Write (or update) ``folder/run.json`` atomically; returns the record."""
-    from pipeline.atomic import atomic_write_text
+    """Write (or update) ``folder/run.json`` atomically; returns the record. In a guarded folder
+    (:func:`open_run_folder`) the record is updated from the one this process wrote last, kept
+    in memory, not read back from the file."""
+    from pipeline.atomic import atomic_write_text, is_guarded
 
     path = Path(folder) / RUN_STATUS
-    record = read_status(folder) or {}
+    key = Path(os.path.abspath(path))
+    guarded = is_guarded(key)
+    record = dict(_STATUS[key]) if guarded and key in _STATUS else read_status(folder) or {}
     record.update(fields)
     atomic_write_text(path, json.dumps(record, indent=2, sort_keys=True, default=str) + "\n")
+    if guarded:
+        _STATUS[key] = dict(record)
     return record
 
 
@@ -358,10 +585,15 @@ def open_run_folder(folder: Path, **fields) -> dict:
 
     folder = Path(folder)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fd = guard_folder(folder)  # every later write below it goes through this descriptor
+        made = own_folder_fd(folder)
+        if made is not None:  # the run's folder, made by the run: the descriptor opened then
+            check_own_folder_kept(", before the run wrote its first file there")
+        else:
+            folder.mkdir(parents=True, exist_ok=True)
+        fd = guard_folder(folder, fd=made)  # every later write below it goes through this descriptor
+        _STATUS.pop(Path(os.path.abspath(folder / RUN_STATUS)), None)
         job_folder = output_dir()
-        own = job_folder is not None and folder.resolve() == Path(job_folder).resolve()
+        own = made is not None or (job_folder is not None and folder.resolve() == Path(job_folder).resolve())
         held = sorted(os.listdir(fd))
         if held and not own:
             release_guard()
@@ -374,9 +606,12 @@ def open_run_folder(folder: Path, **fields) -> dict:
 
 
 def read_status(folder: Path) -> dict | None:
-    path = Path(folder) / RUN_STATUS
+    """``folder/run.json`` (through the folder's descriptor when it is guarded:
+    :func:`pipeline.atomic.read_bytes`); None when it is missing or not JSON."""
+    from pipeline.atomic import read_bytes
+
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(read_bytes(Path(folder) / RUN_STATUS).decode("utf-8"))
     except (OSError, ValueError):
         return None
 

@@ -104,13 +104,18 @@ def check_number(cfg, key: str, *, low: float, high: float, open_low: bool = Fal
         raise ConfigError(key, f"got {v!r}; it must be {allowed}")
 
 
-def check_text(cfg, key: str, *, optional: bool = False, what: str = "a text") -> None:
-    """``key`` must hold a non-empty string (a path, a name), or null when ``optional``."""
+def check_text(cfg, key: str, *, optional: bool = False, what: str = "a text", path: bool = False) -> None:
+    """``key`` must hold a non-empty string (a path, a name), or null when ``optional``; a
+    ``path`` not beginning with ``~`` (:func:`pipeline.run_folder.check_not_home_shorthand`)."""
+    from pipeline.run_folder import check_not_home_shorthand
+
     v = _value(cfg, key)
     if v is None and optional:
         return
     if not isinstance(v, str) or not v.strip():
         raise ConfigError(key, f"got {v!r}; it must be {what}" + (", or null" if optional else ""))
+    if path:
+        check_not_home_shorthand(key, v)
 
 
 def _check_list_of(cfg, key: str, choices, *, optional: bool = False) -> None:
@@ -194,7 +199,7 @@ def _check_top_level(cfg) -> None:
     check_number(cfg, "segment_timeout_s", low=0, high=MAX_SECONDS, open_low=True, optional=True,
                  what="seconds of one episode's segmentation, at most a week; null means no limit")
     _module_names(cfg)
-    check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches")
+    check_text(cfg, "cache_dir", what="the path of a folder for tumbench's caches", path=True)
     # A cache folder that exists read-only is used as it is: its entries are read, and an entry
     # that cannot be written is a warning naming the path, never a lost result.
     _check_folder_can_be_made("cache_dir", Path(_value(cfg, "cache_dir")).expanduser().resolve(), writable=False)
@@ -265,10 +270,10 @@ def _check_report(cfg) -> None:
 
     check_bool(cfg, "report.figures")
     check_int(cfg, "report.dpi", minimum=DPI_RANGE[0], maximum=DPI_RANGE[1], what="dots per inch of the figures")
-    check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv")
+    check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv", path=True)
     _check_study_results(cfg)
-    check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv")
-    check_text(cfg, "report.dir", what="the path of a folder for the run's report (default: the run's own folder)")
+    check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv", path=True)
+    check_text(cfg, "report.dir", what="the path of a folder for the run's report (default: the run's own folder)", path=True)
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
     if out == committed or committed in out.parents:
@@ -283,8 +288,11 @@ def _check_regular_file(key: str, value, what: str) -> None:
     what it is, before anything opens it)."""
     import stat
 
+    from pipeline.run_folder import check_not_home_shorthand
+
     if not isinstance(value, str) or not value.strip():
         raise ConfigError(key, f"got {value!r}; it must be {what}")
+    check_not_home_shorthand(key, value)
     path = Path(value).expanduser()
     try:
         mode = path.stat().st_mode
@@ -392,6 +400,7 @@ def _check_tracking(cfg) -> None:
 def _check_dataset(cfg):
     """Check the dataset's values and build it (manifest, episode names). Returns the Dataset."""
     from evaluation.segments import STREAM_CHOICES
+    from pipeline.run_folder import check_not_home_shorthand
     from pipeline.stages.data import build_dataset
 
     episodes = _value(cfg, "dataset.episodes")
@@ -407,6 +416,7 @@ def _check_dataset(cfg):
             raise ConfigError("dataset.episodes", f"lists {', '.join(dupes)} more than once; name each episode once")
     mirror = _value(cfg, "dataset.mirror")
     if mirror not in (None, ""):
+        check_not_home_shorthand("dataset.mirror", mirror)
         path = Path(str(mirror)).expanduser()
         if not path.is_dir():
             raise ConfigError("dataset.mirror", f"{path} is not a directory. Point it (or TUMBENCH_DATA_MIRROR) at "
@@ -421,7 +431,7 @@ def _check_dataset(cfg):
             _check_download_dir(key, Path(_value(cfg, key)).expanduser())
     check_bool(cfg, "dataset.progress")
     check_text(cfg, "dataset._target_", what="a class as module.Class (pipeline.datasets.load_dataset: the manifest's)")
-    check_text(cfg, "dataset.manifest", what="a manifest's name (datasets/<name>.yaml) or path")
+    check_text(cfg, "dataset.manifest", what="a manifest's name (datasets/<name>.yaml) or path", path=True)
     # The options of one dataset class (TUM Kitchen's): checked where the config has them.
     if "representation" in cfg.dataset:
         from pipeline.datasets.tum_kitchen import TumKitchen
@@ -430,7 +440,7 @@ def _check_dataset(cfg):
     if "cross_check" in cfg.dataset:
         check_bool(cfg, "dataset.cross_check")
     if "skeleton" in cfg.dataset:
-        check_text(cfg, "dataset.skeleton", optional=True, what="a BVH file of the manifest, or a path")
+        check_text(cfg, "dataset.skeleton", optional=True, what="a BVH file of the manifest, or a path", path=True)
     if "local_files" in cfg.dataset:
         _check_mapping(cfg, "dataset.local_files", what="a mapping of manifest file names to paths of your copies")
         for name, local in (_value(cfg, "dataset.local_files") or {}).items():

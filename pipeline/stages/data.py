@@ -108,6 +108,7 @@ def run_data_stage(cfg) -> DataStageResult:
     failed, and the exit code is 1. A stage stopped before its table (Ctrl-C, its own
     error) leaves run.json "interrupted" or "failed", never "running".
     """
+    import os
     from pathlib import Path
 
     from pipeline.atomic import atomic_write_text
@@ -115,7 +116,7 @@ def run_data_stage(cfg) -> DataStageResult:
                                      utc_now, write_status)
 
     dataset = build_dataset(cfg.dataset)
-    out = Path(str(cfg.report.dir)).expanduser().resolve()
+    out = Path(os.path.abspath(Path(str(cfg.report.dir)).expanduser()))  # as named: a link is not followed
     open_run_folder(out, **run_identity(cfg, dataset.name), stage="data", git_commit=git_commit(), status="running",
                     started_utc=utc_now())
     rows, errors = [], []

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import base64
 import html
+import os
 import re
 from pathlib import Path
 
-from pipeline.atomic import atomic_write_text
+from pipeline.atomic import atomic_write_text, read_bytes
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; line-height: 1.45; }
@@ -29,17 +30,24 @@ _IMG_SRC = re.compile(r'(<img\b[^>]*?\bsrc=")([^"]+)(")')
 
 
 def _inline_images(body: str, root: Path) -> str:
-    """Replace the ``src`` of every ``<img>`` that names a PNG under ``root`` with its bytes."""
-    root = root.resolve()
+    """Replace the ``src`` of every ``<img>`` that names a PNG under ``root`` with its bytes (read
+    through the run folder's descriptor when it is guarded: :func:`pipeline.atomic.read_bytes`)."""
+    from pipeline.atomic import is_guarded
+
+    guarded = is_guarded(Path(root) / "index.md")
+    root = Path(os.path.abspath(root)) if guarded else root.resolve()
 
     def repl(m: re.Match) -> str:
         src = html.unescape(m.group(2))
         if "://" in src or src.startswith("data:"):
             return m.group(0)
-        path = (root / src).resolve()
-        if not path.is_file() or root not in path.parents or path.suffix.lower() != ".png":
+        path = Path(os.path.normpath(root / src)) if guarded else (root / src).resolve()
+        if root not in path.parents or path.suffix.lower() != ".png":
             return m.group(0)
-        data = base64.b64encode(path.read_bytes()).decode("ascii")
+        try:
+            data = base64.b64encode(read_bytes(path)).decode("ascii")
+        except OSError:  # missing, or not a regular file below the folder (a link is not followed)
+            return m.group(0)
         return f"{m.group(1)}data:image/png;base64,{data}{m.group(3)}"
 
     return _IMG_SRC.sub(repl, body)
@@ -59,5 +67,6 @@ def write_report_html(index_md: Path, title: str) -> Path:
     """Write ``index.html`` beside ``index.md`` (atomically) and return its path."""
     index_md = Path(index_md)
     out = index_md.with_suffix(".html")
-    atomic_write_text(out, markdown_to_html(index_md.read_text(), index_md.parent, title))
+    text = read_bytes(index_md).decode("utf-8")  # through the run folder's descriptor, as it was written
+    atomic_write_text(out, markdown_to_html(text, index_md.parent, title))
     return out

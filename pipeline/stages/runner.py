@@ -9,6 +9,7 @@ and the runtime.
 from __future__ import annotations
 
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -159,7 +160,7 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     cfg = apply_variant(cfg)
     check_matching_config(cfg.matching)  # a bad matching value must fail before any fit
     dataset = build_dataset(cfg.dataset)
-    result = RunResult(report_dir=Path(cfg.report.dir).expanduser().resolve())
+    result = RunResult(report_dir=Path(os.path.abspath(Path(cfg.report.dir).expanduser())))
     strict = bool(cfg.get("strict", False))
     # The run's first write (a folder that cannot be written is a bad report.dir), then the cache.
     open_run_folder(result.report_dir, **run_identity(cfg, dataset.name), git_commit=git_commit(),
