@@ -156,9 +156,10 @@ def check_own_folder(key: str, folder: Path | str) -> list[Path]:
 
 
 def check_not_home_shorthand(key: str, value) -> None:
-    """A path ``value`` of the config key ``key`` does not begin with ``~``: Hydra, and a file
-    opened by the path, take ``~`` as a folder's name (``hydra.run.dir=~/x`` makes a folder named
-    ``~`` in the working directory), not as the home folder a shell makes of it.
+    """A path ``value`` of the config key ``key`` does not begin with ``~``: Hydra, and a folder
+    made or a file opened by the path, take ``~`` as a folder's name (``hydra.run.dir=~/x`` made a
+    folder named ``~`` in the working directory), not as the home folder a shell makes of it; one
+    rule for every path key, also those whose reader would expand it.
 
     Raises
     ------
@@ -170,9 +171,9 @@ def check_not_home_shorthand(key: str, value) -> None:
     text = str(value)
     if text.startswith("~"):
         rest = text[1:].lstrip("/")
-        raise ConfigError(key, f"{text!r} begins with '~', which Hydra and tumbench take as a folder named '~' "
-                          f"in the working directory, not as your home folder (a shell expands it only unquoted "
-                          f"at the start of a word). Write '{key}=${{oc.env:HOME}}/{rest}' or an absolute path")
+        raise ConfigError(key, f"{text!r} begins with '~', which is not your home folder here: Hydra makes a "
+                          "folder named '~' in the working directory for it (a shell expands '~' only unquoted at "
+                          f"the start of a word). Write '{key}=${{oc.env:HOME}}/{rest}' or an absolute path")
 
 
 def check_report_dir(folder: Path | str) -> None:

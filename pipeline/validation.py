@@ -427,6 +427,7 @@ def _check_dataset(cfg):
         if _value(cfg, key) is not None and not isinstance(_value(cfg, key), str):
             raise ConfigError(key, "it must be a path, or null")
         if isinstance(_value(cfg, key), str) and _value(cfg, key) != renamed.RENAMED:
+            check_not_home_shorthand(key, _value(cfg, key))
             _check_folder_can_be_made(key, Path(_value(cfg, key)).expanduser().resolve())
             _check_download_dir(key, Path(_value(cfg, key)).expanduser())
     check_bool(cfg, "dataset.progress")

@@ -276,7 +276,8 @@ def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extr
                                   "user's folder as a job's folder", "Hydra's config copy into conf",
                                   "job log into the user's file", "cache in conf", "report.dir null",
                                   "jobs outside runs/", "jobs in one folder", "report.dir shared by a sweep",
-                                  "Hydra's files renamed, then a bad setting"])
+                                  "Hydra's files renamed, then a bad setting", "run dir in ~",
+                                  "job log handler argument"])
 def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, data_mirror, checkout_folders,
                                                                        case):
     """The issue's commands: each exits 2 naming the key, and every folder is as it was."""
@@ -318,13 +319,18 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
                                                        "matching.tolerance=abc"], "matching.tolerance"),
         "report.dir shared by a sweep": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
                                           f"report.dir={tmp_path / 'report'}", "seed=0,1"], "report.dir"),
+        # Hydra made a folder literally named '~' in the working directory.
+        "run dir in ~": (['hydra.run.dir="~/tb_run"'], "hydra.run.dir"),
+        # "Hydra stopped before tumbench ran", and an empty run folder was left.
+        "job log handler argument": ([f"+hydra.job_logging.handlers.file.baseFilename={mylogs / 'server.log'}"],
+                                     "hydra.job_logging.handlers.file.baseFilename"),
     }[case]
     out = run_tumbench(tmp_path, [*CHEAP, *args], mirror=data_mirror, check=False)
     assert out.returncode == 2, (out.returncode, out.stdout[-2000:], out.stderr[-3000:])
     assert f"bad setting: {key}" in out.stderr and "Traceback" not in out.stderr, out.stderr[-3000:]
     assert _tree(mylogs) == {"server.log": b"x\n"}
     assert empty.is_dir() and _tree(empty) == {}
-    for name in ("outputs", "multirun", ".cache", "sweep", "report"):
+    for name in ("outputs", "multirun", ".cache", "sweep", "report", "~"):
         assert not (tmp_path / name).exists(), name
 
 
