@@ -4,7 +4,9 @@ Exit codes: 0 when the run did its work; 1 when every episode failed (``failed``
 or ``data_error``), or, with ``strict=true``, when any did; 2 for a bad setting, found before
 any work: by Hydra (a key or option the config does not have), by the check of the run's
 folders before Hydra makes them (:mod:`pipeline.hydra_callbacks`: a folder holding files, or among
-the project's own, and Hydra's own files or a sweep's job folders outside the run's folder), by
+the project's own, made or filled by another process meanwhile, and Hydra's own files or a sweep's
+job folders outside the run's folder), by a run folder moved or replaced after the run made it
+(found when the job starts: nothing more is written, nothing removed), by
 :mod:`pipeline.validation` (nothing is left then: the files and folders Hydra made for the run are
 removed again, and only those), or, for a basic sweep, by validating every job before the first
 (:mod:`pipeline.hydra_callbacks`). With another sweeper a bad job is found when it starts: its folder keeps a run.json that says why,

@@ -80,6 +80,20 @@ def guard_folder(folder: Path | str, role: str = "report", fd: int | None = None
     return fd
 
 
+def folder_now(folder: Path | str) -> Path | None:
+    """Where the guarded folder ``folder`` is now (moved, its writes went on there): its
+    descriptor's path as Linux's ``/proc/self/fd`` names it; None when ``folder`` is not guarded
+    or the system does not say."""
+    path = Path(os.path.abspath(folder))
+    for folders, fd in _GUARDS.values():
+        if path in folders:
+            try:
+                return Path(os.readlink(f"/proc/self/fd/{fd}"))
+            except OSError:
+                return None
+    return None
+
+
 def release_guard(role: str = "report") -> None:
     """Write below the folder guarded in ``role`` by path again (and close its descriptor)."""
     old = _GUARDS.pop(role, None)
@@ -97,23 +111,26 @@ def _guard_for(path: Path) -> tuple[int, tuple[str, ...]] | None:
     return None if best is None else (best[1], path.relative_to(best[0]).parts)
 
 
-def _open_folder_below(fd: int, parts: tuple[str, ...], path: Path) -> int:
-    """A new descriptor of the folder ``parts`` below descriptor ``fd``, made where missing, each
-    step ``O_NOFOLLOW``: a step that is a link (or not a folder) raises ``OSError`` naming ``path``."""
+def _open_folder_below(fd: int, parts: tuple[str, ...], path: Path, make: bool = True) -> int:
+    """A new descriptor of the folder ``parts`` below descriptor ``fd``, made where missing (with
+    ``make``), each step ``O_NOFOLLOW``: a step that is a link (or not a folder, or missing)
+    raises ``OSError`` naming ``path``."""
     current = os.dup(fd)
     try:
         for part in parts:
             if part in ("", ".", ".."):
                 raise OSError(f"{path}: '{part}' in a path below a run's folder")
             try:
-                os.mkdir(part, dir_fd=current)
+                if make:
+                    os.mkdir(part, dir_fd=current)
             except FileExistsError:
                 pass
             try:
                 step = os.open(part, _DIR_FLAGS, dir_fd=current)
             except OSError as exc:
                 raise OSError(exc.errno, f"{path}: {part} below the run's folder is a link or not a folder "
-                              "(was it replaced after the run took the folder?); nothing written") from None
+                              "(was it replaced after the run took the folder?)"
+                              + ("; nothing written" if make else "")) from None
             os.close(current)
             current = step
     except BaseException:
@@ -167,14 +184,8 @@ def read_bytes(path: Path | str) -> bytes:
         fh = os.open(path, flags)
     else:
         fd, parts = guard
-        folder = os.dup(fd)
+        folder = _open_folder_below(fd, parts[:-1], path, make=False)
         try:
-            for part in parts[:-1]:
-                if part in ("", ".", ".."):
-                    raise OSError(f"{path}: '{part}' in a path below a run's folder")
-                step = os.open(part, _DIR_FLAGS, dir_fd=folder)
-                os.close(folder)
-                folder = step
             fh = os.open(parts[-1], flags | os.O_NOFOLLOW, dir_fd=folder)
         finally:
             os.close(folder)

@@ -1,7 +1,9 @@
 """Hydra callback of every invocation. Before Hydra makes a run's folder (and writes ``.hydra/``
 and the job's log there), it checks that the folder and ``report.dir`` may be the run's own
 (:func:`pipeline.run_folder.check_own_folder`: new or empty, not among the project's files), and
-that what Hydra writes there (``hydra.output_subdir``, the job's log) stays inside it.
+that what Hydra writes there (``hydra.output_subdir``, the job's log) stays inside it; then it
+makes the folder itself (:func:`pipeline.run_folder.record_own_folder`), so that no other run,
+and no link planted there, gets it between the check and Hydra's ``mkdir``.
 For sweeps (``tumbench -m ...``): the same for the sweep's folder and every job's (each
 ``runs/<job number>``, none sharing its folder or ``report.dir`` with another), one MLflow
 parent run for the whole sweep, created before any job launches, and one aggregated report after
@@ -141,10 +143,11 @@ def _sweep_dir(config: DictConfig) -> Path:
 
 def check_run_folders(config: DictConfig) -> None:
     """Before Hydra makes a plain run's folder: ``hydra.run.dir`` and ``report.dir`` may be the
-    run's own (:func:`~pipeline.run_folder.check_own_folder`), and what making the run's folder
-    creates is recorded (:func:`~pipeline.run_folder.record_own_folder`), so that a bad setting
-    found later removes that and nothing else. Exits 2 (a bad setting) otherwise, before anything
-    is written."""
+    run's own (:func:`~pipeline.run_folder.check_own_folder`), and what Hydra writes there stays
+    inside it; then, last, the run's folder is made (:func:`~pipeline.run_folder.record_own_folder`:
+    exclusively, opened and locked, what it made recorded), so that a bad setting found later
+    removes that and nothing else. Exits 2 (a bad setting) otherwise, before anything is made or
+    written."""
     from omegaconf import open_dict, read_write
 
     from pipeline.errors import ConfigError

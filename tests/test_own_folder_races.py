@@ -187,8 +187,8 @@ def test_a_run_folder_made_by_the_run_is_removed_when_hydra_stops_before_the_tas
 
 def test_after_a_swap_the_run_reads_back_its_own_files_and_keeps_its_record(tmp_path, own, victim):
     """index.html is rendered from the run's index.md, and the last run.json keeps every field,
-    though report.dir now is a link to the user's folder."""
-    from pipeline.atomic import atomic_write_text
+    though report.dir now is a link to the user's folder (they were read through the link)."""
+    from pipeline.atomic import atomic_write_text, folder_now
     from pipeline.stages.report_html import write_report_html
 
     report = tmp_path / "rd"
@@ -204,6 +204,7 @@ def test_after_a_swap_the_run_reads_back_its_own_files_and_keeps_its_record(tmp_
     assert json.loads((moved / "run.json").read_text()) == {"experiment": "fig13", "dataset": "mocap6",
                                                             "status": "complete"}
     assert rf.read_status(report)["status"] == "complete" and _tree(victim) == before
+    assert folder_now(report) == moved.resolve()  # the summary names where the run's files are
 
 
 @pytest.mark.parametrize("template, resolves", [

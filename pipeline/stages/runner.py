@@ -254,10 +254,19 @@ def _print_summary(result: RunResult, cfg: DictConfig) -> None:
           f"({', '.join(f'{v} {k}' for k, v in sorted(statuses.items()))}) in {result.wall_time_s:.1f} s")
     for line in headline_lines(result.records, cfg):
         print(f"  {line}")
-    if result.report_dir:
-        print(f"  run folder: {result.report_dir}")
-    if result.report_dir and (result.report_dir / "index.md").exists():
-        print(f"  report:  {result.report_dir / 'index.md'}")
+    folder = result.report_dir
+    if folder:
+        from pipeline.atomic import folder_now
+
+        now = folder_now(folder)
+        if now is not None and now != Path(os.path.realpath(folder)):  # moved: the run wrote on where it went
+            print(f"  run folder: {now} (named {folder}, which was moved there while the run went on; "
+                  f"{folder} names another folder now)")
+            folder = now
+        else:
+            print(f"  run folder: {folder}")
+    if folder and (folder / "index.md").exists():
+        print(f"  report:  {folder / 'index.md'}")
     if result.exit_code:
         why = "every episode failed" if not cfg.get("strict") or all(
             r["status"] in ("failed", "timeout", "data_error") for r in result.records) else \
