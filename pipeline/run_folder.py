@@ -372,6 +372,8 @@ def claim_own_folder(key: str, folder: Path | str) -> dict:
         except BlockingIOError:
             raise ConfigError(key, f"{path} is the folder of another tumbench run that is still running: two runs "
                               "never share a folder. Give a new folder (the default makes one per run)") from None
+        except OSError:
+            pass  # a file system without locks (some network mounts): the exclusive mkdir holds for a new folder
         held = sorted(os.listdir(fd))
         if held:
             raise ConfigError(key, f"{path} holds files now ({', '.join(held[:5])}) though it was new or empty when "
@@ -386,8 +388,12 @@ def claim_own_folder(key: str, folder: Path | str) -> dict:
             except OSError:
                 break
         if isinstance(exc, OSError):
-            raise ConfigError(key, f"cannot make the run's folder {path}: {exc.strerror or exc} (a link or a file "
-                              "put there after the check is never written through). Give a new folder") from None
+            import errno
+
+            planted = exc.errno in (errno.ELOOP, errno.ENOTDIR)  # O_NOFOLLOW met a link, or a file is there
+            raise ConfigError(key, f"cannot make the run's folder {path}: {exc.strerror or exc}"
+                              + (" (a link or a file was put there after the run made it, and is not written "
+                                 "through)" if planted else "") + ". Give a new folder the run can make") from None
         raise
     return {"key": key, "folder": path, "made": made[::-1], "fd": fd, "id": (st.st_dev, st.st_ino)}
 

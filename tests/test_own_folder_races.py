@@ -90,6 +90,23 @@ def test_between_the_check_and_the_mkdir_nobody_else_gets_the_run_folder(tmp_pat
             os.close(other["fd"])
 
 
+def test_a_link_put_in_place_of_the_folder_just_made_is_not_taken(tmp_path, monkeypatch, own, victim):
+    """Between the run's mkdir and its O_NOFOLLOW open, the folder is moved and a link put there."""
+    run, mkdir = tmp_path / "outputs" / "same", os.mkdir
+
+    def mkdir_then_swap(path, *args, **kwargs):
+        mkdir(path, *args, **kwargs)
+        if Path(path) == run:
+            run.rename(tmp_path / "outputs" / "moved")
+            run.symlink_to(victim, target_is_directory=True)
+
+    monkeypatch.setattr(os, "mkdir", mkdir_then_swap)
+    before = _tree(victim)
+    with pytest.raises(ConfigError, match="put there after the run made it") as err:
+        rf.record_own_folder("hydra.run.dir", run)
+    assert err.value.key == "hydra.run.dir" and _tree(victim) == before and rf.recorded_own_folder() is None
+
+
 @pytest.fixture(scope="module")
 def composed():
     """The project's config as `tumbench` composes it (once: composing costs a second), inside
