@@ -9,6 +9,7 @@ and the runtime.
 from __future__ import annotations
 
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -161,7 +162,7 @@ def run_stages(cfg: DictConfig, until: str = "all") -> RunResult:
     cfg = apply_variant(cfg)
     check_matching_config(cfg.matching)  # a bad matching value must fail before any fit
     dataset = build_dataset(cfg.dataset)
-    result = RunResult(report_dir=Path(cfg.report.dir).expanduser().resolve())
+    result = RunResult(report_dir=Path(os.path.abspath(Path(cfg.report.dir).expanduser())))
     strict = bool(cfg.get("strict", False))
     # The run's first write (a folder that cannot be written is a bad report.dir), then the cache.
     open_run_folder(result.report_dir, **run_identity(cfg, dataset.name), git_commit=git_commit(),
@@ -275,10 +276,19 @@ def _print_summary(result: RunResult, cfg: DictConfig) -> None:
     print(f"\n{summary_head(result, cfg, run_setting(cfg))}")
     for line in headline_lines(result.records, cfg):
         print(f"  {line}")
-    if result.report_dir:
-        print(f"  run folder: {result.report_dir}")
-    if result.report_dir and (result.report_dir / "index.md").exists():
-        print(f"  report:  {result.report_dir / 'index.md'}")
+    folder = result.report_dir
+    if folder:
+        from pipeline.atomic import folder_now
+
+        now = folder_now(folder)
+        if now is not None and now != Path(os.path.realpath(folder)):  # moved: the run wrote on where it went
+            print(f"  run folder: {now} (named {folder}, which was moved there while the run went on; "
+                  f"{folder} names another folder now)")
+            folder = now
+        else:
+            print(f"  run folder: {folder}")
+    if folder and (folder / "index.md").exists():
+        print(f"  report:  {folder / 'index.md'}")
     if result.exit_code:
         why = "every episode failed" if not cfg.get("strict") or all(
             r["status"] in ("failed", "timeout", "data_error") for r in result.records) else \
