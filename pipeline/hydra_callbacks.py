@@ -126,12 +126,18 @@ def validate_jobs(config: DictConfig) -> int:
                 check_hydra_paths(job, job_dir)
                 with open_dict(job):
                     del job["hydra"]  # as Hydra hands the job its config (HydraConfig holds the rest)
-                for key, folder in (("hydra.sweep.subdir", job_dir), ("report.dir", _report_dir(job, job_dir))):
-                    other = job_folders.setdefault(folder, num)
-                    if other != num:
-                        raise ConfigError(key, f"{folder} is also job {other}'s folder: each job of a sweep writes "
-                                          "into a folder of its own. Leave report.dir at its default (each job's "
-                                          f"folder) or make it depend on the job, e.g. {_REPORT_DIR_EXAMPLE}")
+                other = job_folders.setdefault(job_dir, num)
+                if other != num:
+                    raise ConfigError("hydra.sweep.subdir", f"{job_dir} is also job {other}'s folder: each job of "
+                                      "a sweep writes into a folder of its own (runs/<...${hydra.job.num}...>)")
+                report_dir = _report_dir(job, job_dir)
+                if report_dir != job_dir:
+                    # The sweep's aggregate, its run.json and publishing read each job's report
+                    # from the job's folder: a report elsewhere would be run, then not found.
+                    raise ConfigError("report.dir", f"{report_dir} is not job {num}'s folder {job_dir}: in a sweep "
+                                      "each job's report is its own folder, where the sweep's aggregate reads it. "
+                                      "Leave report.dir at its default and place the sweep with "
+                                      "hydra.sweep.dir=<folder>")
                 try:
                     job = apply_variant(job)
                 except KeyError as exc:

@@ -275,7 +275,7 @@ def test_a_bad_setting_removes_what_the_run_made_and_nothing_else(tmp_path, extr
                                   "committed report as run dir", "user's folder as sweep dir",
                                   "user's folder as a job's folder", "Hydra's config copy into conf",
                                   "job log into the user's file", "cache in conf", "report.dir null",
-                                  "jobs outside runs/", "jobs in one folder", "report.dir shared by a sweep",
+                                  "jobs outside runs/", "jobs in one folder", "report.dir shared by a sweep", "report.dir per job of a sweep",
                                   "Hydra's files renamed, then a bad setting", "run dir in ~",
                                   "job log handler argument"])
 def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, data_mirror, checkout_folders,
@@ -319,6 +319,10 @@ def test_a_run_never_writes_into_nor_deletes_a_folder_it_did_not_make(tmp_path, 
                                                        "matching.tolerance=abc"], "matching.tolerance"),
         "report.dir shared by a sweep": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
                                           f"report.dir={tmp_path / 'report'}", "seed=0,1"], "report.dir"),
+        # Every job ran, then the aggregate found no job's report where it reads them.
+        "report.dir per job of a sweep": (["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}",
+                                           f"report.dir={tmp_path / 'report'}/${{hydra:job.num}}", "seed=0,1"],
+                                          "report.dir"),
         # Hydra made a folder literally named '~' in the working directory.
         "run dir in ~": (['hydra.run.dir="~/tb_run"'], "hydra.run.dir"),
         # "Hydra stopped before tumbench ran", and an empty run folder was left.
