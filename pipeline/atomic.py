@@ -56,6 +56,23 @@ def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
     return fd, tmp
 
 
+def linked_folder(folder: Path | str, *below: str) -> Path | None:
+    """The first of ``folder``, ``folder/below[0]``, ``folder/below[0]/below[1]``, ... that is a
+    symbolic link, or None (a missing one is none).
+
+    The rule of every cache (the stage and sweep caches, the fit store, the download cache): the
+    folders it writes its entries into, from its own folder down, are never links, so nothing is
+    written into (or read or deleted from) a folder that is not the cache's; the folder above its
+    own, which the user named (``cache_dir``), may be one.
+    """
+    path = Path(folder)
+    for part in ("", *below):
+        path = path / part if part else path
+        if path.is_symlink():
+            return path
+    return None
+
+
 #: The guarded folders, by role (``report``: the running job's report.dir; ``sweep``: a sweep's
 #: folder): (its absolute paths, as the run names it and with its links resolved, descriptor
 #: opened by :func:`guard_folder`).

@@ -40,6 +40,7 @@ import numpy as np
 # The atomic-write helpers live in pipeline.atomic; also importable from here, as before.
 from pipeline.safe_read import UnsafeFileError, load_npz
 from pipeline.atomic import atomic_write_bytes, atomic_write_text, current_umask, make_temp_file, umask_file_mode  # noqa: F401
+from pipeline.atomic import linked_folder
 
 log = logging.getLogger(__name__)
 
@@ -266,7 +267,7 @@ class StageCache:
         the caller stores: the owner's schema."""
         p = self.path(key)
         try:
-            if self.dir.is_symlink():
+            if linked_folder(self.dir):
                 raise CacheEntryError(f"{self.dir} is a symbolic link; caches read and write no links")
             value = self._read(p, key, classes)
             if check is not None:
@@ -304,7 +305,7 @@ class StageCache:
         returns False: the caller keeps its result, only a later run recomputes it."""
         path = self.path(key)
         try:
-            if self.dir.is_symlink():  # never write through a link into someone else's folder
+            if linked_folder(self.dir):  # never write through a link into someone else's folder
                 raise CacheEntryError(f"{self.dir} is a symbolic link; caches never write through links "
                                       f"(remove it: rm {self.dir})")
             tree, arrays = encode(value, classes)

@@ -48,7 +48,7 @@ import urllib.request
 from pathlib import Path, PurePosixPath
 
 from pipeline import __version__
-from pipeline.atomic import atomic_write_text
+from pipeline.atomic import atomic_write_text, linked_folder
 from pipeline.errors import FetchError
 from pipeline.manifest import SourceFile, unsafe_name_reason
 
@@ -296,12 +296,8 @@ def _relative_name(source: SourceFile) -> PurePosixPath:
 def _symlinked_folder(cache_dir: Path, rel: PurePosixPath) -> Path | None:
     """The first folder between ``cache_dir`` and the file ``rel`` that is a symbolic link (it would
     lead writes outside the cache), or None. ``cache_dir`` itself may be a link: the user chose it."""
-    folder = cache_dir
-    for part in rel.parts[:-1]:
-        folder = folder / part
-        if folder.is_symlink():
-            return folder
-    return None
+    folders = rel.parts[:-1]
+    return linked_folder(cache_dir / folders[0], *folders[1:]) if folders else None
 
 
 def _refuse_symlinked_folders(cache_dir: Path, rel: PurePosixPath) -> None:

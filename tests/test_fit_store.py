@@ -508,3 +508,41 @@ def test_clear_says_what_it_left_and_why(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "deleted 2 fits" in out and "left 2 " in out
     assert not paths[0].exists() and not paths[3].exists() and paths[1].exists() and paths[2].exists()
+
+
+@pytest.mark.parametrize("linked", ["root", "shard"])
+def test_a_store_folder_that_is_a_link_is_neither_read_nor_written_through(tmp_path, caplog, linked):
+    """segmenter.fit_store given as a link to a user's folder (or a shard folder replaced by one):
+    no marker, shard or entry is written there, nothing is read or deleted through it, and the
+    warning names the link once per store; the fit is computed and kept, as with the stage cache."""
+    X = timed_data()
+    data, digest = PackedData(X), data_digest(X)
+    victim = tmp_path / "users_folder"
+    victim.mkdir()
+    (victim / "notes.txt").write_text("mine\n")
+    real = FitStore(tmp_path / "real")
+    key = real.key(data, 3, digest=digest, **SETTINGS)
+    if linked == "root":
+        (tmp_path / "link").symlink_to(victim, target_is_directory=True)
+        store, link = FitStore(tmp_path / "link"), tmp_path / "link"
+    else:
+        real._mark()
+        (real.root / key[:2]).symlink_to(victim, target_is_directory=True)
+        store, link = real, real.root / key[:2]
+    with caplog.at_level("WARNING"):
+        for k in (3, 3, 4):
+            fit, from_store = store.fit(data, k, digest=digest, **SETTINGS)
+            assert not from_store
+        assert_same_fit(fit, fit_mixture(X, 4, **SETTINGS))
+    assert sorted(p.name for p in victim.iterdir()) == ["notes.txt"]
+    warned = [r.getMessage() for r in caplog.records if "symbolic link" in r.getMessage()]
+    assert len(warned) == 1 and str(link) in warned[0], caplog.text
+    if linked == "root":  # trimming and clearing do not go through the link either
+        (victim / fit_store.MARKER).write_text(fit_store._MARKER_TEXT)
+        (victim / key[:2]).mkdir()
+        real.put(key, fit_mixture(X, 3, **SETTINGS))
+        os.replace(real.path(key), victim / key[:2] / f"{key}.npz")
+        assert store.trim() == 0 and store.counts().entries == 0
+        with pytest.raises(fit_store.NotAStoreError, match="symbolic link"):
+            store.clear()
+        assert (victim / key[:2] / f"{key}.npz").is_file()

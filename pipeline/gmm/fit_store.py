@@ -61,7 +61,11 @@ with the first entry). Its entries are ``<hh>/<key>.npz`` with ``key`` 32 lowerc
 and ``hh`` their first two, each a regular file whose stored key is its name; its temporary
 files are ``<hh>/.<key>.npz.<random>.tmp`` (:func:`~pipeline.atomic.make_temp_file`). Trimming
 and clearing delete those files only, and only in a folder with the marker: anything else in
-the folder (other files, dotfiles, folders, links) is never touched.
+the folder (other files, dotfiles, folders, links) is never touched. The store's folder and its
+sub-folders are never symbolic links (:func:`pipeline.atomic.linked_folder`, the rule of every
+cache): where one is (``segmenter.fit_store`` given as a link to another folder, a sub-folder
+replaced by one), nothing is read, written or deleted through it; a warning names it once, and
+the fits are computed and kept in the run, only not stored.
 
 Size. :meth:`FitStore.trim` deletes the least recently used entries (a hit refreshes an entry's
 modification time) until the store is under its bound; the segmenter calls it once after each
@@ -95,6 +99,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.atomic import linked_folder
 from pipeline.cache import atomic_write_bytes, library_versions, source_hash, stable_hash
 from pipeline.gmm import em
 from pipeline.gmm.bic import loglik_upper_bound
@@ -197,6 +202,18 @@ class FitStore:
             raise ValueError(f"fit_store_max_mb must be a positive number (MiB), got {max_mb!r}")
         self.root = Path(root)
         self.max_bytes = int(max_mb * 2**20)
+        self._warned_link = False
+
+    def _linked(self, key: str | None = None) -> bool:
+        """True (with a warning, once per store) if the store's folder, or the sub-folder of
+        ``key``, is a symbolic link: the store then neither reads nor writes through it."""
+        link = linked_folder(self.root, *([key[:2]] if key else []))
+        if link is not None and not self._warned_link:
+            self._warned_link = True
+            log.warning("the fit store's folder %s is a symbolic link; the fit store reads and writes through no "
+                        "link, so its fits are computed and not stored (remove the link, or set "
+                        "segmenter.fit_store to a folder of its own)", link)
+        return link is not None
 
     def path(self, key: str) -> Path:
         return self.root / key[:2] / f"{key}{_SUFFIX}"
@@ -210,6 +227,8 @@ class FitStore:
         checked against the fit asked for too (its K, D', ``max_iter``, regulariser, and the
         log-likelihood recomputed on its data)."""
         path = self.path(key)
+        if self._linked(key):
+            return None
         try:
             value = read_entry(path, key, expected)
         except FileNotFoundError:
@@ -240,6 +259,8 @@ class FitStore:
                 rows, cols = np.triu_indices(d)
                 arrays.update(weights=np.asarray(value.weights), means=np.asarray(value.means),
                               covariances_packed=np.asarray(value.covariances)[:, rows, cols])
+        if self._linked(key):
+            return False
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         try:
@@ -257,7 +278,10 @@ class FitStore:
             atomic_write_bytes(marker, _MARKER_TEXT.encode())
 
     def is_store(self) -> bool:
-        """True if the folder holds the store's marker file (and so may be trimmed or cleared)."""
+        """True if the folder holds the store's marker file (and so may be trimmed or cleared) and is
+        not a symbolic link."""
+        if linked_folder(self.root):
+            return False
         try:
             return (self.root / MARKER).read_text(encoding="utf-8") == _MARKER_TEXT
         except (OSError, UnicodeDecodeError):
@@ -368,12 +392,10 @@ class FitStore:
         be read safely, or is not their name) and those that are not regular files are left and
         counted in ``self.left``. A folder that does not exist holds none (0); one without :data:`MARKER` is not a
         store and raises :class:`NotAStoreError`, deleting nothing."""
-        if not self.root.exists():
+        if not self.root.exists() and not self.root.is_symlink():
             return 0
         if not self.is_store():
-            raise NotAStoreError(
-                f"{self.root} is not a fit store (it has no {MARKER} file, which a store gets with its first "
-                "entry): nothing deleted; give the store's folder, <cache_dir>/gmm_fits by default")
+            raise NotAStoreError(self._not_a_store())
         removed = 0
         self.left = {"unproved": 0, "not regular": 0}
         for kind, entry in list(self._own_files()):
@@ -385,6 +407,14 @@ class FitStore:
                 self.left["unproved"] += 1
         self.left["not regular"] = sum(1 for _ in self._named_not_regular())
         return removed
+
+    def _not_a_store(self) -> str:
+        """Why the folder is not one the store may trim or clear (see :meth:`is_store`)."""
+        if linked_folder(self.root):
+            return (f"{self.root} is a symbolic link (to {os.path.realpath(self.root)}): the fit store reads and "
+                    "deletes through no link, so nothing is deleted; give the folder itself if it is the store")
+        return (f"{self.root} is not a fit store (it has no {MARKER} file, which a store gets with its first "
+                "entry): nothing deleted; give the store's folder, <cache_dir>/gmm_fits by default")
 
     def _named_not_regular(self):
         """Paths with an entry's name in the store's sub-folders that are not regular files
@@ -628,8 +658,8 @@ def main(argv=None) -> int:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         return 0
-    if store.root.exists() and not store.is_store():
-        print(f"error: {store.root} is not a fit store (it has no {MARKER} file)", file=sys.stderr)
+    if (store.root.exists() or store.root.is_symlink()) and not store.is_store():
+        print(f"error: {store._not_a_store()}", file=sys.stderr)
         return 2
     c = store.counts()
     print(f"{store.root}: {c.entries} fits, {c.bytes / 2**20:.1f} MiB")
