@@ -3,16 +3,26 @@
 :func:`fetch` is the one entry point. It returns the path of a file whose bytes match the
 manifest's checksums, looking in this order:
 
-1. the cache, ``cache_dir/<name>`` (a ``<name>.verified`` sidecar records the checksums together
-   with the file's device, inode, size, mtime and ctime, so a big file is re-hashed only when it
-   changed: an edit that restores size and mtime still moves the ctime, which no user call can
-   set back);
+1. the cache, ``cache_dir/<name>``, hashed again at every use;
 2. the mirror, when one is given: ``mirror/<mirror_subdir>/<name>``, then ``mirror/<name>``. The
    mirror replaces the network entirely; a file missing from it is an error
    (:class:`FileUnavailable`), never a download;
 3. the network (stdlib urllib): streamed to ``<name>.part`` with retries, exponential backoff and
    resume by HTTP ``Range``, verified, then renamed into place. A file that fails verification never
    stays in the cache.
+
+Every file is hashed each time it is fetched, and the checksums returned (what the records'
+provenance states) are the ones measured then. No record vouches for a file instead: a record
+beside the file in the cache (its checksums keyed on device, inode, size, mtime and ctime) can be
+rewritten by anyone who can write the cache (a shared ``download_dir``) to pass an edited file
+with a sha256 nobody measured, and nothing a reader can check without hashing the file binds a
+record to its bytes. Hashing costs under 1% of parsing the same bytes, which every run does
+anyway: TUM Kitchen 0-0's 1 MB BVH hashes in 1.2 ms and parses in 166 ms (``read_bvh``); sha256
+runs at 0.3-1 GB/s here, sha256 and a git blob id together at about 170 MB/s (2 cores under load),
+and loading episode 0-0 or a TSSB series from the mirror took no measurably longer with every file
+hashed than with the records of earlier versions. This module neither reads nor writes those
+records any more; their ``*.verified`` files and ``.mirror-verified/`` folders in old caches are
+ignored, and may be deleted.
 
 What the network part refuses, so that a manifest cannot make it touch anything else:
 
@@ -60,11 +70,8 @@ except ImportError:  # pragma: no cover - Windows: no locking, downloads may rac
 __all__ = ["FetchError", "FileUnavailable", "fetch", "fetch_verified", "verify", "sha256_file", "git_blob_id"]
 
 CHUNK_SIZE = 1 << 20
-_VERIFIED_SUFFIX = ".verified"
 _PART_SUFFIX = ".part"
 _LOCK_SUFFIX = ".lock"
-#: Where records of verified mirror files live inside the cache (the mirror may be read-only).
-_MIRROR_RECORDS = ".mirror-verified"
 #: 4xx statuses worth retrying: request timeout and too many requests. 416 is handled separately.
 _RETRYABLE_4XX = {408, 429}
 #: Overall time allowed for one file, all attempts together (seconds). The largest pinned file
@@ -211,72 +218,6 @@ def verify(path: str | os.PathLike, source: SourceFile) -> None:
     _checksums(path, source)
 
 
-def _file_identity(stat: os.stat_result) -> dict:
-    """What a verification record is keyed on: the file's device and inode (a replaced file has
-    another), size, mtime and ctime in ns. ``touch`` can set an edited file's mtime back, but
-    nothing short of changing the system clock sets back its ctime, so an edit that keeps size and
-    mtime still invalidates the record."""
-    return {"dev": stat.st_dev, "ino": stat.st_ino, "size": stat.st_size,
-            "mtime_ns": stat.st_mtime_ns, "ctime_ns": stat.st_ctime_ns}
-
-
-def _recorded_sums(record_path: Path, path: Path, source: SourceFile) -> dict | None:
-    """The checksums ``record_path`` vouches for, if it describes ``path`` as it is now and they are
-    ``source``'s; else None."""
-    try:
-        record = json.loads(record_path.read_text())
-        stat = path.stat()
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or record.get("path") != str(path.resolve()):
-        return None
-    if any(record.get(k) != v for k, v in _file_identity(stat).items()):
-        return None
-    if source.size is not None and source.size != stat.st_size:
-        return None
-    # Every checksum the manifest gives must have been checked, against this very value.
-    if not all(not expected or record.get(key) == expected.lower()
-               for key, expected in (("sha256", source.sha256), ("git_blob", source.git_blob))):
-        return None
-    if not isinstance(record.get("sha256"), str):
-        return None  # a record from before sha256 was always measured: hash again
-    return {"sha256": record["sha256"], "git_blob": record.get("git_blob"), "size": stat.st_size}
-
-
-def _verify_with_record(path: Path, source: SourceFile, record_path: Path | None) -> dict:
-    """:func:`verify`, skipped when a record shows the unchanged file already passed; returns the
-    checksums (measured now or when the record was written).
-
-    On success the record is (re)written; failing to write it (read-only cache) only costs a
-    re-hash next time. On failure the stale record is removed.
-    """
-    sums = None if record_path is None else _recorded_sums(record_path, path, source)
-    if sums is not None:
-        return sums
-    try:
-        before = path.stat()
-        sums = _checksums(path, source)
-    except FetchError:
-        if record_path is not None:
-            with contextlib.suppress(OSError):
-                record_path.unlink()
-        raise
-    if record_path is not None:
-        _write_record(record_path, path, sums, before)
-    return sums
-
-
-def _write_record(record_path: Path, path: Path, sums: dict, stat: os.stat_result) -> None:
-    """Record that ``path`` (as ``stat`` describes it, taken before hashing) has checksums ``sums``.
-
-    The identity is the one from before hashing: a file changed while it was being hashed then
-    no longer matches, and is hashed again next time. A failed write only costs a re-hash.
-    """
-    record = {"path": str(path.resolve()), **sums, **_file_identity(stat)}
-    with contextlib.suppress(OSError):
-        atomic_write_text(record_path, json.dumps(record, indent=1) + "\n")
-
-
 # --------------------------------------------------------------------------------------------
 # fetch
 # --------------------------------------------------------------------------------------------
@@ -413,15 +354,13 @@ def fetch_verified(
     rel = _relative_name(source)
     cache_dir = Path(cache_dir)
     target = cache_dir / rel
-    record = target.with_name(target.name + _VERIFIED_SUFFIX)
     _refuse_symlinked_folders(cache_dir, rel)
 
-    sums = _cached(target, source, record)
+    sums = _cached(target, source)
     if sums is not None:
         return target, sums
     if mirror is not None:
-        claim_download_dir(cache_dir)
-        return _from_mirror(source, rel, Path(mirror), mirror_subdir, cache_dir)
+        return _from_mirror(source, rel, Path(mirror), mirror_subdir)
 
     _check_url(source.url, source)
     claim_download_dir(cache_dir)
@@ -432,18 +371,17 @@ def fetch_verified(
         raise _local_write_error(source, _LocalWriteError(target.parent, exc)) from exc
     with _file_lock(lock):
         # Another process may have finished the download while we waited for the lock.
-        sums = _cached(target, source, record)
+        sums = _cached(target, source)
         if sums is not None:
             return target, sums
         before = time.monotonic()
         sums = _download_verified(source, target, timeout=timeout, retries=retries, backoff=backoff,
                                   deadline=None if deadline is None else before + deadline,
                                   max_bytes=max_bytes, progress=progress)
-        _write_record(record, target, sums, target.stat())
     return target, sums
 
 
-def _cached(target: Path, source: SourceFile, record: Path) -> dict | None:
+def _cached(target: Path, source: SourceFile) -> dict | None:
     """The checksums of the cache's verified copy, or None; a copy that fails verification (or is
     a symbolic link) is deleted."""
     if target.is_symlink():
@@ -452,14 +390,13 @@ def _cached(target: Path, source: SourceFile, record: Path) -> dict | None:
     if not target.is_file():
         return None
     try:
-        return _verify_with_record(target, source, record)
+        return _checksums(target, source)
     except FetchError:
         target.unlink(missing_ok=True)
         return None
 
 
-def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: str | None,
-                 cache_dir: Path) -> tuple[Path, dict]:
+def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: str | None) -> tuple[Path, dict]:
     candidates = ([mirror / subdir / rel] if subdir else []) + [mirror / rel]
     for path in candidates:
         if path.is_file():
@@ -477,11 +414,8 @@ def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: s
             f"Without a mirror it would be downloaded from {source.url}. To fix: put the file at "
             f"{candidates[0]}, or unset the mirror (dataset.mirror / TUMBENCH_DATA_MIRROR) to download it"
         )
-    record_rel = PurePosixPath(_MIRROR_RECORDS, subdir or "", rel.with_name(rel.name + _VERIFIED_SUFFIX))
-    # A record is only worth a re-hash saved: where a folder on its way is a link, go without.
-    record = None if _symlinked_folder(cache_dir, record_rel) else cache_dir / record_rel
     try:
-        sums = _verify_with_record(path, source, record)
+        sums = _checksums(path, source)
     except FetchError as exc:
         raise FetchError(
             f"mirror file failed verification: {exc}. Replace {path} with the file from {source.url}"
@@ -578,7 +512,7 @@ def _download_verified(source: SourceFile, target: Path, *, timeout, retries, ba
     """Download ``source`` to ``target`` (via ``.part``), retrying and resuming; verify before the rename.
 
     ``deadline`` is a :func:`time.monotonic` instant (or None); ``max_bytes`` the ceiling for a
-    file without a pinned size. Returns the measured checksums (for the verification record).
+    file without a pinned size. Returns the measured checksums.
     """
     part = target.with_name(target.name + _PART_SUFFIX)
     mismatch_retried = False

@@ -195,14 +195,14 @@ def hashed(monkeypatch):
     return calls
 
 
-def test_cached_file_is_reused_without_request_or_rehash(server, tmp_path, hashed):
+def test_cached_file_is_reused_without_a_request_and_hashed_at_every_use(server, tmp_path, hashed):
     src = source(server, "good", git_blob=GIT_BLOB)
     first = fetch(src, cache_dir=tmp_path, **FAST)
-    assert (tmp_path / "data.bin.verified").is_file()
+    assert not list(tmp_path.glob("*.verified"))  # no record vouches for a file: it is hashed
     hashed.clear()
     assert fetch(src, cache_dir=tmp_path, **FAST) == first
     assert len(server.requests) == 1
-    assert hashed == []  # the sidecar vouched for the unchanged file
+    assert hashed == [first]
 
 
 def test_cached_file_changed_after_verification_is_rehashed_and_refetched(server, tmp_path):
@@ -296,14 +296,12 @@ def test_corrupt_mirror_file_raises_with_expected_and_actual(server, tmp_path):
     assert mirrored.read_bytes() == bad  # a mirror is never modified
 
 
-def test_mirror_verification_is_remembered_until_the_file_changes(server, tmp_path, hashed):
+def test_a_mirror_file_is_hashed_at_every_use_and_nothing_is_written_to_the_cache(server, tmp_path, hashed):
     mirrored = make_mirror(tmp_path / "mirror", "data.bin", PAYLOAD)
     kwargs = dict(cache_dir=tmp_path / "c", mirror=tmp_path / "mirror", **FAST)
     fetch(source(server, "good"), **kwargs)
-    assert hashed == [mirrored]
-    hashed.clear()
     fetch(source(server, "good"), **kwargs)
-    assert hashed == []
+    assert hashed == [mirrored, mirrored] and not (tmp_path / "c").exists()
     mirrored.write_bytes(b"y" * len(PAYLOAD))
     st = mirrored.stat()
     os.utime(mirrored, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))

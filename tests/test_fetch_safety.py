@@ -1,5 +1,5 @@
 """What the fetcher refuses: other schemes, other hosts, links in the cache, endless downloads,
-retrying a full disk; and what its verification records are keyed on. Against a real HTTP server
+retrying a full disk; and that every file is hashed as it is fetched (no record vouches for one). Against a real HTTP server
 on 127.0.0.1 (tests/_http_server.py)."""
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def test_symlinked_folder_inside_the_cache_is_refused(server, tmp_path):
     assert list(elsewhere.iterdir()) == [] and server.requests == []
 
 
-def test_mirror_records_are_not_written_through_a_symlinked_folder(server, tmp_path):
+def test_a_mirror_fetch_writes_nothing_into_the_cache_nor_through_a_link_there(server, tmp_path):
     mirror = tmp_path / "mirror"
     mirror.mkdir()
     (mirror / "data.bin").write_bytes(PAYLOAD)
@@ -117,7 +117,7 @@ def test_mirror_records_are_not_written_through_a_symlinked_folder(server, tmp_p
     cache.mkdir()
     (cache / ".mirror-verified").symlink_to(elsewhere, target_is_directory=True)
     assert fetch(source(server, "good"), cache_dir=cache, mirror=mirror, **FAST) == mirror / "data.bin"
-    assert list(elsewhere.iterdir()) == []  # verified without a record rather than through the link
+    assert list(elsewhere.iterdir()) == [] and [p.name for p in cache.iterdir()] == [".mirror-verified"]
 
 
 # --- deadline and streaming ----------------------------------------------------------------------------
@@ -181,11 +181,44 @@ def test_mirror_file_edited_with_size_and_mtime_kept_is_not_vouched_for_by_its_r
         fetch(source(server, "good"), **kwargs)
 
 
+@pytest.mark.parametrize("where", ["mirror", "download cache"])
+def test_an_edited_file_is_refused_whatever_a_record_beside_it_says(server, tmp_path, where):
+    """Anyone who can write the cache (a shared download_dir) could rewrite a verification record
+    (plain JSON: path, dev, ino, size, mtime_ns, ctime_ns) to vouch for an edited file, and the
+    records' provenance then stated a sha256 nobody measured. Every file is hashed as it is read:
+    an edit of one digit, size kept, is refused with the sha256 measured, whatever the cache holds."""
+    import json
+
+    mirror = tmp_path / "mirror"
+    mirror.mkdir()
+    (mirror / "data.bin").write_bytes(PAYLOAD)
+    cache = tmp_path / "cache"
+    kwargs = dict(cache_dir=cache, mirror=mirror if where == "mirror" else None, **FAST)
+    path, sums = fetch_verified(source(server, "good"), **kwargs)
+    assert sums["sha256"] == SHA256
+    damaged = bytearray(PAYLOAD)
+    damaged[1000] ^= 0x01
+    path.write_bytes(bytes(damaged))
+    st = path.stat()
+    forged = {"path": str(path.resolve()), "sha256": SHA256, "git_blob": None, "size": st.st_size,
+              "dev": st.st_dev, "ino": st.st_ino, "mtime_ns": st.st_mtime_ns, "ctime_ns": st.st_ctime_ns}
+    record = cache / (".mirror-verified/data.bin.verified" if where == "mirror" else "data.bin.verified")
+    record.parent.mkdir(parents=True, exist_ok=True)
+    record.write_text(json.dumps(forged))
+    requests = len(server.requests)
+    if where == "mirror":
+        with pytest.raises(FetchError, match=f"sha256 mismatch.*got {hashlib.sha256(damaged).hexdigest()}"):
+            fetch_verified(source(server, "good"), **kwargs)
+    else:  # the damaged copy is not the cache's: it is replaced by a fresh, verified download
+        path, sums = fetch_verified(source(server, "good"), **kwargs)
+        assert path.read_bytes() == PAYLOAD and sums["sha256"] == SHA256 and len(server.requests) == requests + 1
+
+
 def test_measured_sha256_is_returned_for_a_git_blob_only_source(server, tmp_path):
     src = source(server, "good", sha256=None, git_blob=GIT_BLOB, size=None)
     path, sums = fetch_verified(src, cache_dir=tmp_path, **FAST)
     assert sums["sha256"] == SHA256 and sums["git_blob"] == GIT_BLOB
-    _, again = fetch_verified(src, cache_dir=tmp_path, **FAST)  # from the record, same answer
+    _, again = fetch_verified(src, cache_dir=tmp_path, **FAST)  # the cached copy, hashed again: same answer
     assert again["sha256"] == SHA256 and len(server.requests) == 1
 
 
@@ -195,7 +228,7 @@ def test_created_files_get_the_umask_mode(server, tmp_path):
         path = fetch(source(server, "good"), cache_dir=tmp_path, **FAST)
     finally:
         os.umask(old)
-    for p in (path, tmp_path / "data.bin.verified"):
+    for p in (path, tmp_path / DOWNLOAD_MARKER):
         assert p.stat().st_mode & 0o777 == 0o664, (p, oct(p.stat().st_mode))
 
 

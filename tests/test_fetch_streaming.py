@@ -59,11 +59,11 @@ def _source(server, behaviour, payload, name="motion.bvh", git_blob=None):
 
 
 def test_blob_only_download_is_verified_while_streaming(server, payload, tmp_path, hashes_of_files):
-    path = fetch(_source(server, "good", payload), cache_dir=tmp_path, progress=False, backoff=0)
+    path, sums = fetch_module.fetch_verified(_source(server, "good", payload), cache_dir=tmp_path, progress=False,
+                                             backoff=0)
     assert path.read_bytes() == payload
     assert hashes_of_files == []  # the checksums came from the stream: the file was not read again
-    record = json.loads((tmp_path / "motion.bvh.verified").read_text())
-    assert record["git_blob"] == _blob(payload) and record["size"] == len(payload)
+    assert sums["git_blob"] == _blob(payload) and sums["size"] == len(payload)
 
 
 def test_resumed_blob_only_download_is_verified_including_the_bytes_already_there(server, payload, tmp_path,

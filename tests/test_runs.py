@@ -255,10 +255,11 @@ def test_readme_runs_leave_a_clean_clone_clean_and_record_its_commit(clone, data
                 "episodes/tum_kitchen_0-0/segments.csv"):
         assert (folder / rel).stat().st_mode & 0o777 == 0o644, rel
     cached = list((repo / ".cache" / "tumbench" / "segment").glob("*.npz"))
-    sidecars = [p for p in (repo / "datasets" / "cache").rglob("*") if p.is_file()]
-    assert cached and sidecars
-    for path in cached + sidecars:  # stage cache entries; the fetcher's records of verified mirror files
+    assert cached
+    for path in cached:  # stage cache entries
         assert path.stat().st_mode & 0o777 == 0o644, path
+    # Mirror files are hashed as they are read: no record of them is written to the download cache.
+    assert not [p for p in (repo / "datasets" / "cache").rglob("*") if p.is_file()]
     # A run on another dataset says so in its title, not "Reproduction of Fig. 13".
     title = (run_folder(other) / "index.md").read_text().splitlines()[0]
     assert title == "# fig13 settings on mocap6"

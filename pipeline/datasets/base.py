@@ -117,9 +117,9 @@ class Dataset:
         return path
 
     def file_checksum(self, file_name: str) -> str:
-        """The identity of a source file for provenance, ``sha256:<hex>``: the sha256 measured when the
-        file was last verified (in this run, or by the unchanged file's verification record), not
-        the value the manifest pins."""
+        """The identity of a source file for provenance, ``sha256:<hex>``: the sha256 measured when
+        this run fetched the file (every fetch hashes it; no record stands in for a measurement),
+        not the value the manifest pins."""
         if file_name not in self._verified:
             self.fetch(file_name)
         return f"sha256:{self._verified[file_name]['sha256']}"
