@@ -31,7 +31,16 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
   data error;
 - what ran is not the experiment: a dataset the experiment is not defined on (``fig13`` run with
   ``dataset=mocap6``), one setting of a sweep experiment, an ad-hoc sweep of a single-run
-  experiment, or one job of a sweep.
+  experiment, or one job of a sweep;
+- what ran is not the experiment as its committed config defines it, without ``--allow-overrides``
+  (:func:`experiment_changes`): the run's command-line overrides (a sweep's, in its
+  ``multirun.yaml``) set a key that changes what the experiment computes (the segmenter or one of
+  its settings, the dataset or its episodes, matching, chance, metrics, the seed, a sweeper's
+  values, anything but :data:`OUTPUT_ONLY_OVERRIDES` and the settings the segmenter declares
+  result-invariant), or a sweep's ``hydra.sweeper.params`` differ from those of
+  ``conf/experiment/<experiment>.yaml`` (a sweep experiment run on fewer segmenters, a subset of
+  its variants). With ``--allow-overrides`` such a run is published, and its ``index.md`` opens
+  with a notice that names every override and says its numbers are not the experiment's.
 
 The new folder is assembled beside the old one (``reports/.<experiment>.publish-*``) and swapped
 in with one atomic exchange (``renameat2(RENAME_EXCHANGE)`` on Linux; elsewhere two renames),
@@ -210,7 +219,7 @@ _COUNTS = ("an object of episode counts ({status: count}, counts integers >= 0)"
 #: The fields of run.json that every finished run (or sweep) has written, with their types.
 RUN_FIELDS = {"dataset": _STR, "episodes": _COUNTS, "exit_code": _INT, "experiment": _STR, "finished_utc": _STR,
               "git_commit": _STR, "stage": _STR, "status": _STR, "experiment_datasets": _STRS,
-              "sweep_experiment": _BOOL, "in_sweep": _BOOL}
+              "sweep_experiment": _BOOL, "in_sweep": _BOOL, "overrides": _STRS}
 SWEEP_FIELDS = {"episodes": _COUNTS, "exit_code": _INT, "experiment": _STR, "finished_utc": _STR, "git_commit": _STR,
                 "jobs": _INT, "kind": _STR, "status": _STR, "experiment_datasets": _STRS, "sweep_experiment": _BOOL}
 #: Fields checked when present.
@@ -253,19 +262,150 @@ def _check_failures(status: dict, where: Path, allow: bool) -> None:
                              "fix them, or pass --allow-failures to publish a report that shows them")
 
 
-def known_experiments(conf_dir: Path | None = None) -> list[str]:
-    """The project's experiment names: ``experiment.name`` of each ``conf/experiment/*.yaml``."""
+def experiment_configs(conf_dir: Path | None = None) -> dict[str, tuple[Path, dict]]:
+    """The project's experiments: ``experiment.name`` -> (its ``conf/experiment/*.yaml``, the
+    file's YAML), for every file that names one (the first, in file order, of a name given twice)."""
     import yaml
 
-    names = []
+    found: dict[str, tuple[Path, dict]] = {}
     for path in sorted(Path(conf_dir or PROJECT_ROOT / "conf" / "experiment").glob("*.yaml")):
         try:
-            name = ((yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("experiment") or {}).get("name")
-        except (OSError, ValueError, AttributeError):
+            cfg = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+            name = (cfg.get("experiment") or {}).get("name")
+        except (OSError, ValueError, AttributeError, yaml.YAMLError):
             continue  # a broken experiment config names no folder
         if isinstance(name, str):
-            names.append(name)
-    return names
+            found.setdefault(name, (path, cfg))
+    return found
+
+
+def known_experiments(conf_dir: Path | None = None) -> list[str]:
+    """The project's experiment names: ``experiment.name`` of each ``conf/experiment/*.yaml``."""
+    return list(experiment_configs(conf_dir))
+
+
+#: Overrides that change where a run's output goes, its progress display, its tracking or its
+#: figures, never what it computes: the only ones a run published without ``--allow-overrides``
+#: may have (``key`` one key, ``key.`` every key below it; ``group`` the config group choice).
+#: The data's location keys are among them because every file is verified against the manifest's
+#: checksums wherever it is read from, and the cache folders because a cached result is the
+#: computed one (keyed by everything it depends on). ``strict`` changes the exit code only (a
+#: published run exited 0); ``hydra.mode`` is checked on its own (one setting of a sweep
+#: experiment, an ad-hoc sweep). Not among them, though Hydra's: ``hydra.searchpath`` (it can
+#: put other configs in place of the committed ones) and ``hydra.sweeper.`` (what a sweep goes
+#: through); nor ``report.study_results`` and ``report.tuning_results``, which the report quotes.
+OUTPUT_ONLY_OVERRIDES = (
+    "experiment", "progress", "dataset.progress", "strict",
+    "cache_dir", "dataset.cache_dir", "dataset.download_dir", "dataset.mirror", "segmenter.sweep_cache",
+    "tracking", "tracking.", "report.dir", "report.figures", "report.dpi",
+    "hydra.run.", "hydra.sweep.", "hydra.mode", "hydra.output_subdir", "hydra.verbose",
+    "hydra/launcher", "hydra.launcher.", "hydra/job_logging", "hydra.job_logging.",
+    "hydra/hydra_logging", "hydra.hydra_logging.",
+)
+
+
+def override_key(override: str) -> str:
+    """The key (or config group) an override sets: ``segmenter.tol`` of ``+segmenter.tol=1e-4``."""
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def _output_only(override: str, invariant: set[str]) -> bool:
+    key = override_key(override)
+    return key in invariant or any(key == k or (k.endswith(".") and key.startswith(k)) for k in OUTPUT_ONLY_OVERRIDES)
+
+
+def _invariant_settings(targets: set) -> set[str]:
+    """``segmenter.<name>`` of every setting that all of the run's segmenter classes (the
+    ``_target_`` of each config it composed) declare result-invariant (``n_jobs``: where the work
+    runs, not its result). Only the project's own segmenters are looked up: publishing imports no
+    module a run folder names."""
+    from pipeline.stages.segment import _result_invariant_params
+
+    common: set[str] | None = None
+    for target in targets:
+        names: set[str] = set()
+        if isinstance(target, str) and target.startswith("pipeline.segmenters."):
+            try:
+                names = set(_result_invariant_params(target))
+            except Exception:  # not a class of the project's: nothing is invariant
+                names = set()
+        common = names if common is None else common & names
+    return {f"segmenter.{name}" for name in common or ()}
+
+
+def _committed_params(exp: str) -> dict[str, str]:
+    """``hydra.sweeper.params`` of the committed ``conf/experiment/<exp>.yaml`` (values as strings)."""
+    _, cfg = experiment_configs()[exp]
+    params = ((cfg.get("hydra") or {}).get("sweeper") or {}).get("params") or {}
+    return {str(k): str(v) for k, v in params.items()} if isinstance(params, dict) else {}
+
+
+def experiment_changes(status: dict, folder: Path) -> list[str]:
+    """What makes a checked run (or sweep) other than its experiment as its committed config
+    defines it: every command-line override that sets a key changing what it computes (all but
+    :data:`OUTPUT_ONLY_OVERRIDES` and the result-invariant settings of its segmenters), then, for a
+    sweep, every ``hydra.sweeper.params`` entry that differs from the committed one, as
+    ``hydra.sweeper.params.<key>=<value> (committed: <value>)``. Empty: it is the experiment.
+
+    A run's overrides are those its ``run.json`` records, a sweep's those of its
+    ``multirun.yaml`` (``hydra.overrides.task``), which :func:`check_run` has checked against
+    the rest of the folder.
+    """
+    if status.get("kind") == "sweep":
+        cfg = _read_yaml(folder, "multirun.yaml")
+        hydra = cfg.get("hydra") if isinstance(cfg.get("hydra"), dict) else {}
+        overrides = (hydra.get("overrides") or {}).get("task") if isinstance(hydra.get("overrides"), dict) else None
+        if not (isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)):
+            raise PublishRefused(f"{folder}/multirun.yaml holds no hydra.overrides.task (a list of strings), which "
+                                 "every sweep's records: it is not a config a sweep wrote; rerun")
+        params = ((hydra.get("sweeper") or {}).get("params") or {}) if isinstance(hydra.get("sweeper"), dict) else {}
+        params = {str(k): str(v) for k, v in params.items()} if isinstance(params, dict) else {}
+        configs = [_read_yaml(folder, f"runs/{name}/config.yaml") for name in _job_folders(folder)]
+    else:
+        overrides, params = status["overrides"], None
+        configs = [_read_yaml(folder, "config.yaml")]
+    targets = {(c.get("segmenter") or {}).get("_target_") if isinstance(c.get("segmenter"), dict) else None
+               for c in configs}
+    invariant = _invariant_settings(targets)
+    changes = [o for o in overrides if not _output_only(o, invariant)]
+    if params is not None:
+        committed = _committed_params(status["experiment"])
+        for key in sorted(set(params) | set(committed)):
+            if params.get(key) != committed.get(key):
+                changes.append(f"hydra.sweeper.params.{key}={params.get(key, '(none)')} "
+                               f"(committed: {committed.get(key, '(none)')})")
+    return changes
+
+
+def _check_overrides(status: dict, folder: Path, changes: list[str]) -> None:
+    if changes:
+        path, _ = experiment_configs()[status["experiment"]]
+        rel = path.relative_to(PROJECT_ROOT) if path.is_relative_to(PROJECT_ROOT) else path
+        raise PublishRefused(f"{folder} is not {status['experiment']!r} as {rel} defines it: it ran with settings "
+                             f"that change what the experiment computes: {' '.join(changes)} (only overrides of where "
+                             "output goes, progress, tracking and figures leave it the experiment). Rerun without "
+                             "them, or pass --allow-overrides to publish it all the same: its index.md then opens by "
+                             "naming them")
+
+
+#: The notice a report published with --allow-overrides opens with (after its title).
+OVERRIDES_NOTICE = ("> **Not the experiment as committed.** This report was published with `tumbench-publish "
+                    "--allow-overrides`: it ran `{experiment}` with settings that change what the experiment "
+                    "computes, so its numbers are not those of `{config}`:\n>\n{items}\n")
+
+
+def _mark_overrides(staging: Path, status: dict, changes: list[str]) -> None:
+    """Open the staged ``index.md`` (after its title) with :data:`OVERRIDES_NOTICE`."""
+    from pipeline.atomic import atomic_write_text
+
+    path, _ = experiment_configs()[status["experiment"]]
+    rel = path.relative_to(PROJECT_ROOT) if path.is_relative_to(PROJECT_ROOT) else path
+    items = "\n".join(f"> - `{c.replace('`', chr(39))}`" for c in changes)
+    notice = OVERRIDES_NOTICE.format(experiment=status["experiment"], config=rel, items=items)
+    lines = (staging / "index.md").read_text(encoding="utf-8").splitlines(keepends=True)
+    at = 1 if lines and lines[0].startswith("# ") else 0
+    atomic_write_text(staging / "index.md", "".join(lines[:at]) + ("\n" if at else "") + notice + "\n"
+                      + "".join(lines[at:]).lstrip("\n"))
 
 
 def _check_record(status: dict, where: Path) -> None:
@@ -594,10 +734,16 @@ def _exchange(a: Path, b: Path) -> bool:
     return True
 
 
-def publish(folder: Path, *, allow_failures: bool = False, reports_root: Path | None = None) -> Path:
-    """Publish ``folder`` to ``reports/<experiment>/``; returns the published folder."""
+def publish(folder: Path, *, allow_failures: bool = False, allow_overrides: bool = False,
+            reports_root: Path | None = None) -> Path:
+    """Publish ``folder`` to ``reports/<experiment>/``; returns the published folder. With
+    ``allow_overrides`` a run that is not the experiment as committed (:func:`experiment_changes`)
+    is published too, its ``index.md`` opening with :data:`OVERRIDES_NOTICE`."""
     folder = Path(folder).expanduser().resolve()
     status = check_run(folder, allow_failures)
+    changes = experiment_changes(status, folder)
+    if not allow_overrides:
+        _check_overrides(status, folder, changes)
     check_git(status.get("git_commit"))
     reports_root = Path(reports_root or PROJECT_ROOT / "reports")
     exp = status["experiment"]  # a known experiment's name (check_run): one folder name
@@ -610,6 +756,8 @@ def publish(folder: Path, *, allow_failures: bool = False, reports_root: Path | 
         try:
             staging.rmdir()
             copy_regular_files(folder, staging)
+            if changes:
+                _mark_overrides(staging, status, changes)
             os.chmod(staging, 0o777 & ~_umask())
             if not target.exists():
                 os.rename(staging, target)
@@ -638,9 +786,14 @@ def main(argv: list[str] | None = None) -> int:
                         "(multirun/<experiment>/<sweep>/) folder")
     parser.add_argument("--allow-failures", action="store_true",
                         help="publish even though some episodes failed, timed out or had a data error")
+    parser.add_argument("--allow-overrides", action="store_true",
+                        help="publish a run whose overrides change what the experiment computes (the segmenter "
+                        "or its settings, the dataset or its episodes, matching, chance, metrics, a sweep's values: "
+                        "anything but where output goes, progress, tracking and figures), which is refused without "
+                        "it; the published index.md then opens by naming every such override")
     args = parser.parse_args(argv)
     try:
-        target = publish(args.run_folder, allow_failures=args.allow_failures)
+        target = publish(args.run_folder, allow_failures=args.allow_failures, allow_overrides=args.allow_overrides)
     except PublishRefused as exc:
         print(f"tumbench-publish: refused: {exc}", file=sys.stderr)
         return 2

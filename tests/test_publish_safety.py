@@ -36,8 +36,8 @@ def pub(tmp_path, monkeypatch):
     old = signal.signal(signal.SIGALRM, alarm)
     signal.alarm(10)
 
-    def run(folder: Path):
-        return publish_mod.publish(folder, reports_root=reports)
+    def run(folder: Path, **options):
+        return publish_mod.publish(folder, reports_root=reports, **options)
 
     yield run, reports
     signal.alarm(0)
@@ -144,6 +144,66 @@ def test_a_sweep_is_checked_against_its_multirun_yaml_and_its_jobs(pub, tmp_path
     _refused(run, fewer, "12 jobs", "11")
     hidden = _copy(SWEEP, tmp_path / "hidden", episodes={"success": 1})
     _refused(run, hidden, "episodes")
+
+
+# -- the experiment as its committed config defines it ------------------------------------------
+#: Overrides that leave fig13 the experiment: where output goes, progress, tracking, figures, the
+#: data's and the caches' folders, and a setting the paper's method declares result-invariant.
+OUTPUT_ONLY = ["experiment=fig13", "tracking=none", "tracking.uri=sqlite:///x.db", "report.figures=false",
+               "report.dpi=80", "hydra.run.dir=/tmp/x", "progress=false", "dataset.progress=false",
+               "cache_dir=/tmp/c", "dataset.mirror=/m", "hydra/launcher=joblib", "segmenter.n_jobs=1",
+               "segmenter.fit_store=/tmp/f", "strict=true"]
+
+
+@pytest.mark.parametrize("overrides", [
+    ["segmenter=uniform"],  # the hostile walk-through's case: the paper's method replaced by a baseline
+    ["dataset.episodes=[0-0]", "matching.tolerance=3"],
+    ["matching.chance.draws=10"], ["seed=1"], ["+segmenter.tol=1e-4"], ["~segmenter.k_max"],
+    ["hydra.searchpath=[file:///elsewhere]"], ["report.study_results=/tmp/study.csv"], ["imports=[mine]"],
+])
+def test_a_run_with_overrides_of_what_it_computes_is_refused_naming_them(pub, tmp_path, overrides):
+    run, reports = pub
+    folder = _copy(RUN, tmp_path / "run", overrides=[*OUTPUT_ONLY, *overrides])
+    message = _refused(run, folder, "is not 'fig13' as conf/experiment/fig13.yaml defines it", "--allow-overrides")
+    assert all(o in message for o in overrides) and not any(o in message for o in OUTPUT_ONLY), message
+    assert not reports.exists() or not any(reports.iterdir())
+
+
+def test_only_output_overrides_publish_and_allow_overrides_publishes_a_variant_saying_so(pub, tmp_path):
+    run, reports = pub
+    plain = run(_copy(RUN, tmp_path / "plain", overrides=OUTPUT_ONLY))
+    assert (plain / "index.md").read_text() == (RUN / "index.md").read_text()  # no notice: it is the experiment
+    published = run(_copy(RUN, tmp_path / "variant", overrides=["segmenter=uniform", "tracking=none",
+                                                                   "dataset.episodes=[0-0]"]), allow_overrides=True)
+    lines = (published / "index.md").read_text().splitlines()
+    assert lines[0] == (RUN / "index.md").read_text().splitlines()[0]  # the title, then the notice
+    assert lines[2].startswith("> **Not the experiment as committed.**") and "--allow-overrides" in lines[2]
+    assert lines[4:6] == ["> - `segmenter=uniform`", "> - `dataset.episodes=[0-0]`"]
+    assert "\n".join(lines[7:]) == "\n".join((RUN / "index.md").read_text().splitlines()[2:])
+
+
+def _edit_sweep(folder: Path, task: list[str] | None = None, **params) -> Path:
+    import yaml
+
+    cfg = yaml.safe_load((folder / "multirun.yaml").read_text())
+    cfg["hydra"]["overrides"]["task"] += task or []
+    cfg["hydra"]["sweeper"]["params"].update(params)
+    (folder / "multirun.yaml").write_text(yaml.safe_dump(cfg))
+    return folder
+
+
+def test_a_sweep_with_fewer_values_than_its_committed_config_is_refused_or_published_as_a_variant(pub, tmp_path):
+    run, reports = pub
+    committed = "lower_0.80,lower_0.85,lower_0.90,lower_0.95,lower_0.99,upper_0.99,upper_0.995,upper_0.999"
+    # A variant subset given on the command line, and the same through the sweeper's params.
+    by_flag = _edit_sweep(_copy(SWEEP, tmp_path / "flag"), ["experiment.variant=lower_0.80,fixed_d8"])
+    _refused(run, by_flag, "experiment.variant=lower_0.80,fixed_d8", "--allow-overrides")
+    fewer = committed  # the committed list without its fixed_d* variants
+    by_params = _edit_sweep(_copy(SWEEP, tmp_path / "params"), **{"experiment.variant": fewer})
+    _refused(run, by_params, f"hydra.sweeper.params.experiment.variant={fewer} (committed: {committed},fixed_d2")
+    assert not reports.exists() or not any(reports.iterdir())
+    published = run(by_params, allow_overrides=True)
+    assert f"hydra.sweeper.params.experiment.variant={fewer}" in (published / "index.md").read_text()
 
 
 # -- files: regular, one link, bounded ----------------------------------------------------------
