@@ -30,6 +30,13 @@ def task_overrides() -> list[str]:
     return [] if hc is None else list(hc.overrides.task)
 
 
+def hydra_overrides() -> list[str]:
+    """The command line's overrides of Hydra's own config (``hydra.searchpath=[...]``,
+    ``hydra/launcher=joblib``), which Hydra keeps apart from the job's; ``[]`` outside Hydra."""
+    hc = _hydra()
+    return [] if hc is None else list(hc.overrides.hydra)
+
+
 def config_choices() -> dict[str, str]:
     """Config group -> chosen option (``{"segmenter": "pca_bic_gmm", ...}``); ``{}`` outside Hydra."""
     hc = _hydra()

@@ -223,7 +223,8 @@ RUN_FIELDS = {"dataset": _STR, "episodes": _COUNTS, "exit_code": _INT, "experime
 SWEEP_FIELDS = {"episodes": _COUNTS, "exit_code": _INT, "experiment": _STR, "finished_utc": _STR, "git_commit": _STR,
                 "jobs": _INT, "kind": _STR, "status": _STR, "experiment_datasets": _STRS, "sweep_experiment": _BOOL}
 #: Fields checked when present.
-OPTIONAL_FIELDS = {"variant": _OPT_STR, "jobs_unfinished": _INT, "kind": _STR, "strict": _BOOL}
+OPTIONAL_FIELDS = {"variant": _OPT_STR, "jobs_unfinished": _INT, "kind": _STR, "strict": _BOOL,
+                   "hydra_overrides": _STRS}
 
 
 def _check_types(status: dict, where: Path) -> None:
@@ -347,22 +348,27 @@ def experiment_changes(status: dict, folder: Path) -> list[str]:
     sweep, every ``hydra.sweeper.params`` entry that differs from the committed one, as
     ``hydra.sweeper.params.<key>=<value> (committed: <value>)``. Empty: it is the experiment.
 
-    A run's overrides are those its ``run.json`` records, a sweep's those of its
-    ``multirun.yaml`` (``hydra.overrides.task``), which :func:`check_run` has checked against
-    the rest of the folder.
+    A run's overrides are those its ``run.json`` records (``overrides``, and Hydra's own,
+    ``hydra_overrides``: ``hydra.searchpath``, ``hydra.sweeper.params.*``), a sweep's those of its
+    ``multirun.yaml`` (``hydra.overrides.task`` and ``.hydra``); :func:`check_run` has checked
+    both against the rest of the folder.
     """
     if status.get("kind") == "sweep":
         cfg = _read_yaml(folder, "multirun.yaml")
         hydra = cfg.get("hydra") if isinstance(cfg.get("hydra"), dict) else {}
-        overrides = (hydra.get("overrides") or {}).get("task") if isinstance(hydra.get("overrides"), dict) else None
-        if not (isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)):
-            raise PublishRefused(f"{folder}/multirun.yaml holds no hydra.overrides.task (a list of strings), which "
-                                 "every sweep's records: it is not a config a sweep wrote; rerun")
+        recorded = hydra.get("overrides") if isinstance(hydra.get("overrides"), dict) else {}
+        overrides = []
+        for part in ("task", "hydra"):
+            listed = recorded.get(part)
+            if not (isinstance(listed, list) and all(isinstance(o, str) for o in listed)):
+                raise PublishRefused(f"{folder}/multirun.yaml holds no hydra.overrides.{part} (a list of strings), "
+                                     "which every sweep's records: it is not a config a sweep wrote; rerun")
+            overrides += listed
         params = ((hydra.get("sweeper") or {}).get("params") or {}) if isinstance(hydra.get("sweeper"), dict) else {}
         params = {str(k): str(v) for k, v in params.items()} if isinstance(params, dict) else {}
         configs = [_read_yaml(folder, f"runs/{name}/config.yaml") for name in _job_folders(folder)]
     else:
-        overrides, params = status["overrides"], None
+        overrides, params = [*status["overrides"], *status.get("hydra_overrides", [])], None
         configs = [_read_yaml(folder, "config.yaml")]
     targets = {(c.get("segmenter") or {}).get("_target_") if isinstance(c.get("segmenter"), dict) else None
                for c in configs}

@@ -171,7 +171,11 @@ def test_a_run_with_overrides_of_what_it_computes_is_refused_naming_them(pub, tm
 
 def test_only_output_overrides_publish_and_allow_overrides_publishes_a_variant_saying_so(pub, tmp_path):
     run, reports = pub
-    plain = run(_copy(RUN, tmp_path / "plain", overrides=OUTPUT_ONLY))
+    # Hydra keeps overrides of its own config apart (run.json's hydra_overrides): a search path
+    # can put other configs in place of the committed ones.
+    _refused(run, _copy(RUN, tmp_path / "searchpath", hydra_overrides=["hydra/launcher=joblib", "hydra.searchpath=[x]"]),
+             "computes: hydra.searchpath=[x] (only")
+    plain = run(_copy(RUN, tmp_path / "plain", overrides=OUTPUT_ONLY, hydra_overrides=["hydra.run.dir=/tmp/x"]))
     assert (plain / "index.md").read_text() == (RUN / "index.md").read_text()  # no notice: it is the experiment
     published = run(_copy(RUN, tmp_path / "variant", overrides=["segmenter=uniform", "tracking=none",
                                                                    "dataset.episodes=[0-0]"]), allow_overrides=True)

@@ -328,14 +328,23 @@ def test_publish_refuses_what_is_not_a_clean_finished_reproduction_and_copies_wh
     assert sorted(p.name for p in victim.iterdir()) == ["precious.txt"]
     readme = repo / "README.md"
     readme.write_text(readme.read_text() + "\nlocal edit\n")
-    out = _publish(clone, good)
+    out = _publish(clone, good, "--allow-overrides")
     assert out.returncode == 2 and "not clean outside reports/" in out.stderr
     _git(repo, "checkout", "README.md")
+    # The toy segmenter on one episode at tolerance 3 is not fig13 as conf/experiment/fig13.yaml
+    # defines it (the walk-through published the uniform baseline as the paper's method this way).
+    out = _publish(clone, good)
+    assert out.returncode == 2 and "is not 'fig13' as conf/experiment/fig13.yaml defines it" in out.stderr
+    named = out.stderr.split("change what the experiment computes: ", 1)[1].split(" (only", 1)[0]
+    assert sorted(named.split()) == ["dataset.episodes=[0-0]", f"hydra.searchpath=[file://{clone[1] / 'conf'}]",
+                                     "matching.tolerance=3", "segmenter=toy"], named  # not tracking=none, progress=...
     assert _porcelain(repo) == before == "", "a refused publish changed the checkout"
 
-    out = _publish(clone, good)
+    out = _publish(clone, good, "--allow-overrides")
     assert out.returncode == 0, out.stderr
     published = repo / "reports" / "fig13"
+    notice = (published / "index.md").read_text().split("\n\n")[1]
+    assert notice.startswith("> **Not the experiment as committed.**") and "> - `segmenter=toy`" in notice
     assert "tolerance: 3 frames" in (published / "table.md").read_text()
     assert not (published / ".hydra").exists() and not list(published.glob("*.log"))
     assert (published / "index.md").exists() and not list(published.rglob("index.html"))  # inlined copies stay out
@@ -367,7 +376,11 @@ def test_publish_a_sweep_and_refuse_an_ad_hoc_one(clone, data_mirror):
     out = _publish(clone, sweep / "runs" / "0")
     assert out.returncode == 2 and "one job of a sweep" in out.stderr
     assert _porcelain(repo) == ""
-    out = _publish(clone, sweep)
+    out = _publish(clone, sweep)  # two segmenters on one dataset are not compare_segmenters as committed
+    assert out.returncode == 2 and "hydra.sweeper.params.segmenter='uniform,toy'" in out.stderr, out.stderr
+    assert "hydra.sweeper.params.segmenter=uniform,toy (committed: pca_bic_gmm," in out.stderr
+    assert _porcelain(repo) == ""
+    out = _publish(clone, sweep, "--allow-overrides")
     assert out.returncode == 0, out.stderr
     published = repo / "reports" / "compare_segmenters"
     board = pd.read_csv(published / "leaderboard.csv")
