@@ -22,7 +22,8 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
   run itself wrote: its ``config.yaml`` (a sweep's ``multirun.yaml``: experiment name, its
   datasets, sweep experiment or not, variant, dataset) and its ``records.jsonl`` (the datasets
   the records name, the episode counts); a sweep's job count and episode counts must be those of
-  its jobs' folders, each checked as a run;
+  its jobs' folders, each checked as a run, and its job count the number of jobs its
+  ``multirun.yaml``'s sweeper params and overrides make (a job removed is a partial sweep);
 - the ``experiment`` its ``run.json`` names is not one of the project's experiments (the names
   of ``conf/experiment/*.yaml``): the report goes to ``reports/<experiment>/`` of a known
   experiment, never to a path a record names (``/x``, ``..``, ``a/b``, ``""``);
@@ -534,6 +535,29 @@ def _check_run_config(status: dict, folder: Path, sub: str = "") -> None:
     _check_config(status, folder / sub if sub else folder, _read_yaml(folder, sub + "config.yaml"), "config.yaml")
 
 
+def _expanded_jobs(multirun: dict) -> int | None:
+    """The number of jobs Hydra's basic sweeper makes of a sweep's ``multirun.yaml`` (its
+    ``hydra.sweeper.params``, then the command line's overrides: the expansion of
+    :func:`pipeline.hydra_callbacks.job_overrides`); None for another sweeper, or values the
+    parser cannot expand without a config loader (``glob(...)``): not checked."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from pipeline.hydra_callbacks import BASIC_SWEEPER
+
+    hydra = multirun.get("hydra") if isinstance(multirun.get("hydra"), dict) else {}
+    sweeper = hydra.get("sweeper") if isinstance(hydra.get("sweeper"), dict) else {}
+    task = (hydra.get("overrides") or {}).get("task") if isinstance(hydra.get("overrides"), dict) else None
+    params = sweeper.get("params") or {}
+    if sweeper.get("_target_") != BASIC_SWEEPER or not isinstance(params, dict) or not isinstance(task, list):
+        return None
+    try:
+        parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()] + [str(o) for o in task])
+        return sum(len(batch) for batch in BasicSweeper.split_arguments(parsed, None))
+    except Exception:  # a value only Hydra's config loader expands (glob), or one it cannot parse
+        return None
+
+
 def _job_folders(folder: Path) -> list[str]:
     """The names of ``folder/runs/*`` folders (no link followed), in job order."""
     try:
@@ -572,7 +596,8 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
         if not status["sweep_experiment"]:
             raise PublishRefused(f"{folder} is an ad-hoc sweep of {exp!r}, whose report is a single run; publish a "
                                  "single run of it, or define a sweep experiment")
-        _check_config(status, folder, _read_yaml(folder, "multirun.yaml"), "multirun.yaml")
+        multirun = _read_yaml(folder, "multirun.yaml")
+        _check_config(status, folder, multirun, "multirun.yaml")
         _check_report(folder)
         jobs = _job_folders(folder)
         if not jobs:
@@ -580,6 +605,11 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
         if status["jobs"] != len(jobs):
             raise PublishRefused(f"{folder}/{RUN_STATUS} says the sweep ran {status['jobs']} jobs, but runs/ holds "
                                  f"{len(jobs)} job folders: jobs are missing or were added; rerun the sweep")
+        expected = _expanded_jobs(multirun)
+        if expected is not None and expected != status["jobs"]:
+            raise PublishRefused(f"{folder}/{RUN_STATUS} says the sweep ran {status['jobs']} jobs, but its multirun.yaml's "
+                                 f"sweeper params and overrides make {expected}: jobs are missing or were added; rerun "
+                                 "the sweep")
         counts: dict[str, int] = {}
         for name in jobs:
             sub = f"runs/{name}/"

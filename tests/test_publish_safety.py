@@ -144,6 +144,24 @@ def test_a_sweep_is_checked_against_its_multirun_yaml_and_its_jobs(pub, tmp_path
     _refused(run, fewer, "12 jobs", "11")
     hidden = _copy(SWEEP, tmp_path / "hidden", episodes={"success": 1})
     _refused(run, hidden, "episodes")
+    # A job removed, and run.json's job and episode counts edited to match the jobs left: the
+    # sweeper's values in multirun.yaml still make 12 jobs.
+    _refused(run, _keep_jobs(_copy(SWEEP, tmp_path / "partial"), 11), "says the sweep ran 11 jobs, but its multirun.yaml",
+             "make 12")
+
+
+def _keep_jobs(folder: Path, n: int) -> Path:
+    """Keep the sweep's first ``n`` jobs, with run.json's job and episode counts edited to match."""
+    counts: dict[str, int] = {}
+    for job in sorted((folder / "runs").iterdir(), key=lambda p: int(p.name)):
+        if int(job.name) >= n:
+            shutil.rmtree(job)
+            continue
+        for k, v in json.loads((job / "run.json").read_text())["episodes"].items():
+            counts[k] = counts.get(k, 0) + v
+    status = json.loads((folder / "run.json").read_text())
+    (folder / "run.json").write_text(json.dumps({**status, "jobs": n, "episodes": counts}))
+    return folder
 
 
 # -- the experiment as its committed config defines it ------------------------------------------
@@ -200,10 +218,10 @@ def test_a_sweep_with_fewer_values_than_its_committed_config_is_refused_or_publi
     run, reports = pub
     committed = "lower_0.80,lower_0.85,lower_0.90,lower_0.95,lower_0.99,upper_0.99,upper_0.995,upper_0.999"
     # A variant subset given on the command line, and the same through the sweeper's params.
-    by_flag = _edit_sweep(_copy(SWEEP, tmp_path / "flag"), ["experiment.variant=lower_0.80,fixed_d8"])
+    by_flag = _keep_jobs(_edit_sweep(_copy(SWEEP, tmp_path / "flag"), ["experiment.variant=lower_0.80,fixed_d8"]), 2)
     _refused(run, by_flag, "experiment.variant=lower_0.80,fixed_d8", "--allow-overrides")
     fewer = committed  # the committed list without its fixed_d* variants
-    by_params = _edit_sweep(_copy(SWEEP, tmp_path / "params"), **{"experiment.variant": fewer})
+    by_params = _keep_jobs(_edit_sweep(_copy(SWEEP, tmp_path / "params"), **{"experiment.variant": fewer}), 8)
     _refused(run, by_params, f"hydra.sweeper.params.experiment.variant={fewer} (committed: {committed},fixed_d2")
     assert not reports.exists() or not any(reports.iterdir())
     published = run(by_params, allow_overrides=True)
