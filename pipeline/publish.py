@@ -20,7 +20,8 @@ Runs never write to ``reports/``; this command is the one way in. It publishes a
 - its ``run.json`` is malformed (a field of :data:`RUN_FIELDS` / :data:`SWEEP_FIELDS` /
   :data:`OPTIONAL_FIELDS` of another type than the one stated there), or disagrees with what the
   run itself wrote: its ``config.yaml`` (a sweep's ``multirun.yaml``: experiment name, its
-  datasets, sweep experiment or not, variant, dataset) and its ``records.jsonl`` (the datasets
+  datasets, sweep experiment or not, variant, dataset), the overrides Hydra recorded there
+  (:data:`HYDRA_RECORDS`, where the folder has them) and its ``records.jsonl`` (the datasets
   the records name, the episode counts); a sweep's job count and episode counts must be those of
   its jobs' folders, each checked as a run, and its job count the number of jobs its
   ``multirun.yaml``'s sweeper params and overrides make (a job removed is a partial sweep);
@@ -533,6 +534,36 @@ def _check_single(status: dict, folder: Path, sub: str, allow_failures: bool) ->
 
 def _check_run_config(status: dict, folder: Path, sub: str = "") -> None:
     _check_config(status, folder / sub if sub else folder, _read_yaml(folder, sub + "config.yaml"), "config.yaml")
+    _check_hydra_record(status, folder, sub)
+
+
+#: Hydra's record of a run's overrides in its folder (``hydra.output_subdir``, ``.hydra`` by
+#: default): run.json's field -> (the file, where in it the list is).
+HYDRA_RECORDS = {"overrides": (".hydra/overrides.yaml", ()),
+                 "hydra_overrides": (".hydra/hydra.yaml", ("hydra", "overrides", "hydra"))}
+
+
+def _check_hydra_record(status: dict, folder: Path, sub: str = "") -> None:
+    """run.json's ``overrides`` and ``hydra_overrides`` are those Hydra recorded in the run's
+    folder (:data:`HYDRA_RECORDS`), where it has them (``hydra.output_subdir=null``: none)."""
+    import yaml
+
+    where = folder / sub if sub else folder
+    for field, (rel, path) in HYDRA_RECORDS.items():
+        data = _read_file(folder, sub + rel, MAX_CONFIG_BYTES)
+        if data is None:
+            continue
+        try:
+            recorded = yaml.safe_load(data.decode("utf-8"))
+            for key in path:
+                recorded = recorded.get(key)
+        except (ValueError, RecursionError, AttributeError, yaml.YAMLError):
+            recorded = None
+        if not (isinstance(recorded, list) and all(isinstance(o, str) for o in recorded)):
+            raise PublishRefused(f"{where}/{rel} holds no list of overrides{' at ' + '.'.join(path) if path else ''}: "
+                                 "it is not the record Hydra writes; rerun")
+        if status.get(field, []) != recorded:
+            raise _disagree(where, field, status.get(field, []), rel, "the overrides", recorded)
 
 
 def _expanded_jobs(multirun: dict) -> int | None:

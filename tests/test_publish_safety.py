@@ -204,6 +204,25 @@ def test_only_output_overrides_publish_and_allow_overrides_publishes_a_variant_s
     assert "\n".join(lines[7:]) == "\n".join((RUN / "index.md").read_text().splitlines()[2:])
 
 
+def test_run_json_overrides_must_be_those_hydra_recorded_in_the_run_folder(pub, tmp_path):
+    """Hydra's own record of the overrides (.hydra/overrides.yaml, .hydra/hydra.yaml), where the run
+    folder has it: a run.json edited to drop segmenter=uniform does not pass for fig13."""
+    import yaml
+
+    run, reports = pub
+    for name, task, hydra in [("task", ["segmenter=uniform"], []), ("hydra", [], ["hydra.searchpath=[x]"])]:
+        folder = _copy(RUN, tmp_path / name)
+        (folder / ".hydra").mkdir()
+        (folder / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(task))
+        (folder / ".hydra" / "hydra.yaml").write_text(yaml.safe_dump({"hydra": {"overrides": {"hydra": hydra,
+                                                                                                "task": task}}}))
+        field = "overrides" if name == "task" else "hydra_overrides"
+        _refused(run, folder, f"run.json says {field} is []", str((task or hydra)[0]))
+    assert not reports.exists() or not any(reports.iterdir())
+    (folder / ".hydra" / "hydra.yaml").write_text(yaml.safe_dump({"hydra": {"overrides": {"hydra": [], "task": []}}}))
+    assert run(folder) == reports / "fig13"  # as recorded: the experiment
+
+
 def _edit_sweep(folder: Path, task: list[str] | None = None, **params) -> Path:
     import yaml
 
