@@ -356,18 +356,8 @@ def experiment_changes(status: dict, folder: Path) -> list[str]:
     both against the rest of the folder.
     """
     if status.get("kind") == "sweep":
-        cfg = _read_yaml(folder, "multirun.yaml")
-        hydra = cfg.get("hydra") if isinstance(cfg.get("hydra"), dict) else {}
-        recorded = hydra.get("overrides") if isinstance(hydra.get("overrides"), dict) else {}
-        overrides = []
-        for part in ("task", "hydra"):
-            listed = recorded.get(part)
-            if not (isinstance(listed, list) and all(isinstance(o, str) for o in listed)):
-                raise PublishRefused(f"{folder}/multirun.yaml holds no hydra.overrides.{part} (a list of strings), "
-                                     "which every sweep's records: it is not a config a sweep wrote; rerun")
-            overrides += listed
-        params = ((hydra.get("sweeper") or {}).get("params") or {}) if isinstance(hydra.get("sweeper"), dict) else {}
-        params = {str(k): str(v) for k, v in params.items()} if isinstance(params, dict) else {}
+        task, hydra_overrides, params, _ = _sweep_record(folder, _read_yaml(folder, "multirun.yaml"))
+        overrides = [*task, *hydra_overrides]
         configs = [_read_yaml(folder, f"runs/{name}/config.yaml") for name in _job_folders(folder)]
     else:
         overrides, params = [*status["overrides"], *status.get("hydra_overrides", [])], None
@@ -408,7 +398,7 @@ def _mark_overrides(staging: Path, status: dict, changes: list[str]) -> None:
 
     path, _ = experiment_configs()[status["experiment"]]
     rel = path.relative_to(PROJECT_ROOT) if path.is_relative_to(PROJECT_ROOT) else path
-    items = "\n".join(f"> - `{c.replace('`', chr(39))}`" for c in changes)
+    items = "\n".join("> - `" + c.replace("`", "'") + "`" for c in changes)  # a backtick would end the code span
     notice = OVERRIDES_NOTICE.format(experiment=status["experiment"], config=rel, items=items)
     lines = (staging / "index.md").read_text(encoding="utf-8").splitlines(keepends=True)
     at = 1 if lines and lines[0].startswith("# ") else 0
@@ -566,7 +556,26 @@ def _check_hydra_record(status: dict, folder: Path, sub: str = "") -> None:
             raise _disagree(where, field, status.get(field, []), rel, "the overrides", recorded)
 
 
-def _expanded_jobs(multirun: dict) -> int | None:
+def _sweep_record(folder: Path, multirun: dict) -> tuple[list[str], list[str], dict[str, str], str | None]:
+    """What a sweep's ``multirun.yaml`` records of how it was made: the command line's overrides
+    (``hydra.overrides.task``, ``hydra.overrides.hydra``), the sweeper's params (values as
+    strings) and its ``_target_``."""
+    hydra = multirun.get("hydra") if isinstance(multirun.get("hydra"), dict) else {}
+    recorded = hydra.get("overrides") if isinstance(hydra.get("overrides"), dict) else {}
+    lists = []
+    for part in ("task", "hydra"):
+        listed = recorded.get(part)
+        if not (isinstance(listed, list) and all(isinstance(o, str) for o in listed)):
+            raise PublishRefused(f"{folder}/multirun.yaml holds no hydra.overrides.{part} (a list of strings), which "
+                                 "every sweep's records: it is not a config a sweep wrote; rerun")
+        lists.append(listed)
+    sweeper = hydra.get("sweeper") if isinstance(hydra.get("sweeper"), dict) else {}
+    params = sweeper.get("params") or {}
+    params = {str(k): str(v) for k, v in params.items()} if isinstance(params, dict) else {}
+    return lists[0], lists[1], params, sweeper.get("_target_")
+
+
+def _expanded_jobs(folder: Path, multirun: dict) -> int | None:
     """The number of jobs Hydra's basic sweeper makes of a sweep's ``multirun.yaml`` (its
     ``hydra.sweeper.params``, then the command line's overrides: the expansion of
     :func:`pipeline.hydra_callbacks.job_overrides`); None for another sweeper, or values the
@@ -576,14 +585,11 @@ def _expanded_jobs(multirun: dict) -> int | None:
 
     from pipeline.hydra_callbacks import BASIC_SWEEPER
 
-    hydra = multirun.get("hydra") if isinstance(multirun.get("hydra"), dict) else {}
-    sweeper = hydra.get("sweeper") if isinstance(hydra.get("sweeper"), dict) else {}
-    task = (hydra.get("overrides") or {}).get("task") if isinstance(hydra.get("overrides"), dict) else None
-    params = sweeper.get("params") or {}
-    if sweeper.get("_target_") != BASIC_SWEEPER or not isinstance(params, dict) or not isinstance(task, list):
+    task, _, params, target = _sweep_record(folder, multirun)
+    if target != BASIC_SWEEPER:
         return None
     try:
-        parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()] + [str(o) for o in task])
+        parsed = OverridesParser.create().parse_overrides([f"{k}={v}" for k, v in params.items()] + task)
         return sum(len(batch) for batch in BasicSweeper.split_arguments(parsed, None))
     except Exception:  # a value only Hydra's config loader expands (glob), or one it cannot parse
         return None
@@ -636,7 +642,7 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
         if status["jobs"] != len(jobs):
             raise PublishRefused(f"{folder}/{RUN_STATUS} says the sweep ran {status['jobs']} jobs, but runs/ holds "
                                  f"{len(jobs)} job folders: jobs are missing or were added; rerun the sweep")
-        expected = _expanded_jobs(multirun)
+        expected = _expanded_jobs(folder, multirun)
         if expected is not None and expected != status["jobs"]:
             raise PublishRefused(f"{folder}/{RUN_STATUS} says the sweep ran {status['jobs']} jobs, but its multirun.yaml's "
                                  f"sweeper params and overrides make {expected}: jobs are missing or were added; rerun "
