@@ -60,10 +60,12 @@ def linked_folder(folder: Path | str, *below: str) -> Path | None:
     """The first of ``folder``, ``folder/below[0]``, ``folder/below[0]/below[1]``, ... that is a
     symbolic link, or None (a missing one is none).
 
-    The rule of every cache (the stage and sweep caches, the fit store, the download cache): the
-    folders it writes its entries into, from its own folder down, are never links, so nothing is
-    written into (or read or deleted from) a folder that is not the cache's; the folder above its
-    own, which the user named (``cache_dir``), may be one.
+    The rule of every cache: the folders it writes its entries into, from its own folder down,
+    are never links, so nothing is written into (or read or deleted from) a folder that is not
+    the cache's. Its own folder is ``<cache_dir>/<stage>`` for the stage cache,
+    ``<sweep_cache>/per_dims`` for the sweep cache, ``segmenter.fit_store`` itself for the fit
+    store (its marker and shard folders are in it), and every folder below ``download_dir`` for
+    the download cache; the folders above those (``cache_dir``, ``download_dir``) may be links.
     """
     path = Path(folder)
     for part in ("", *below):
