@@ -48,7 +48,6 @@ import errno
 import hashlib
 import http.client
 import ipaddress
-import json
 import os
 import sys
 import time
