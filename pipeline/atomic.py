@@ -59,6 +59,25 @@ def make_temp_file(path: Path, suffix: str = ".tmp") -> tuple[int, str]:
     return fd, tmp
 
 
+def linked_folder(folder: Path | str, *below: str) -> Path | None:
+    """The first of ``folder``, ``folder/below[0]``, ``folder/below[0]/below[1]``, ... that is a
+    symbolic link, or None (a missing one is none).
+
+    The rule of every cache: the folders it writes its entries into, from its own folder down,
+    are never links, so nothing is written into (or read or deleted from) a folder that is not
+    the cache's. Its own folder is ``<cache_dir>/<stage>`` for the stage cache,
+    ``<sweep_cache>/per_dims`` for the sweep cache, ``segmenter.fit_store`` itself for the fit
+    store (its marker and shard folders are in it), and every folder below ``download_dir`` for
+    the download cache; the folders above those (``cache_dir``, ``download_dir``) may be links.
+    """
+    path = Path(folder)
+    for part in ("", *below):
+        path = path / part if part else path
+        if path.is_symlink():
+            return path
+    return None
+
+
 #: The guarded folders, by role (``report``: the running job's report.dir; ``sweep``: a sweep's
 #: folder): (its absolute paths, as the run names it and with its links resolved, descriptor
 #: opened by :func:`guard_folder`).
