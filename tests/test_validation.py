@@ -540,7 +540,7 @@ def test_a_mirror_entry_that_is_not_a_regular_file_is_named_as_such(tmp_path, ki
     entry.parent.mkdir(parents=True)
     os.mkfifo(entry) if kind == "fifo" else entry.mkdir()
     with pytest.raises(fetch.FileUnavailable, match=f"{entry} is not a regular file"):
-        fetch._from_mirror(source, fetch._relative_name(source), tmp_path / "mirror", None, tmp_path / "cache")
+        fetch._from_mirror(source, fetch._relative_name(source), tmp_path / "mirror", None)
 
 
 @pytest.mark.parametrize("where, key", [
