@@ -368,6 +368,7 @@ class FitStore:
         be read safely, or is not their name) and those that are not regular files are left and
         counted in ``self.left``. A folder that does not exist holds none (0); one without :data:`MARKER` is not a
         store and raises :class:`NotAStoreError`, deleting nothing."""
+        self.left = {"unproved": 0, "not regular": 0}
         if not self.root.exists():
             return 0
         if not self.is_store():
@@ -375,7 +376,6 @@ class FitStore:
                 f"{self.root} is not a fit store (it has no {MARKER} file, which a store gets with its first "
                 "entry): nothing deleted; give the store's folder, <cache_dir>/gmm_fits by default")
         removed = 0
-        self.left = {"unproved": 0, "not regular": 0}
         for kind, entry in list(self._own_files()):
             if kind == "temp":
                 _unlink(entry.path)
