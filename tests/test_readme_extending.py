@@ -1,8 +1,8 @@
-"""The README's "Adding a segmenter / dataset / metric / experiment", exactly as written.
+"""The how-to pages "Add a segmenter / dataset / metric / experiment" (docs/how-to/), exactly as written.
 
-Every file of those sections (a fenced block whose first line is ``# <path>``) is written into an
+Every file of those pages (a fenced block whose first line is ``# <path>``) is written into an
 empty folder, outside the repository; the fast tests use the files in this process, the slow
-ones run each section's commands (its ``bash`` block) from that folder with the CLI.
+ones run each page's commands (its first ``bash`` block) from that folder with the CLI.
 """
 
 from __future__ import annotations
@@ -24,10 +24,8 @@ _FENCE = re.compile(r"^```(\w+)\n(.*?)^```", re.S | re.M)
 
 
 def readme_section(what: str) -> str:
-    text = (PROJECT_ROOT / "README.md").read_text()
-    start = text.index(f"### Adding {'an' if what[0] in 'aeiou' else 'a'} {what}\n")
-    end = min(i for i in (text.find("\n### ", start + 1), text.find("\n## ", start + 1)) if i != -1)
-    return text[start:end]
+    """The text of the page ``docs/how-to/add-<what>.md``."""
+    return (PROJECT_ROOT / "docs" / "how-to" / f"add-{what}.md").read_text()
 
 
 def section_files(what: str) -> dict[str, str]:
@@ -42,8 +40,10 @@ def section_files(what: str) -> dict[str, str]:
 
 
 def section_commands(what: str) -> str:
+    """The page's first bash block: the commands that use its files (a later block is another
+    task's, validated by tests/test_docs.py)."""
     blocks = [body for lang, body in _FENCE.findall(readme_section(what)) if lang == "bash"]
-    assert len(blocks) == 1, f"'Adding a {what}' must have one bash block"
+    assert blocks, f"'Add a {what}' must have a bash block"
     return blocks[0]
 
 
@@ -146,19 +146,26 @@ def test_adding_a_metric_in_process(user_folder, registry_restored):
     assert "| e | longest predicted segment (frames) | 50 |" in md
 
 
-def _make_steps_csv(folder: Path) -> None:
-    """The section's first command (it writes the data file), run as written."""
+def _make_steps_csv(folder: Path) -> str:
+    """The section's first commands (they write the data file and print its sha256 and size), run
+    as written; returns what they print."""
     lines = section_commands("dataset").split("\nPYTHONPATH=")[0]
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
-    subprocess.run(["bash", "-c", lines], cwd=folder, env=env, check=True, timeout=120)
+    return subprocess.run(["bash", "-c", lines], cwd=folder, env=env, check=True, timeout=120, capture_output=True,
+                          text=True).stdout
 
 
 def test_adding_a_dataset_in_process(user_folder):
     from pipeline.stages.data import build_dataset
     from evaluation.segments import reference_segments
 
+    import yaml
+
     write_section("dataset", user_folder)
-    _make_steps_csv(user_folder)
+    printed = _make_steps_csv(user_folder)
+    (entry,) = yaml.safe_load((user_folder / "datasets" / "steps.yaml").read_text())["files"]
+    assert printed.split() == [entry["sha256"], str(entry["size"])]  # the page's way to get them gives its manifest's
+    assert f"`{entry['sha256']} {entry['size']}`" in readme_section("dataset")
     cfg = _user_dataset_config(user_folder)
     dataset = build_dataset(cfg.dataset)
     assert dataset.episode_names() == ["a", "b"]

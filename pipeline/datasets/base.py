@@ -55,6 +55,8 @@ class Dataset:
         Keep every ``stride``-th frame of motion and labels (the frame rate drops by the same
         factor; recorded in provenance). 1 keeps every frame.
 
+    Notes
+    -----
     Subclasses implement :meth:`load`; the harness calls :meth:`get`, which applies the options
     every dataset shares.
     """
