@@ -273,33 +273,52 @@ def _substitute(cmd: str, folder: Path, mirror: Path, port: int) -> str:
 
 
 def validate_command(words: list[str], folder: Path) -> int:
-    """Compose ``tumbench <words>`` as the CLI does and check every job it would launch, as a run
-    checks it before any work. Returns the number of jobs checked."""
+    """Compose ``tumbench <words>`` as the CLI does and put the jobs it would launch through the
+    checks a run makes before any work (:func:`pipeline.hydra_callbacks.validate_jobs`). Hydra
+    composes each job in about a second, so of a sweep's jobs only those are checked that bring a
+    value of the command's own swept keys not checked yet: the first job, and for
+    ``segmenter=a,b`` the first job of ``b`` (the experiment's own settings are its tests').
+    Returns the number of jobs checked."""
     from hydra import compose, initialize_config_dir
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from omegaconf import open_dict
 
+    import pipeline.hydra_callbacks as callbacks
     import pipeline.run_folder  # noqa: F401  (registers the resolvers of hydra.run.dir and hydra.sweep.dir)
-    from pipeline.hydra_callbacks import validate_jobs
     from pipeline.validation import import_user_modules
 
     flags = [w for w in words if w.startswith("-")]
     overrides = [w for w in words if not w.startswith("-")]
     parsed = OverridesParser.create().parse_overrides(overrides)
     plain = [o.input_line for o in parsed if not o.is_sweep_override()]
+    swept = {o.get_key_element() for o in parsed if o.is_sweep_override()}
+    every_job = callbacks.job_overrides
+
+    def jobs_bringing_a_new_value(config):
+        kept, seen = [], set()
+        for job in every_job(config) or []:
+            values = {o for o in job if o.split("=", 1)[0] in swept}
+            if not kept or values - seen:
+                kept.append(job)
+                seen |= values
+        return kept
+
     with initialize_config_dir(config_dir=str(PROJECT_ROOT / "conf"), version_base="1.3"):
         config = compose(config_name="config", overrides=plain, return_hydra_config=True)
         with open_dict(config):
             config.hydra.runtime.cwd = str(folder)
             config.hydra.runtime.output_dir = str(folder / "run")
-            config.hydra.sweep.dir = str(folder / "sweep")
             config.hydra.overrides.task = overrides
             if "-m" in flags or "--multirun" in flags:
                 config.hydra.mode = "MULTIRUN"
         HydraConfig.instance().set_config(config)
         import_user_modules(config)
-        return validate_jobs(config)
+        callbacks.job_overrides = jobs_bringing_a_new_value
+        try:
+            return callbacks.validate_jobs(config)
+        finally:
+            callbacks.job_overrides = every_job
 
 
 @pytest.mark.slow
@@ -327,7 +346,7 @@ def test_the_failing_forms_of_a_partial_sweep_exit_2_saying_what_the_page_says(t
     import preloaded
 
     page = _page(SWEEP_PAGE)
-    shown = [body.strip().splitlines()[0] for lang, body in _FENCE.findall(page) if lang == "text"]
+    shown = [body.strip().splitlines()[0] for body in re.findall(r"^ *```text\n(.*?)^ *```", page, re.S | re.M)]
     commands = block_commands(bash_blocks(PROJECT_ROOT / SWEEP_PAGE)[1])
     assert len(commands) == len(shown) == 4
     env = dict(os.environ, TUMBENCH_DATA_MIRROR=str(data_mirror))
