@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import ast
 import csv
+import html
 import re
 import sys
 from pathlib import Path
@@ -103,9 +104,13 @@ def _cell(text: str) -> str:
 
 
 def _code(text: str | None) -> str:
+    """``text`` as inline code in a table cell. A ``|`` would end the cell, and ``\\|`` inside
+    backticks shows its backslash on the site, so such a value is HTML code with ``&#124;``."""
     if text is None:
         return ""
-    return "`" + text.replace("|", "\\|").replace("`", "'") + "`"
+    if "|" in text:
+        return "<code>" + html.escape(text).replace("|", "&#124;") + "</code>"
+    return "`" + text.replace("`", "'") + "`"
 
 
 def _key_table(rows: list[tuple[str, str | None, str]], prefix: str = "") -> list[str]:
