@@ -18,7 +18,7 @@ progress: true
 # (null = no limit). Either way the fit runs in a child process group, killed as a whole.
 segment_timeout_s: null
 # Python modules imported before anything runs (and before the settings are checked), e.g. a
-# module that registers a metric of your own (README, "Adding a metric"): [mymetrics.longest_segment].
+# module that registers a metric of your own (docs/how-to/add-metric.md): [mymetrics.longest_segment].
 imports: []
 # The root of tumbench's caches: the stage cache (fitted segmentations, keyed by a hash of their
 # inputs) and the paper segmenter's sweep cache and fit store. Downloads go to dataset.download_dir.

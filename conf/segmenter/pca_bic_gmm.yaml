@@ -18,7 +18,7 @@ k_search: coarse_to_fine
 # Coarse-grid size of coarse_to_fine.
 coarse_points: 16
 # Every choice below is one the paper leaves open; each default follows a stated principle that
-# uses neither the labels nor the paper's numbers (README, "The unstated choices").
+# uses neither the labels nor the paper's numbers (docs/background/unstated.md).
 # EM initialisation: time (equal time bins, as the method authors' pbdlib; deterministic) or kmeans.
 init: time
 # PCA of the variables as measured (covariance: every TUM variable is in mm) or standardised (correlation).
