@@ -67,7 +67,8 @@ def test_the_readme_fits_on_two_screens_with_the_verdict_and_a_figure_on_the_fir
 def test_the_readme_quick_start_sets_the_mirror_before_the_run_and_keeps_the_ci_test_command():
     blocks = re.findall(r"^```bash\n(.*?)^```", _section(README, "Quick start"), re.S | re.M)
     run, test = blocks
-    assert run.splitlines()[0].startswith("export TUMBENCH_DATA_MIRROR=")
+    # The offline variable comes first, commented out: copied whole, the block runs (with internet).
+    assert run.splitlines()[0].startswith("# export TUMBENCH_DATA_MIRROR=")
     assert run.splitlines()[1].endswith("&& .venv/bin/tumbench")
     ci_line = next(l for l in (PROJECT_ROOT / ".ci" / "run").read_text().splitlines() if l.startswith("python3 -m venv"))
     assert test.strip() == ci_line  # the CI runs the README's test command, verbatim
