@@ -142,17 +142,22 @@ def test_the_site_builds_strictly_and_offline(tmp_path):
 
 @pytest.mark.slow
 def test_a_broken_link_fails_the_strict_build(tmp_path):
-    """The strict build really fails: the same site with one link to a missing page does not build."""
-    copy = tmp_path / "project"
-    shutil.copytree(DOCS, copy / "docs", symlinks=True, ignore=shutil.ignore_patterns("reports"))
-    (copy / "docs" / "reports").symlink_to(PROJECT_ROOT / "reports", target_is_directory=True)
-    shutil.copy(PROJECT_ROOT / "mkdocs.yml", copy / "mkdocs.yml")
-    (copy / "docs" / "index.md").write_text((DOCS / "index.md").read_text() + "\n[gone](how-to/no-such-page.md)\n")
+    """The site's settings make a broken link fatal: a one-page site with mkdocs.yml's theme,
+    strictness and link checks (without the API pages' plugin, for speed) and a link to a missing
+    page does not build."""
+    import yaml
+
+    config = yaml.safe_load((PROJECT_ROOT / "mkdocs.yml").read_text())
+    config.update(nav=["index.md"], plugins=["search"])
+    for key in ("not_in_nav", "exclude_docs", "site_dir"):
+        config.pop(key, None)
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "index.md").write_text("# Home\n\n[gone](how-to/no-such-page.md)\n")
+    (tmp_path / "mkdocs.yml").write_text(yaml.safe_dump(config))
     mkdocs = Path(sys.executable).parent / "mkdocs"
-    env = dict(os.environ, NO_MKDOCS_2_WARNING="1", PYTHONPATH=str(PROJECT_ROOT))
-    out = subprocess.run([str(mkdocs), "build", "--strict", "--site-dir", str(tmp_path / "site")], cwd=copy,
-                         capture_output=True, text=True, timeout=300, env=env)
-    assert out.returncode != 0 and "no-such-page.md" in out.stderr
+    out = subprocess.run([str(mkdocs), "build", "--site-dir", str(tmp_path / "site")], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300, env=dict(os.environ, NO_MKDOCS_2_WARNING="1"))
+    assert out.returncode != 0 and "no-such-page.md" in out.stderr, out.stderr[-2000:]
 
 
 def _nav_pages(nav) -> list[str]:
