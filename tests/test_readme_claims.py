@@ -107,3 +107,19 @@ def test_reports_readme_has_one_line_per_published_experiment_quoting_its_report
         assert " ".join(quote.split()) in report, (exp, quote)
         (figure,) = re.findall(r"Figure: \[[^\]]+\]\(([^)]+)\)", line)
         assert (REPORTS / figure).is_file() and figure.startswith(f"{exp}/"), figure
+
+
+def test_publishing_leaves_reports_readme_alone(tmp_path, monkeypatch):
+    """reports/README.md sits beside the experiments' folders: publishing replaces only
+    reports/<experiment>/, and its git check allows changes under reports/."""
+    import shutil
+
+    import pipeline.publish as publish_mod
+
+    monkeypatch.setattr(publish_mod, "check_git", lambda commit: "HEAD")
+    reports = tmp_path / "reports"
+    reports.mkdir()
+    shutil.copy(REPORTS / "README.md", reports / "README.md")
+    publish_mod.publish(shutil.copytree(REPORTS / "fig13", tmp_path / "run"), reports_root=reports)
+    assert (reports / "README.md").read_text() == (REPORTS / "README.md").read_text()
+    assert sorted(p.name for p in reports.iterdir() if not p.name.startswith(".")) == ["README.md", "fig13"]
