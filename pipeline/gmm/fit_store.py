@@ -392,12 +392,12 @@ class FitStore:
         be read safely, or is not their name) and those that are not regular files are left and
         counted in ``self.left``. A folder that does not exist holds none (0); one without :data:`MARKER` is not a
         store and raises :class:`NotAStoreError`, deleting nothing."""
+        self.left = {"unproved": 0, "not regular": 0}
         if not self.root.exists() and not self.root.is_symlink():
             return 0
         if not self.is_store():
             raise NotAStoreError(self._not_a_store())
         removed = 0
-        self.left = {"unproved": 0, "not regular": 0}
         for kind, entry in list(self._own_files()):
             if kind == "temp":
                 _unlink(entry.path)
