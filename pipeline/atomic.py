@@ -214,6 +214,36 @@ def read_bytes(path: Path | str) -> bytes:
         return reader.read()
 
 
+def remove_file(path: Path | str) -> bool:
+    """Remove the file (or link) ``path``, never a folder; below a guarded folder through its
+    descriptor (each step ``O_NOFOLLOW``, as :func:`atomic_write_bytes` writes), never through
+    the path, so a folder swapped for a link loses nothing. Returns whether a file was removed
+    (False: nothing there, a folder there, or a folder on the way that is a link or missing)."""
+    path = Path(path)
+    guard = _guard_for(Path(os.path.abspath(path)))
+    try:
+        if guard is None:
+            if path.is_symlink() or path.is_file():
+                path.unlink()
+                return True
+            return False
+        fd, parts = guard
+        folder = _open_folder_below(fd, parts[:-1], path, make=False)
+        try:
+            if stat.S_ISDIR(os.stat(parts[-1], dir_fd=folder, follow_symlinks=False).st_mode):
+                return False
+            os.unlink(parts[-1], dir_fd=folder)
+            return True
+        finally:
+            os.close(folder)
+    except FileNotFoundError:
+        return False
+    except OSError:
+        if guard is None:
+            raise
+        return False  # a step below the guarded folder that is a link or not a folder: not ours
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same directory, then rename.
 

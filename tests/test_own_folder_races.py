@@ -224,6 +224,29 @@ def test_after_a_swap_the_run_reads_back_its_own_files_and_keeps_its_record(tmp_
     assert folder_now(report) == moved.resolve()  # the summary names where the run's files are
 
 
+def test_after_a_swap_the_clean_up_of_earlier_files_removes_nothing_through_the_link(tmp_path, own):
+    """A rerun removes the episode files its last run listed in .tumbench-written; with the run
+    folder swapped for a link to another run's folder, that run's listed files used to go."""
+    from pipeline.atomic import atomic_write_text
+    from pipeline.stages import report as rep
+
+    other = tmp_path / "other_run" / "episodes" / "e"
+    other.mkdir(parents=True)
+    for name in ("segments.csv", "reference.csv"):
+        (other / name).write_text("another run's\n")
+    (other / rep.WRITTEN_LIST).write_text("segments.csv\nreference.csv\n")
+    before = _tree(tmp_path / "other_run")
+    report = tmp_path / "rd"
+    rf.open_run_folder(report, experiment="fig13", dataset="mocap6", status="running")
+    atomic_write_text(report / "episodes" / "e" / "old.png", "ours, from a run before\n")
+    atomic_write_text(report / "episodes" / "e" / rep.WRITTEN_LIST, "old.png\n")
+    report.rename(tmp_path / "rd.moved")
+    report.symlink_to(tmp_path / "other_run", target_is_directory=True)
+    rep._remove_earlier_files(report / "episodes" / "e")
+    assert _tree(tmp_path / "other_run") == before
+    assert not (tmp_path / "rd.moved" / "episodes" / "e" / "old.png").exists()  # ours went, through the descriptor
+
+
 @pytest.mark.parametrize("template, resolves", [
     ("{tmp}/rr/${{hydra:job.num}}", ["0", "1"]),
     ("{tmp}/rr/${{matching.tolerance}}", ["3", "4"]),  # was every job's the last value, 4

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from evaluation.matching import READINGS
 from evaluation.tables import (TableSettings, build_fig13_table, fig13_row_from_record, format_table_csv,
                                format_table_markdown, markdown_table)
-from pipeline.atomic import atomic_write_bytes, atomic_write_text
+from pipeline.atomic import atomic_write_bytes, atomic_write_text, is_guarded, read_bytes, remove_file
 from pipeline.records import curve_frame, fit_time, results_frame, write_records
 from pipeline.stages.report_html import write_report_html
 
@@ -53,15 +53,19 @@ WRITTEN_LIST = ".tumbench-written"
 
 
 def _remove_earlier_files(out_dir: Path) -> None:
-    """Delete the files :data:`WRITTEN_LIST` names in ``out_dir`` (plain files directly inside it)."""
+    """Delete the files :data:`WRITTEN_LIST` names in ``out_dir`` (plain files directly inside it),
+    read and removed through the run folder's descriptor (:func:`pipeline.atomic.read_bytes`,
+    :func:`pipeline.atomic.remove_file`): a run folder swapped for a link to another run's loses
+    none of that run's files."""
     listing = out_dir / WRITTEN_LIST
-    if listing.is_symlink() or not listing.is_file():
+    try:
+        names = read_bytes(listing).decode("utf-8", "replace").splitlines()
+    except OSError:  # none (a first run), a link, a folder: nothing of ours to remove
         return
-    for name in listing.read_text().splitlines():
-        path = out_dir / name
-        if name and "/" not in name and name not in (".", "..") and (path.is_symlink() or path.is_file()):
-            path.unlink()
-    listing.unlink()
+    for name in names:
+        if name and "/" not in name and name not in (".", ".."):
+            remove_file(out_dir / name)
+    remove_file(listing)
 
 
 def _record_written_files(out_dir: Path, paths: list[Path]) -> None:
@@ -136,7 +140,8 @@ def episode_dir(out: Path, rec: dict) -> Path:
 def write_report(result, cfg) -> Path:
     """Write every table and figure of a run, and index.md tying them together."""
     out = result.report_dir
-    out.mkdir(parents=True, exist_ok=True)
+    if not is_guarded(out / "index.md"):  # a guarded folder is written through its descriptor
+        out.mkdir(parents=True, exist_ok=True)
     dpi = int(cfg.report.get("dpi", 120))
     records = result.records
     write_records(out / "records.jsonl", records)
