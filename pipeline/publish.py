@@ -57,6 +57,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import errno
+import functools
 import json
 import os
 import re
@@ -372,6 +373,106 @@ def experiment_changes(status: dict, folder: Path) -> list[str]:
             if params.get(key) != committed.get(key):
                 changes.append(f"hydra.sweeper.params.{key}={params.get(key, '(none)')} "
                                f"(committed: {committed.get(key, '(none)')})")
+    return changes
+
+
+#: The config groups and keys whose values decide a run's numbers, compared between the run's
+#: config.yaml and the experiment composed afresh (:func:`config_changes`).
+COMPARED_KEYS = ("seed", "imports", "dataset", "segmenter", "matching", "experiment.name", "experiment.variant")
+
+#: Keys of :data:`COMPARED_KEYS` that decide nothing a run computes: a segmenter's declared search
+#: space (read by experiment=tuning only, a sweep) and the experiment's prose.
+UNCOMPARED_PREFIXES = ("segmenter.search.", "experiment.description")
+
+#: Composes ``conf/config.yaml`` with ``experiment=<name>`` in a process of its own (Hydra's
+#: global state stays the caller's) and prints the flattened values of :data:`COMPARED_KEYS`
+#: that resolve outside a run (``${hydra:...}`` paths do not; they are paths, not settings).
+_COMPOSE = r"""
+import json, sys
+import pipeline  # the project's resolvers
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from pipeline.mlflow_client import flatten
+conf, exp, keys = sys.argv[1], sys.argv[2], sys.argv[3].split(",")
+with initialize_config_dir(config_dir=conf, version_base=None):
+    cfg = compose("config", overrides=[f"experiment={exp}"])
+out = {}
+for key in keys:
+    node = OmegaConf.select(cfg, key, throw_on_resolution_failure=False)
+    if OmegaConf.is_dict(node):
+        for sub, value in flatten(OmegaConf.to_container(node, resolve=False)).items():
+            try:
+                out[f"{key}.{sub}"] = OmegaConf.select(cfg, f"{key}.{sub}")
+                if OmegaConf.is_config(out[f"{key}.{sub}"]):
+                    out[f"{key}.{sub}"] = OmegaConf.to_container(out[f"{key}.{sub}"], resolve=True)
+            except Exception:
+                out[f"{key}.{sub}"] = None
+    else:
+        try:
+            out[key] = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+        except Exception:
+            out[key] = None
+print(json.dumps(out, default=str))
+"""
+
+
+@functools.lru_cache(maxsize=None)
+def _composed_experiment(exp: str) -> dict:
+    """The values of :data:`COMPARED_KEYS` of ``experiment=<exp>`` as the committed conf/ composes
+    it (None where a value resolves only inside a run)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _COMPOSE, str(PROJECT_ROOT / "conf"), exp, ",".join(COMPARED_KEYS)],
+                          capture_output=True, text=True, cwd=PROJECT_ROOT, timeout=120)
+    if proc.returncode != 0:
+        raise PublishRefused(f"the committed experiment {exp!r} cannot be composed to compare the run with it: "
+                             f"{proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else proc.returncode}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def _is_path(value) -> bool:
+    return isinstance(value, str) and value.startswith(("/", "~"))
+
+
+def config_changes(status: dict, folder: Path) -> list[str]:
+    """What the run's own ``config.yaml`` (the config it ran, resolved) sets differently from its
+    experiment composed afresh from the committed conf/, on the keys that decide its numbers
+    (:data:`COMPARED_KEYS`, less what :func:`experiment_changes` lets through and paths), as
+    ``<key>=<the run's value> (experiment: <value>)``: the overrides run.json lists are the run's
+    word; this is what it ran. Empty for a sweep (its jobs' settings are checked through its
+    ``multirun.yaml``)."""
+    from pipeline.mlflow_client import flatten
+
+    if status.get("kind") == "sweep":
+        return []
+    ran = _read_yaml(folder, "config.yaml")
+    target = (ran.get("segmenter") or {}).get("_target_") if isinstance(ran.get("segmenter"), dict) else None
+    invariant = _invariant_settings({target})
+    allowed = [o for o in [*status["overrides"], *status.get("hydra_overrides", [])] if _output_only(o, invariant)]
+    exempt = {override_key(o) for o in allowed} | invariant
+    committed = _composed_experiment(status["experiment"])
+    flat_ran = {}
+    for key in COMPARED_KEYS:
+        head, _, rest = key.partition(".")
+        node = ran.get(head)
+        if rest:
+            node = node.get(rest) if isinstance(node, dict) else None
+            flat_ran[key] = node
+        elif isinstance(node, dict):
+            flat_ran.update({f"{key}.{k}": v for k, v in flatten(node).items()})
+        else:
+            flat_ran[key] = node
+    changes = []
+    for key in sorted(set(committed) | set(flat_ran)):
+        theirs, ours = committed.get(key), flat_ran.get(key)
+        if (key in exempt or any(key.startswith(e + ".") for e in exempt) or _output_only(key + "=", invariant)
+                or key.startswith(UNCOMPARED_PREFIXES)):
+            continue
+        if _is_path(theirs) or _is_path(ours) or (key in committed and theirs is None):
+            continue  # a path of this machine, or a value that resolves only inside a run
+        if ours != theirs:
+            changes.append(f"{key}={ours!r} (experiment: {theirs!r})")
     return changes
 
 
@@ -815,6 +916,8 @@ def publish(folder: Path, *, allow_failures: bool = False, allow_overrides: bool
     folder = Path(folder).expanduser().resolve()
     status = check_run(folder, allow_failures)
     changes = experiment_changes(status, folder)
+    if not changes:  # what the run says it changed; then what it ran
+        changes = config_changes(status, folder)
     if not allow_overrides:
         _check_overrides(status, folder, changes)
     check_git(status.get("git_commit"))

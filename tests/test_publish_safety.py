@@ -359,3 +359,34 @@ def test_a_file_or_a_missing_path_is_no_run_folder(pub, tmp_path):
     (tmp_path / "file.txt").write_text("x\n")
     for path in (tmp_path / "file.txt", tmp_path / "missing"):
         _refused(run, path, "has no readable run.json")
+
+
+@pytest.mark.parametrize("edit, named", [
+    (None, None),
+    ({"segmenter": {"_target_": "pipeline.segmenters.uniform.UniformSegmenter"}}, "segmenter._target_"),
+    ({"matching": {"tolerance": 7}}, "matching.tolerance"),
+    ({"seed": 3}, "seed"),
+])
+def test_what_a_run_ran_is_compared_with_its_experiment_composed_afresh(tmp_path, edit, named):
+    """run.json's override list is the run's word; its config.yaml is what it ran. A run whose
+    list was edited to drop segmenter=uniform (and .hydra/overrides.yaml with it) still ran the
+    uniform baseline: its config says so, against the committed experiment composed anew."""
+    import shutil
+
+    import yaml
+
+    from pipeline.publish import config_changes
+
+    folder = tmp_path / "run"
+    shutil.copytree(PROJECT_ROOT / "reports" / "fig13", folder)
+    status = json.loads((folder / "run.json").read_text())
+    if edit:
+        cfg = yaml.safe_load((folder / "config.yaml").read_text())
+        for key, value in edit.items():
+            cfg[key] = {**cfg[key], **value} if isinstance(value, dict) else value
+        (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    changes = config_changes(status, folder)
+    if named is None:
+        assert changes == [], changes  # the published Fig. 13 run is the experiment
+    else:
+        assert [c.split("=", 1)[0] for c in changes] == [named], changes
