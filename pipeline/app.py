@@ -147,7 +147,24 @@ def _task(cfg: DictConfig):
         return None
     if not _hydra_context()[3]:  # a sweep's exit code comes from all its jobs (SweepCallback)
         EXIT["code"] = max(EXIT["code"], getattr(result, "exit_code", 0))
+    else:
+        _stop_sweep_if_moved()
     return result
+
+
+def _stop_sweep_if_moved() -> None:
+    """After a job of a sweep: the sweep's folder is still the one the sweep made, or the sweep
+    stops here, before Hydra writes the next job's ``.hydra/`` and log by path into whatever the
+    path names now (Hydra runs the jobs of its basic launcher one after the other in this
+    process and catches a job's ``Exception``; ``SystemExit`` ends the launcher)."""
+    from pipeline.run_folder import check_own_folder_kept
+
+    try:
+        check_own_folder_kept(", while a job of the sweep ran")
+    except ConfigError as exc:
+        print(f"tumbench: {exc}", file=sys.stderr)
+        EXIT["code"] = EXIT_BAD_CONFIG
+        raise SystemExit(EXIT_BAD_CONFIG) from None
 
 
 # An absolute path: the console script imports this module from the editable checkout, and

@@ -309,3 +309,21 @@ def test_what_hydra_cannot_set_up_is_named_before_the_folder_is_made(tmp_path):
     with pytest.raises(ConfigError, match="broken symbolic link") as err:
         rf.check_own_folder("hydra.run.dir", tmp_path / "lk6" / "sub")
     assert err.value.key == "hydra.run.dir"
+
+
+def test_a_sweep_whose_folder_is_replaced_stops_before_the_next_job(tmp_path, own, victim):
+    """Hydra writes each job's .hydra/ and log by path before the job's task runs: a sweep folder
+    swapped for a link to another sweep while job 0 ran would get job 1's files. The end of
+    each job checks the sweep's folder and ends the sweep (SystemExit: Hydra's launcher catches
+    a job's Exception and goes on)."""
+    from pipeline import app
+
+    sweep = tmp_path / "multirun" / "s"
+    rf.record_own_folder("hydra.sweep.dir", sweep)
+    app._stop_sweep_if_moved()  # untouched: the sweep goes on
+    before = _tree(victim)
+    sweep.rename(tmp_path / "s.moved")
+    sweep.symlink_to(victim, target_is_directory=True)
+    with pytest.raises(SystemExit) as stop:
+        app._stop_sweep_if_moved()
+    assert stop.value.code == 2 and _tree(victim) == before
