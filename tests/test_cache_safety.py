@@ -197,6 +197,49 @@ def test_a_segment_entry_with_non_finite_or_absurd_fitted_numbers_is_a_miss(tmp_
     assert any(r.levelname == "WARNING" for r in caplog.records)
 
 
+@pytest.mark.parametrize("how", ["responsibilities of twice the frames", "psi of twice the frames",
+                                 "negated covariances", "zero covariances", "weights not a distribution",
+                                 "gmm_ not the stored mixture"])
+def test_a_segment_entry_whose_finite_fit_no_fit_could_make_is_a_miss(tmp_path, caplog, how):
+    """Finite but impossible: arrays of the wrong shape, covariances not positive definite, a
+    mixture that is not the one stored beside it. The paper's segmenter rebuilds the mixture from
+    the stored weights, means and covariances and compares what it gives (check_fitted_state):
+    before, each was a hit, and the figures failed late or drew impossible Gaussians."""
+    from pipeline.gmm.gmr import TimeGMM
+    from pipeline.stages.segment import SegmentationRecord, check_cached_record
+
+    X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
+    seg = PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
+    rec = SegmentationRecord("k", seg.name, {}, "success", boundaries=seg.boundaries_, n_frames=240,
+                             segmenter=seg, summary=seg.run_summary())
+    value = cached_record(rec)
+    fitted = value["fitted"]
+    cache = StageCache(tmp_path, "segment")
+
+    def check(v):
+        check_cached_record(v, "k", 240)
+        PcaBicGmmSegmenter().check_fitted_state(v["fitted"], 240)
+
+    assert cache.put("k", value, classes=fitted_classes())
+    assert cache.get("k", check=check, classes=fitted_classes()) is not None
+    if how == "responsibilities of twice the frames":
+        fitted["responsibilities_"] = np.vstack([fitted["responsibilities_"]] * 2)
+    elif how == "psi of twice the frames":
+        fitted["psi_"] = np.vstack([fitted["psi_"]] * 2)
+    elif how == "negated covariances":
+        fitted["covariances_"] = -fitted["covariances_"]
+    elif how == "zero covariances":
+        fitted["covariances_"] = np.zeros_like(fitted["covariances_"])
+    elif how == "weights not a distribution":
+        fitted["weights_"] = fitted["weights_"] * 3
+    elif how == "gmm_ not the stored mixture":
+        fitted["gmm_"] = TimeGMM(fitted["weights_"], fitted["means_"] + 1.0, fitted["covariances_"])
+    assert cache.put("k", value, classes=fitted_classes())
+    caplog.clear()
+    assert cache.get("k", check=check, classes=fitted_classes()) is None
+    assert "stage cache entry" in caplog.text and "is not used" in caplog.text
+
+
 def _sweep_args(tmp_path):
     X = np.cumsum(np.random.default_rng(2).normal(size=(150, 3)), axis=0)
     t = np.arange(150, dtype=float)

@@ -123,6 +123,14 @@ class Segmenter:
         with it; the harness calls this in its own process before forking, and the children
         inherit the result. Must not change any result. Nothing by default."""
 
+    def check_fitted_state(self, fitted: dict, n_frames: int) -> None:
+        """Raise ``ValueError`` when ``fitted`` (the learned attributes of a fit of this segmenter
+        on ``n_frames`` frames, as a cache stores them) is not one a fit could have made: the
+        harness calls it on a stage-cache entry before it uses one, after checking that every
+        number is finite and the boundaries are the record's. A subclass whose attributes derive
+        from others recomputes them and compares (shapes, positive definite covariances, the
+        segmentation they give). Nothing more to check by default."""
+
     # -- results ------------------------------------------------------------------------------
     @property
     def segments_(self) -> Segments:

@@ -814,6 +814,36 @@ class PcaBicGmmSegmenter(Segmenter):
         return [plot_bic_sweep(self, out / "bic_sweep.png", dpi=dpi), plot_bic_curve(self, out / "bic_curve.png", dpi=dpi),
                 plot_gmm_time(self, out / "gmm_time.png", dpi=dpi)]
 
+    def check_fitted_state(self, fitted: dict, n_frames: int) -> None:
+        """A stored fit is one a fit could have made: the mixture over time rebuilt from its
+        ``weights_``, ``means_`` and ``covariances_`` (their shapes agreeing with ``n_components_``,
+        the weights a distribution, every covariance positive definite) is its ``gmm_`` and gives
+        its ``responsibilities_`` over the ``n_frames`` frames and its ``boundaries_``; ``psi_``
+        holds one row per frame. Raises ``ValueError`` (the stage cache then refits)."""
+        try:
+            w, mu, cov = (np.asarray(fitted[k], dtype=np.float64) for k in ("weights_", "means_", "covariances_"))
+            resp, bounds, k = np.asarray(fitted["responsibilities_"]), np.asarray(fitted["boundaries_"]), \
+                fitted["n_components_"]
+        except KeyError as exc:
+            raise ValueError(f"the stored fit lacks {exc}") from None
+        if w.shape != (k,) or np.any(w < 0) or not math.isclose(float(w.sum()), 1.0, abs_tol=1e-6):
+            raise ValueError(f"weights_ of shape {w.shape} is not a distribution over n_components_={k} Gaussians")
+        gmm = TimeGMM(w, mu, cov)  # shapes, positive time variances
+        np.linalg.cholesky(cov)    # LinAlgError, a ValueError: a covariance that is not positive definite
+        stored = fitted.get("gmm_")
+        if stored is not None and not all(np.array_equal(np.asarray(getattr(stored, a, None)), np.asarray(getattr(gmm, a)))
+                                          for a in ("weights", "means", "covariances")):
+            raise ValueError("gmm_ is not the mixture of weights_, means_ and covariances_")
+        if resp.shape != (n_frames, k) or not np.allclose(gmm.time_responsibilities(np.arange(n_frames)), resp,
+                                                          rtol=0, atol=1e-9):
+            raise ValueError(f"responsibilities_ (shape {resp.shape}) are not those of the stored mixture over the "
+                             f"episode's {n_frames} frames")
+        if not np.array_equal(np.asarray(gmm.segmentation(n_frames)[0]), bounds):
+            raise ValueError("the stored mixture does not give the stored boundaries")
+        psi = fitted.get("psi_")
+        if psi is not None and (np.ndim(psi) != 2 or np.shape(psi)[0] != n_frames):
+            raise ValueError(f"psi_ of shape {np.shape(psi)} does not hold one row per frame ({n_frames})")
+
     def run_summary(self) -> dict:
         """The base summary (segments, D', cumulative ratio, K, Gaussians never dominant) and the
         K cap: where BIC still fell at the largest K the frames allow, the K search cap, not BIC,

@@ -288,8 +288,12 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
     if not oracle:
         reference = None
     key = segmentation_key(episode, segmenter_cfg, reference)
-    hit = cache.get(key, check=lambda value: check_cached_record(value, key, episode.n_frames),
-                    classes=fitted_classes())
+    def check(value):
+        check_cached_record(value, key, episode.n_frames)
+        if value["fitted"] is not None:
+            segmenter.check_fitted_state(value["fitted"], episode.n_frames)
+
+    hit = cache.get(key, check=check, classes=fitted_classes())
     if hit is not None:
         return record_from_cache(hit, segmenter, oracle)
     name = getattr(segmenter, "name", type(segmenter).__name__)
