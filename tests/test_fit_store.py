@@ -13,6 +13,7 @@ from pipeline.gmm.em import CovarianceError, PackedData, fit_mixture
 from pipeline.gmm.fit_store import FitStore, data_digest, em_settings, fit_key
 from pipeline.segmenters.pca_bic_gmm import PcaBicGmmSegmenter
 
+from fit_store_writer import hammer
 from forged_npz import FORGERIES, bounded, forge
 from test_pca_bic_gmm import piecewise_linear
 
@@ -95,28 +96,13 @@ def test_the_code_version_hashes_the_em_module_only():
     assert bic.__file__ not in str(fit_store.fit_code_version.__doc__)
 
 
-def _hammer(root, key, fit, rounds, out):
-    store = FitStore(root)
-    seen = 0
-    for _ in range(rounds):
-        store.put(key, fit)
-        got = store.get(key)
-        if got is not None:
-            if not (np.array_equal(got.means, fit.means) and np.array_equal(got.covariances, fit.covariances)
-                    and got.log_likelihood == fit.log_likelihood):
-                out.put("torn read")
-                return
-            seen += 1
-    out.put(seen)
-
-
 def test_concurrent_writers_of_one_key_in_real_processes_leave_a_whole_entry(tmp_path):
     X = timed_data()
     fit = fit_mixture(X, 6, **SETTINGS)
     key = fit_key(data_digest(X), 6, em_settings(3, **SETTINGS))
     ctx = mp.get_context("spawn")  # fresh interpreters: no state shared with this one
     out = ctx.Queue()
-    procs = [ctx.Process(target=_hammer, args=(str(tmp_path), key, fit, 40, out)) for _ in range(4)]
+    procs = [ctx.Process(target=hammer, args=(str(tmp_path), key, fit, 40, out)) for _ in range(4)]
     for p in procs:
         p.start()
     results = [out.get(timeout=120) for _ in procs]
