@@ -143,9 +143,28 @@ def test_clasp_module_imports_neither_claspy_nor_numba(monkeypatch):
     spec.loader.exec_module(importlib.util.module_from_spec(spec))  # raises if it imports either
 
 
+@pytest.fixture()
+def numba_unoptimised(monkeypatch):
+    """numba compiles at LLVM -O0 and writes nothing to its disk cache, for this test only.
+
+    The first ClaSP fit in a process compiles claspy's parallel kernels, which numba's disk cache
+    cannot serve (they take the distance and score functions as arguments; numba/numba#9237):
+    about 76 s of CPU at numba's default -O3 here, about 20 s at -O0 (measured on this machine,
+    with claspy's small kernels loaded from its cache either way). The level changes how fast the
+    compiled code runs, not what it computes: without fastmath (claspy asks for none) LLVM keeps
+    IEEE semantics at every level. Nothing is saved because numba's cache index does not record
+    the level: an -O0 entry written to claspy's ``__pycache__`` would be loaded by later runs.
+    """
+    import numba.core.caching
+    import numba.core.config
+
+    monkeypatch.setattr(numba.core.config, "OPT", type(numba.core.config.OPT)(0))
+    monkeypatch.setattr(numba.core.caching.Cache, "save_overload", lambda self, sig, data: None)
+
+
 @needs_claspy
 @pytest.mark.slow  # numba compiles claspy's kernels in every new process (they take functions as arguments)
-def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random_alone(tmp_path):
+def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random_alone(tmp_path, numba_unoptimised):
     rng = np.random.default_rng(4)
     t = np.arange(1200)
     x = np.where(t < 700, np.sin(2 * np.pi * t / 20), np.sign(np.sin(2 * np.pi * t / 50))) + 0.1 * rng.normal(size=1200)
