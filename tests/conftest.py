@@ -31,9 +31,18 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if DATA_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.realdata)
-    # The end-to-end tests first (in their own order), then the rest: with `-n auto` the long
-    # ones start at once and the short ones fill the gaps, instead of a long one starting last.
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    # The end-to-end tests first, the longest of them (``slow(cost_s=...)``) first of all, then
+    # the rest: with `-n auto` the long ones start at once and the short ones fill the gaps,
+    # instead of a long one starting last and running alone at the end.
+    items.sort(key=_schedule_key)
+
+
+def _schedule_key(item) -> tuple[bool, float]:
+    """Slow tests before the others; among them, the larger ``cost_s`` first (the sort is
+    stable: otherwise collection order). ``cost_s`` is a test's CPU seconds as
+    benchmarks/profile_suite.py measures them, rounded: an order, not a limit."""
+    slow = item.get_closest_marker("slow")
+    return slow is None, -float(slow.kwargs.get("cost_s", 0)) if slow else 0.0
 
 
 @pytest.fixture(scope="session")

@@ -24,7 +24,7 @@ def _motion(n=36, seed=0):
     return np.cumsum(rng.normal(size=(n, 6)), axis=0)
 
 
-@pytest.mark.slow  # three fresh processes, each starting two joblib workers: ~18 s of CPU
+@pytest.mark.slow(cost_s=14)  # three fresh processes, each starting two joblib workers: ~18 s of CPU
 def test_every_row_runs_with_one_blas_thread_per_process(bench, n_jobs=2):
     """Each row's setup on a tiny input, in a fresh process as in the benchmark: the thread
     settings it reports, read inside the row's process and its workers, are one thread in every

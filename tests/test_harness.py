@@ -143,6 +143,7 @@ def _sweep_children(uri, experiment):
     return runs, sweeps, children
 
 
+@pytest.mark.slow(cost_s=24)
 def test_joblib_multirun_logs_every_child(project, data_mirror):
     out = run_tumbench(project, ["-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "segmenter=toy",
                                  "segmenter.step=20,30", "dataset.episodes=[0-0,0-2]"], mirror=data_mirror, mlflow=True)
@@ -171,6 +172,7 @@ def test_joblib_multirun_logs_every_child(project, data_mirror):
         assert swept.loc["0-0", col] == single.loc["0-0", col], col
 
 
+@pytest.mark.slow(cost_s=12)
 def test_submitit_local_multirun(project, data_mirror):
     run_tumbench(project, ["-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
                            "segmenter=toy", "segmenter.step=25", "dataset.episodes=[0-0]"], mirror=data_mirror, mlflow=True)
@@ -180,6 +182,7 @@ def test_submitit_local_multirun(project, data_mirror):
     assert children[0].info.status == "FINISHED"
 
 
+@pytest.mark.slow(cost_s=14)
 def test_killed_sweep_resumes_without_refitting(project, data_mirror):
     """kill -9 in the middle of a sweep; the rerun refits only what had not finished, and no run
     stays RUNNING."""
@@ -224,6 +227,7 @@ def _rest(url: str, endpoint: str, payload: dict | None = None, **query) -> dict
         return json.loads(resp.read() or b"{}")
 
 
+@pytest.mark.slow(cost_s=19)
 def test_real_mlflow_server(project, data_mirror):
     """What a researcher sees in the MLflow UI, read back through the server's REST API: the
     experiment opens on its runs and says what it is; runs are named by what differs; the
@@ -307,6 +311,7 @@ def test_real_mlflow_server(project, data_mirror):
         server.wait(timeout=30)
 
 
+@pytest.mark.slow(cost_s=11)
 def test_paper_method_reduced_sweep_end_to_end_is_deterministic(project, data_mirror, tmp_path_factory):
     """The paper's segmenter on 0-0 with a reduced sweep (D' in {2, 3}, K <= 10), fitted in
     parallel as by default (the other end-to-end tests fit in one process): the report has its

@@ -46,3 +46,24 @@ def test_cpu_is_charged_to_the_test_that_spent_it_and_the_total_counts_every_pro
     # The total is the process tree's: pytest's own start-up on top of both tests' seconds.
     assert run["user"] + run["sys"] >= itself["own"] + child["processes"] + 0.1
     assert not any(r["slow"] for r in run["tests"]) and {r["worker"] for r in run["tests"]} == {"main"}
+
+
+def test_the_end_to_end_tests_run_first_the_costliest_first_of_all():
+    """conftest's order: slow tests before the rest, the larger ``cost_s`` first, otherwise as
+    collected (with `-n auto` a long test that starts last runs alone at the end)."""
+    import pytest
+
+    from conftest import _schedule_key
+
+    class Item:
+        def __init__(self, name, mark=None):
+            self.name, self.mark = name, mark
+
+        def get_closest_marker(self, name):
+            return self.mark if name == "slow" else None
+
+    items = [Item("fast"), Item("slow"), Item("slow 5", pytest.mark.slow(cost_s=5).mark), Item("slow again"),
+             Item("slow 30", pytest.mark.slow(cost_s=30).mark), Item("fast again")]
+    items[1].mark = items[3].mark = pytest.mark.slow.mark
+    assert [i.name for i in sorted(items, key=_schedule_key)] == [
+        "slow 30", "slow 5", "slow", "slow again", "fast", "fast again"]

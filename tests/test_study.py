@@ -101,7 +101,7 @@ def test_explain_differences_with_and_without_a_study(tmp_path, monkeypatch):
 
 
 # -- one reduced study through the CLI ----------------------------------------------------------------
-@pytest.mark.slow
+@pytest.mark.slow(cost_s=16)
 def test_reduced_study_end_to_end_shares_fits_and_feeds_fig13(tmp_path, data_mirror):
     from harness_utils import make_toy_project, run_folder, run_tumbench, sweep_folder
 

@@ -163,7 +163,7 @@ def numba_unoptimised(monkeypatch):
 
 
 @needs_claspy
-@pytest.mark.slow  # numba compiles claspy's kernels in every new process (they take functions as arguments)
+@pytest.mark.slow(cost_s=30)  # numba compiles claspy's kernels in every new process (they take functions as arguments)
 def test_clasp_finds_an_obvious_change_deterministically_and_leaves_numpy_random_alone(tmp_path, numba_unoptimised):
     rng = np.random.default_rng(4)
     t = np.arange(1200)
