@@ -49,6 +49,7 @@ import hashlib
 import http.client
 import ipaddress
 import os
+import stat
 import sys
 import time
 import urllib.error
@@ -249,9 +250,16 @@ def _refuse_symlinked_folders(cache_dir: Path, rel: PurePosixPath) -> None:
         )
 
 
-def _remove_if_symlink(path: Path) -> None:
-    """Remove ``path`` if it is a symbolic link (the link only, never what it points to)."""
-    if path.is_symlink():
+def _remove_if_not_own(path: Path) -> None:
+    """Remove the name ``path`` if what it names is not a file of the cache's own: a symbolic link
+    (the link only, never what it points to), or a file with other names too (a hard link: its
+    bytes are another file's, which writing it would change), a FIFO or a device. Never a folder."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    if stat.S_ISLNK(st.st_mode) or (stat.S_ISREG(st.st_mode) and st.st_nlink > 1) or not (
+            stat.S_ISREG(st.st_mode) or stat.S_ISDIR(st.st_mode)):  # and a FIFO or a device: not a file
         path.unlink()
 
 
@@ -423,10 +431,18 @@ def _from_mirror(source: SourceFile, rel: PurePosixPath, mirror: Path, subdir: s
 
 
 def _open_nofollow(path: Path, flags: int) -> int:
-    """``os.open`` that refuses to go through a symbolic link at ``path`` (a link placed there is
-    removed first, and the file created afresh with the umask's mode)."""
-    _remove_if_symlink(path)
-    return os.open(path, flags | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0), 0o666)
+    """``os.open`` that refuses to go through a link at ``path``: a symbolic link, or a hard link
+    to another file, placed there is removed (:func:`_remove_if_not_own`) and the file created
+    afresh with the umask's mode; one planted between that and the open is found by ``fstat``
+    on what was opened, and removed in turn."""
+    for _ in range(3):
+        _remove_if_not_own(path)
+        fd = os.open(path, flags | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0), 0o666)
+        st = os.fstat(fd)
+        if stat.S_ISREG(st.st_mode) and st.st_nlink == 1:
+            return fd
+        os.close(fd)
+    raise OSError(errno.EEXIST, f"{path} is replaced by a link each time it is opened; nothing written")
 
 
 @contextlib.contextmanager
@@ -634,7 +650,7 @@ def _download_to_part(source: SourceFile, part: Path, *, timeout: float, deadlin
     through.
     """
     limit = source.size if source.size is not None else max_bytes
-    _remove_if_symlink(part)
+    _remove_if_not_own(part)
     offset = part.stat().st_size if part.is_file() else 0
     if offset and source.size is not None and offset >= source.size:
         return None  # nothing left to ask for; verification of the .part decides

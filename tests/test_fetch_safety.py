@@ -73,12 +73,18 @@ def test_redirect_to_a_file_url_is_refused(server, tmp_path):
 # --- symbolic links in the cache ------------------------------------------------------------------------
 
 
-def test_part_symlink_pointing_outside_is_replaced_never_appended_to(server, tmp_path):
+@pytest.mark.parametrize("link", ["symbolic", "hard"])
+def test_part_link_pointing_outside_is_replaced_never_appended_to(server, tmp_path, link):
+    """A .part that is a link (a hard one too: its bytes are another file's, which a resume
+    would append to and a fresh start truncate) is removed, never written through."""
     outside = tmp_path / "outside.txt"
     outside.write_bytes(b"precious")
     cache = tmp_path / "cache"
     cache.mkdir()
-    (cache / "data.bin.part").symlink_to(outside)
+    if link == "symbolic":
+        (cache / "data.bin.part").symlink_to(outside)
+    else:
+        os.link(outside, cache / "data.bin.part")
     assert fetch(source(server, "good"), cache_dir=cache, **FAST).read_bytes() == PAYLOAD
     assert outside.read_bytes() == b"precious"
     assert not (cache / "data.bin").is_symlink()
