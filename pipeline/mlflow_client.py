@@ -58,6 +58,8 @@ def _retry(fn: Callable, *args, attempts: int = 12, base_delay: float = 0.1, **k
 CONNECT_TIMEOUT_S = 3.0
 #: The tables every MLflow SQLite store holds (its schema version and its experiments).
 MLFLOW_TABLES = ("alembic_version", "experiments")
+#: Columns of MLflow's experiments table since its first schema (mlflow/store/db_migrations).
+MLFLOW_EXPERIMENT_COLUMNS = ("experiment_id", "name", "artifact_location", "lifecycle_stage")
 SQLITE_HEADER = b"SQLite format 3\x00"
 
 
@@ -117,11 +119,19 @@ def check_tracking_uri(uri: str) -> None:
                 con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True, timeout=5)
                 try:
                     tables = {row[0] for row in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+                    columns = ({row[1] for row in con.execute("PRAGMA table_info(experiments)")}
+                               if "experiments" in tables else set())
                 finally:
                     con.close()
         except sqlite3.Error as exc:
             raise ValueError(f"{db} cannot be read as an SQLite database ({exc}); name a new file or an MLflow "
                              "store") from None
+        if tables and set(MLFLOW_TABLES) <= tables and not set(MLFLOW_EXPERIMENT_COLUMNS) <= columns:
+            raise ValueError(f"{db} is an SQLite database but not an MLflow store: its experiments table has the "
+                             f"columns {', '.join(sorted(columns)) or '(none)'}, not MLflow's "
+                             f"{', '.join(MLFLOW_EXPERIMENT_COLUMNS)} (another application that keeps an "
+                             "alembic_version table): MLflow would migrate it. Name a new file, e.g. "
+                             "sqlite:///<folder>/mlflow.db, or an MLflow store")
         if tables and not set(MLFLOW_TABLES) <= tables:
             shown = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
             raise ValueError(f"{db} is an SQLite database but not an MLflow store (it holds {shown}, not MLflow's "

@@ -363,12 +363,13 @@ def test_every_segmenter_parameter_refuses_a_huge_number(name):
 
 
 # -- tracking.uri: a store MLflow may write, found before any work ----------------------------
-def _sqlite(path, *tables):
+def _sqlite(path, *tables, experiments="experiment_id, name, artifact_location, lifecycle_stage"):
+    """An SQLite file with ``tables``; an ``experiments`` table has MLflow's columns unless told."""
     import sqlite3
 
     with sqlite3.connect(path) as db:
         for table in tables:
-            db.execute(f"CREATE TABLE {table} (x TEXT)")
+            db.execute(f"CREATE TABLE {table} ({experiments if table == 'experiments' else 'x TEXT'})")
     db.close()
     return path
 
@@ -383,6 +384,7 @@ def _closed_port() -> int:
 
 @pytest.mark.parametrize("case, words", [
     ("foreign", "not an MLflow store"),
+    ("foreign_alembic", "not MLflow's experiment_id"),
     ("text", "not an SQLite database"),
     ("fifo", "not a regular file"),
     ("folder", "not a regular file"),
@@ -404,6 +406,8 @@ def test_a_tracking_uri_mlflow_cannot_use_is_refused_before_any_work(tmp_path, c
     work = tmp_path / "work"
     work.mkdir()
     target = {"foreign": lambda: _sqlite(work / "user.db", "contacts"),
+              # another SQLAlchemy application's: its own alembic_version and an experiments table
+              "foreign_alembic": lambda: _sqlite(work / "lab.db", "alembic_version", "experiments", experiments="id, title"),
               "text": lambda: (work / "notes.txt").write_text("my notes\n") and work / "notes.txt",
               "fifo": lambda: os.mkfifo(work / "pipe.db") or work / "pipe.db",
               "folder": lambda: work,
