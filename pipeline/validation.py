@@ -41,7 +41,8 @@ log = logging.getLogger("tumbench")
 SAFE_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,99}$")
 
 #: Mappings whose keys are open by design (an appended key there is read, not a typo).
-_OPEN_PREFIXES = ("hydra.", "experiment.episodes.", "experiment.variants.", "segmenter.")
+_OPEN_PREFIXES = ("hydra.", "experiment.episodes.", "experiment.variants.", "experiment.tssb.methods.", "segmenter.",
+                  "dataset.local_files")
 
 
 #: Figure resolutions: below 10 dpi nothing is legible; above 1200 a figure takes hundreds of MB.
@@ -610,8 +611,11 @@ def _check_search_space(cfg, segmenter) -> None:
                                   f"{str(exc).removeprefix(f'{name}: ')}") from None
 
 
-def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:
-    """Warnings for ``+key=value`` overrides that add a key nothing reads."""
+def appended_key_errors(cfg, overrides: list[str], groups) -> list[tuple[str, str]]:
+    """``(key, message)`` for each ``+key=value`` override that adds a key nothing reads: a
+    misspelt key appended as Hydra's own message suggests (``+matching.tolerence=3``) would run
+    at the default, so it is a bad setting. A segmenter's parameters, Hydra's keys and an
+    experiment's episodes and variants are read elsewhere, and pass."""
     known = [k for k in _flat_keys(OmegaConf.to_container(cfg, resolve=False))]
     out = []
     for ov in overrides:
@@ -624,7 +628,8 @@ def appended_key_warnings(cfg, overrides: list[str], groups) -> list[str]:
             continue
         near = difflib.get_close_matches(key, [k for k in known if k != key], n=1, cutoff=0.6)
         hint = f" (did you mean {near[0]}?)" if near else ""
-        out.append(f"`{ov}` adds the key {key}, which nothing in tumbench reads{hint}; it has no effect")
+        out.append((key, f"`{ov}` adds the key {key}, which nothing in tumbench reads{hint}: it would have no "
+                    "effect. Give a key the config has (`tumbench --cfg job` lists them), without the +"))
     return out
 
 
@@ -692,7 +697,7 @@ def apply_renamed_keys(cfg: DictConfig) -> DictConfig:
 
 def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, groups=()) -> DictConfig:
     """Check every value a run will use; raise :class:`~pipeline.errors.ConfigError` on the first
-    bad one. Logs a warning for each appended key nothing reads. Returns ``cfg``."""
+    bad one, and an appended key nothing reads (:func:`appended_key_errors`). Returns ``cfg``."""
     _check_top_level(cfg)
     _check_experiment(cfg)
     _check_report(cfg)
@@ -701,8 +706,8 @@ def validate_config(cfg: DictConfig, *, overrides: list[str] | None = None, grou
     dataset = _check_dataset(cfg)
     if _value(cfg, "stage") != "data":
         _check_segmenter(cfg, dataset)
-    for message in appended_key_warnings(cfg, overrides or [], groups):
-        log.warning(message)
+    for key, message in appended_key_errors(cfg, overrides or [], groups):
+        raise ConfigError(key, message)
     return cfg
 
 

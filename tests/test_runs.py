@@ -80,10 +80,12 @@ def test_report_dir_inside_committed_reports_is_refused(project, data_mirror):
     assert out.returncode == 2 and "bad setting: report.dir" in out.stderr and "tumbench-publish" in out.stderr
 
 
-def test_unknown_appended_key_is_warned_about(project, data_mirror):
-    out = run_tumbench(project, [*FAST, "+matchin.tolerance=3"], mirror=data_mirror)
-    text = out.stdout + out.stderr
-    assert "+matchin.tolerance=3" in text and "did you mean matching.tolerance" in text
+def test_unknown_appended_key_is_a_bad_setting(project, data_mirror):
+    """Hydra's own message says to append a key it does not know with +: a misspelt one
+    (+matchin.tolerance=3) would run at the default tolerance."""
+    out = run_tumbench(project, [*FAST, "+matchin.tolerance=3"], mirror=data_mirror, check=False)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert "bad setting: matchin.tolerance" in out.stderr and "did you mean matching.tolerance" in out.stderr
 
 
 # -- exit codes ----------------------------------------------------------------------------------
