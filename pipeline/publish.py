@@ -773,6 +773,10 @@ def check_run(folder: Path, allow_failures: bool = False) -> dict:
     return status
 
 
+#: What a cache leaves in a folder (the fit store's and the download cache's markers; ``.npz``
+#: entries of the stage, sweep and fit caches): a run writes none into its own folder.
+CACHE_MARKERS = frozenset({".tumbench-fit-store", ".tumbench-downloads"})
+
 #: Files of a run folder that a published report leaves out (besides hidden files and logs).
 NOT_PUBLISHED = frozenset({"index.html"})
 
@@ -824,9 +828,13 @@ def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
     refused: list[str] = []
     linked: list[str] = []
     large: list[str] = []
+    caches: list[str] = []
     for top, dirs, names, top_fd in os.fwalk(src, follow_symlinks=False):
         rel = Path(top).relative_to(src)
+        caches += [str(rel / name) for name in names if name in CACHE_MARKERS]
         for name in sorted([*dirs, *names]):
+            if name.endswith(".npz"):
+                caches.append(str(rel / name))
             if not _published(name):
                 continue
             info = os.stat(name, dir_fd=top_fd, follow_symlinks=False)
@@ -850,6 +858,10 @@ def list_regular_files(src: Path) -> tuple[list[Path], list[tuple[Path, int]]]:
         items = sorted(items)
         return ", ".join(items[:10]) + (f" and {len(items) - 10} more" if len(items) > 10 else "")
 
+    if caches:
+        raise PublishRefused(f"{src} holds a cache's files ({shown(caches)}): a run writes no cache into its folder "
+                             "(a fit store's marker, the download cache's, stage or sweep cache entries), and a report "
+                             "publishes none. Remove them (or rerun with the caches elsewhere), then publish")
     if refused:
         raise PublishRefused(f"{src} holds {len(refused)} symbolic link(s) or other entries that are not regular "
                              f"files: {shown(refused)}. Publishing copies regular files only and follows no link, and "

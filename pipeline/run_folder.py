@@ -292,6 +292,20 @@ def check_log_handler(key: str, handler: dict) -> None:
 CACHE_ROOT = ".cache"
 
 
+def run_folder_above(folder: Path) -> Path | None:
+    """The run or sweep folder (one holding a regular ``run.json``) that ``folder`` is, or lies
+    below; None when there is none. Looked up by path, no link followed at the last step."""
+    import stat as _stat
+
+    for candidate in (folder, *folder.parents):
+        try:
+            if _stat.S_ISREG(os.lstat(candidate / RUN_STATUS).st_mode):
+                return candidate
+        except OSError:
+            continue
+    return None
+
+
 def check_cache_dir(folder: Path | str, key: str = "cache_dir",
                     allowed: tuple[tuple[str, ...], ...] = ((CACHE_ROOT,),)) -> None:
     """``folder`` (the config key ``key``: ``cache_dir``, a segmenter's fit store or sweep cache, a
@@ -304,6 +318,11 @@ def check_cache_dir(folder: Path | str, key: str = "cache_dir",
 
     check_not_home_shorthand(key, folder)
     resolved = Path(os.path.realpath(os.path.join(os.getcwd(), str(folder))))
+    run = run_folder_above(resolved)
+    if run is not None:
+        raise ConfigError(key, f"{resolved} is inside the run folder {run} (it holds {RUN_STATUS}): caches never write "
+                          "into run folders, whose files are that run's report (and are published with it). Give "
+                          f"a folder of its own, or leave {key} at its default")
     root = PROJECT_ROOT.resolve()
     if resolved == root or root in resolved.parents:
         parts = resolved.relative_to(root).parts

@@ -170,6 +170,23 @@ def test_the_cache_stays_out_of_the_checkout_but_for_its_cache_folder(tmp_path, 
         assert err.value.key == "cache_dir" and "outside the checkout" in err.value.message
 
 
+@pytest.mark.parametrize("where", ["a_run", "a_run/episodes", "a_run/.hydra/x", "a_sweep/runs/0", "a_sweep/runs/1/new"])
+def test_a_cache_inside_another_run_folder_is_refused(tmp_path, where):
+    """A run folder (or a sweep's) is that run's report, published with it: a cache written into
+    it (its segment/ and gmm_fits/) was shipped into reports/ by the next publish."""
+    from pipeline.errors import ConfigError
+    from pipeline.run_folder import check_cache_dir
+
+    for run in ("a_run", "a_sweep", "a_sweep/runs/0"):
+        (tmp_path / run).mkdir(parents=True, exist_ok=True)
+        (tmp_path / run / "run.json").write_text("{}")
+    for key in ("cache_dir", "segmenter.fit_store", "dataset.download_dir"):
+        with pytest.raises(ConfigError, match="inside the run folder") as err:
+            check_cache_dir(tmp_path / where, key)
+        assert err.value.key == key
+    check_cache_dir(tmp_path / "elsewhere")  # beside them: fine
+
+
 @pytest.mark.parametrize("subdir, allowed", [
     ("runs/${hydra.job.num}", True),                # the default
     ("runs/job_${hydra.job.num}", True),

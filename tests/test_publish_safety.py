@@ -261,6 +261,19 @@ def test_a_hard_link_is_refused(pub, tmp_path):
     assert not (reports / "fig13").exists()
 
 
+@pytest.mark.parametrize("cache", ["gmm_fits/.tumbench-fit-store", "gmm_fits/84/843f.npz", "segment/010d.npz",
+                                   "dl/.tumbench-downloads"])
+def test_a_folder_holding_a_cache_is_refused(pub, tmp_path, cache):
+    """A cache written into a run folder (cache_dir=<that folder>, refused now) was shipped into
+    reports/ by its publish: its marker files are hidden, but its shards and entries were not."""
+    run, reports = pub
+    folder = _copy(RUN, tmp_path / "run")
+    (folder / cache).parent.mkdir(parents=True, exist_ok=True)
+    (folder / cache).write_bytes(b"PK")
+    _refused(run, folder, cache, "cache")
+    assert not (reports / "fig13").exists()
+
+
 @pytest.mark.parametrize("name", ["run.json", "index.md", "config.yaml", "records.jsonl", "episodes/x.csv"])
 def test_a_fifo_is_refused_without_hanging(pub, tmp_path, name):
     run, reports = pub
