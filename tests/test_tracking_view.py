@@ -264,6 +264,7 @@ def test_sweep_metrics_are_per_segmenter_means_over_successes():
     out = track.sweep_metrics(frame)
     assert out["by_segmenter/a/similarity"] == 40.0 and out["by_segmenter/b/similarity"] == 20.0
     assert out["by_segmenter/b/covering"] == 10.0 and out["n_records"] == 4
+    assert track.sweep_metrics(None) == {}  # a user's aggregate kind that writes no sweep_results.csv
 
 
 def test_the_fig13_description_is_one_row_per_episode():

@@ -479,9 +479,11 @@ def sweep_metrics(frame) -> dict[str, float]:
     """Per-segmenter means of :data:`SWEEP_METRICS` over the successful records of a sweep
     (``frame``: its sweep_results.csv), under ``by_segmenter/<segmenter>/<key>`` in the units of
     the child runs; and the number of jobs' records."""
+    if frame is None:  # an aggregate kind that writes no sweep_results.csv
+        return {}
     fields = mlflow_fields()
     out = {"n_records": float(len(frame))}
-    if frame is None or "segmenter" not in frame or "status" not in frame:
+    if "segmenter" not in frame or "status" not in frame:
         return out
     ok = frame[frame["status"] == "success"]
     for segmenter, rows in ok.groupby("segmenter"):
