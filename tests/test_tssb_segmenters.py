@@ -85,6 +85,27 @@ def test_ruptures_ar_rule_finds_an_obvious_change(cls):
     assert cls(min_size=2).fit(x[:, None], 1.0).min_size_ == 5
 
 
+def test_gram_ar_cost_is_ruptures_ar_cost_and_pelt_takes_the_same_path():
+    from ruptures.costs import CostAR, NotEnoughPoints
+
+    from pipeline.segmenters.binseg import GramCostAR
+
+    # A series with a constant stretch: a segment whose design is rank-deficient has no residual in
+    # ruptures' lstsq (a cost of 0, e.g. 404:431), though the fit does not pass through every point.
+    x = np.r_[ar_switch(200, 200, seed=4), np.full(30, 1.5), ar_switch(150, 150, seed=5)]
+    lstsq, gram = CostAR().fit(x), GramCostAR().fit(x)
+    pairs = [(0, len(x)), (0, 5), (395, 430), (400, 430), (404, 431), (405, 433), (100, 650), (3, 9)]
+    pairs += [tuple(sorted(p)) for p in np.random.default_rng(0).integers(0, len(x) + 1, (200, 2)) if abs(p[0] - p[1]) >= 5]
+    for start, end in pairs:
+        assert gram.error(start, end) == pytest.approx(lstsq.error(start, end), rel=1e-8, abs=1e-8), (start, end)
+    with pytest.raises(NotEnoughPoints):
+        gram.error(10, 14)
+    for cls, kw in ((PeltArSegmenter, {}), (BinsegSegmenter, {}), (BinsegSegmenter, {"n_segments": 3})):
+        found = [cls(window_size=6, ar_solver=solver, **kw).fit(x[:, None], 1.0).boundaries_.tolist()
+                 for solver in ("lstsq", "gram")]
+        assert found[0] == found[1] and len(found[0]) >= 1, (cls.__name__, kw, found)
+
+
 def test_binseg_given_number_of_segments_and_the_oracle_mark():
     x = np.r_[ar_switch(seed=2), ar_switch(seed=3)]
     ref = Segments.from_boundaries([300, 600, 900], 1200)
@@ -103,6 +124,8 @@ def test_binseg_given_number_of_segments_and_the_oracle_mark():
     (lambda: BinsegSegmenter(pen=0).check_params(), r"pen must be a finite number in \(0, "),
     (lambda: BinsegSegmenter(n_segments=0).check_params(), r"n_segments must be null"),
     (lambda: PeltArSegmenter(n_segments=3).check_params(), r"PELT's penalty decides"),
+    (lambda: PeltArSegmenter(ar_solver="qr").check_params(), r"ar_solver must be one of \['gram', 'lstsq'\]"),
+    (lambda: BinsegSegmenter(model="l2", ar_solver="gram").check_params(), r"ar_solver='gram' computes the ar cost"),
     (lambda: ClaspSegmenter(window_size="mwf").check_params(), r"window_size must be one of \['acf', 'fft', 'suss'\]"),
     (lambda: ClaspSegmenter(excl_radius=3, k_neighbours=3).check_params(), r"excl_radius \(3\) must exceed"),
     (lambda: ClaspSegmenter(validation="none").check_params(), r"validation must be one of"),

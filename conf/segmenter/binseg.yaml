@@ -18,6 +18,9 @@ jump: 5
 # With several columns (motion data): first_pc (the first principal component of the
 # standardised columns) or all (for a multivariate model). One column is used as it is.
 signal: first_pc
+# How the ar cost is computed: lstsq (ruptures' CostAR, a least-squares solve per segment) or
+# gram (the same cost from prefix sums, O(1) in the segment's length; pipeline/segmenters/binseg.py).
+ar_solver: lstsq
 # The settings experiment=tuning tries (pipeline/search_space.py; not a parameter of the class).
 search:
   source: "TCPDBench (van den Burg & Williams 2020, abed_conf.py): manual penalties numpy.logspace(-3, 3, 101), with ruptures' ar and l2 costs"

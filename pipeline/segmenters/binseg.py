@@ -36,6 +36,15 @@ What is implemented, exactly
    with ``n_segments`` given, ``predict(n_bkps=n_segments - 1)`` (the "known" setting; with
    ``"reference"`` an oracle baseline).
 5. ruptures' last breakpoint (the series' end) is dropped; the rest are the boundaries.
+6. How the ``ar`` cost is computed (``ar_solver``): ``"lstsq"`` is ruptures' ``CostAR``, which
+   solves a least-squares problem on the segment's rows at every evaluation (O(segment length));
+   ``"gram"`` (:class:`GramCostAR`) is the same cost on the same padded design (ruptures'
+   ``CostAR.fit``), the same least-squares residual, from prefix sums of the normal equations
+   (O(order^2) per evaluation; the normal-equation solution of a full-rank least-squares
+   problem, e.g. Golub & Van Loan, "Matrix Computations", 4th ed., section 5.3). The two agree to
+   about 1e-10 relative (rounding only), so the search takes the same path unless two
+   segmentations tie that closely. PELT evaluates the cost for every admissible pair of
+   candidates, which with ``lstsq`` costs more than 23 CPU-minutes on TSSB's longest series.
 
 PELT on TSSB: :class:`PeltArSegmenter` (``conf/segmenter/pelt_ar.yaml``; ``pelt_tssb.yaml`` reads the hint) is the same rule with
 ruptures' ``Pelt``. The harness's ``pelt`` (:mod:`pipeline.segmenters.changepoint`) follows another
@@ -51,12 +60,56 @@ import numpy as np
 import ruptures as rpt
 from ruptures.exceptions import BadSegmentationParameters
 
+from ruptures.costs import CostAR, NotEnoughPoints
+
 from pipeline.segmenters._common import MAX_FRAMES, check_choice, check_int, check_positive
 from pipeline.segmenters._univariate import SIGNALS, check_n_segments, given_segment_count, univariate_signal
 from pipeline.segmenters.base import Segmenter
 
 #: ruptures' cost models; ``ar`` needs a one-column signal.
 MODELS = frozenset({"ar", "l1", "l2", "rbf", "normal", "linear", "rank", "mahalanobis"})
+#: How the ``ar`` cost is computed (module docstring, item 6).
+AR_SOLVERS = frozenset({"lstsq", "gram"})
+
+
+class GramCostAR(CostAR):
+    """ruptures' ``CostAR`` with each segment's least-squares residual from prefix sums.
+
+    ``fit`` is ruptures' own (the lagged design with edge padding and an intercept, the signal's
+    first ``order`` values padded); it then stores the running sums of ``x_t x_t^T``,
+    ``x_t y_t`` and ``y_t^2`` over the design's rows ``x_t``. The error of ``[start, end)`` is
+    ``sum y^2 - b^T A^{-1} b`` with ``A``, ``b`` the differences of those sums: the residual sum
+    of squares of the least-squares fit that ``CostAR.error`` computes with ``lstsq``. Where
+    ``A`` is ill-conditioned (its smallest eigenvalue below :attr:`rcond` times its largest:
+    rounding in the sums would show, and a rank-deficient design, e.g. a constant stretch, is
+    one for which ruptures' ``lstsq`` reports no residual and so a cost of 0), the segment is
+    computed by ``CostAR.error`` itself, so both give ruptures' value there too.
+    """
+
+    #: Eigenvalue ratio of ``A`` below which ``CostAR.error`` computes the segment.
+    rcond = 1e-10
+
+    def fit(self, signal):
+        super().fit(signal)
+        X, y = self.covar, self.signal[:, 0]
+        n, q = X.shape
+        self._gram = np.zeros((n + 1, q, q))
+        np.cumsum(X[:, :, None] * X[:, None, :], axis=0, out=self._gram[1:])
+        self._xy = np.zeros((n + 1, q))
+        np.cumsum(X * y[:, None], axis=0, out=self._xy[1:])
+        self._yy = np.zeros(n + 1)
+        np.cumsum(y * y, out=self._yy[1:])
+        return self
+
+    def error(self, start, end):
+        if end - start < self.min_size:
+            raise NotEnoughPoints
+        A = self._gram[end] - self._gram[start]
+        b = self._xy[end] - self._xy[start]
+        eig = np.linalg.eigvalsh(A)
+        if not eig[0] > self.rcond * eig[-1]:
+            return super().error(start, end)
+        return float(self._yy[end] - self._yy[start] - b @ np.linalg.solve(A, b))
 
 
 class _WindowedRuptures(Segmenter):
@@ -65,7 +118,7 @@ class _WindowedRuptures(Segmenter):
     _search = None  # the ruptures class, set by each subclass
 
     def __init__(self, model="ar", pen=10.0, n_segments=None, window_size=None, min_size_windows=5,
-                 min_size=5, jump=5, signal="first_pc"):
+                 min_size=5, jump=5, signal="first_pc", ar_solver="lstsq"):
         self.model = model
         self.pen = pen
         self.n_segments = n_segments
@@ -74,6 +127,7 @@ class _WindowedRuptures(Segmenter):
         self.min_size = min_size
         self.jump = jump
         self.signal = signal
+        self.ar_solver = ar_solver
 
     @property
     def uses_reference(self) -> bool:
@@ -93,6 +147,10 @@ class _WindowedRuptures(Segmenter):
         check_int(self, "min_size", self.min_size, 1, MAX_FRAMES, "frames")
         check_int(self, "jump", self.jump, 1, MAX_FRAMES, "frames")
         check_choice(self, "signal", self.signal, SIGNALS)
+        check_choice(self, "ar_solver", self.ar_solver, AR_SOLVERS)
+        if self.ar_solver != "lstsq" and self.model != "ar":
+            raise ValueError(f"{type(self).__name__}: ar_solver={self.ar_solver!r} computes the ar cost, but "
+                             f"model is {self.model!r}: set model=ar, or ar_solver=lstsq")
 
     def _fit(self, X, fps, *, reference=None):
         self.check_params()
@@ -105,7 +163,8 @@ class _WindowedRuptures(Segmenter):
         self.n_dims_ = d
         self.min_size_ = (int(self.min_size_windows * self.window_size) if self.window_size is not None
                           else int(self.min_size))
-        detector = self._search(model=self.model, min_size=self.min_size_, jump=self.jump)
+        cost = GramCostAR() if self.ar_solver == "gram" else None
+        detector = self._search(model=self.model, custom_cost=cost, min_size=self.min_size_, jump=self.jump)
         self.min_size_ = int(detector.min_size)  # ruptures raises it to the cost's own minimum
         detector.fit(Z[:, 0] if d == 1 else Z)
         try:
@@ -147,6 +206,9 @@ class BinsegSegmenter(_WindowedRuptures):
         Candidate change points every ``jump`` frames (5: ruptures' default, which the authors kept).
     signal : {"first_pc", "all"}
         The signal of a multivariate X (module docstring); a one-column X is used as it is.
+    ar_solver : {"lstsq", "gram"}
+        How the ``ar`` cost is computed: ruptures' ``CostAR`` or :class:`GramCostAR` (the same
+        cost from prefix sums; module docstring, item 6).
 
     Attributes
     ----------
@@ -161,8 +223,9 @@ class BinsegSegmenter(_WindowedRuptures):
     _search = rpt.Binseg
 
     def __init__(self, model: str = "ar", pen: float = 10.0, n_segments=None, window_size: int | None = None,
-                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc"):
-        super().__init__(model, pen, n_segments, window_size, min_size_windows, min_size, jump, signal)
+                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc",
+                 ar_solver: str = "lstsq"):
+        super().__init__(model, pen, n_segments, window_size, min_size_windows, min_size, jump, signal, ar_solver)
 
 
 class PeltArSegmenter(_WindowedRuptures):
@@ -173,8 +236,9 @@ class PeltArSegmenter(_WindowedRuptures):
     _search = rpt.Pelt
 
     def __init__(self, model: str = "ar", pen: float = 10.0, n_segments=None, window_size: int | None = None,
-                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc"):
-        super().__init__(model, pen, n_segments, window_size, min_size_windows, min_size, jump, signal)
+                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc",
+                 ar_solver: str = "lstsq"):
+        super().__init__(model, pen, n_segments, window_size, min_size_windows, min_size, jump, signal, ar_solver)
 
     def check_params(self) -> None:
         super().check_params()
