@@ -55,8 +55,8 @@ hydra:
       # sheets, so this is a stated rule, not a transcript, and nothing is tuned to the sheets. The
       # harness's own pelt (l2 cost, BIC penalty log n for one column, every sample a candidate) can
       # be added to the list; it is then shown as not published.
-      # pelt_tssb is left out of the default list: ruptures' PELT is pure Python, and with the ar
-      # cost it ran over 23 CPU-minutes on the long series (Crop: 20,700 samples) without finishing,
-      # past the experiment's 15-minute budget. Add it to run it:
-      #   'hydra.sweeper.params.segmenter=clasp,clasp_known,binseg_tssb,binseg_known,pelt_tssb,zero'
-      segmenter: clasp,clasp_known,binseg_tssb,binseg_known,zero
+      # pelt_tssb computes the ar cost from prefix sums (ar_solver: gram, pipeline/segmenters/binseg.py):
+      # ruptures' own CostAR, the same cost by a least-squares solve per candidate segment, ran over
+      # 23 CPU-minutes on the longest series (Crop: 20,700 samples); both gave the same change points
+      # on the 46 series that CostAR finished.
+      segmenter: clasp,clasp_known,binseg_tssb,binseg_known,pelt_tssb,zero
