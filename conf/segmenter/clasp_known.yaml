@@ -6,3 +6,7 @@ defaults:
   - _self_
 n_segments: reference
 validation: null
+# Every ensemble member, as before claspy had early stopping (claspy commit d6bd504, 2023-03-01,
+# after the published sheets of 2023-02-16): with validation off, an unvalidated split always
+# counts as found, so early stopping would end each ensemble at its first member (the whole range).
+early_stopping: false

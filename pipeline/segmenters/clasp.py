@@ -24,7 +24,13 @@ What is implemented, exactly
    number of reference segments (the "known" setting, an oracle baseline: marked ``oracle`` in
    every record and table); an int is given as it is. claspy then stops after that many segments,
    or earlier when a split fails its validation: ``validation=None`` (``clasp_known.yaml``)
-   switches the validation off, so that a given number is not learned again.
+   switches the validation off, so that a given number is not learned again. With it off,
+   claspy's ``early_stopping`` would end every ensemble at its first member (an unvalidated split
+   always counts as found); ``clasp_known.yaml`` turns it off, so the ensemble has all
+   ``n_estimators`` members, as it had before claspy added early stopping (claspy commit
+   d6bd504, 2023-03-01, after the TSSB sheets of 2023-02-16). claspy may still return fewer
+   change points than given: a sub-range whose best split lies within one minimum segment of a
+   change point or an end is not split at all.
 4. The number of change points claspy returns is the fit's result: ``boundaries_`` are claspy's
    ``change_points`` (sorted; the ends of the series are implicit).
 
