@@ -199,14 +199,14 @@ def test_a_segment_entry_with_non_finite_or_absurd_fitted_numbers_is_a_miss(tmp_
 
 @pytest.mark.parametrize("how", ["responsibilities of twice the frames", "psi of twice the frames",
                                  "negated covariances", "zero covariances", "weights not a distribution",
-                                 "gmm_ not the stored mixture"])
+                                 "gmm_ not the stored mixture", "a summary not the fit's"])
 def test_a_segment_entry_whose_finite_fit_no_fit_could_make_is_a_miss(tmp_path, caplog, how):
     """Finite but impossible: arrays of the wrong shape, covariances not positive definite, a
     mixture that is not the one stored beside it. The paper's segmenter rebuilds the mixture from
     the stored weights, means and covariances and compares what it gives (check_fitted_state):
     before, each was a hit, and the figures failed late or drew impossible Gaussians."""
     from pipeline.gmm.gmr import TimeGMM
-    from pipeline.stages.segment import SegmentationRecord, check_cached_record
+    from pipeline.stages.segment import SegmentationRecord, check_cached_record, check_cached_summary
 
     X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
     seg = PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
@@ -219,6 +219,7 @@ def test_a_segment_entry_whose_finite_fit_no_fit_could_make_is_a_miss(tmp_path, 
     def check(v):
         check_cached_record(v, "k", 240)
         PcaBicGmmSegmenter().check_fitted_state(v["fitted"], 240)
+        check_cached_summary(v, PcaBicGmmSegmenter(n_dims=[2], k_max=6))
 
     assert cache.put("k", value, classes=fitted_classes())
     assert cache.get("k", check=check, classes=fitted_classes()) is not None
@@ -234,6 +235,8 @@ def test_a_segment_entry_whose_finite_fit_no_fit_could_make_is_a_miss(tmp_path, 
         fitted["weights_"] = fitted["weights_"] * 3
     elif how == "gmm_ not the stored mixture":
         fitted["gmm_"] = TimeGMM(fitted["weights_"], fitted["means_"] + 1.0, fitted["covariances_"])
+    elif how == "a summary not the fit's":  # copied into the records: index.md said K=3 of 8 Gaussians
+        value["summary"] = {**value["summary"], "n_components": value["summary"]["n_components"] + 5}
     assert cache.put("k", value, classes=fitted_classes())
     caplog.clear()
     assert cache.get("k", check=check, classes=fitted_classes()) is None

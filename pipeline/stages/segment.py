@@ -292,6 +292,7 @@ def run_segment_stage(episode: Episode, segmenter_cfg: DictConfig, cache: StageC
         check_cached_record(value, key, episode.n_frames)
         if value["fitted"] is not None:
             segmenter.check_fitted_state(value["fitted"], episode.n_frames)
+            check_cached_summary(value, segmenter)
 
     hit = cache.get(key, check=check, classes=fitted_classes())
     if hit is not None:
@@ -419,6 +420,28 @@ def _check_finite(v, where: str, seen: set | None = None) -> None:
     elif not isinstance(v, (type(None), bool, int, str, np.ndarray, np.generic)) and hasattr(v, "__dict__"):
         seen.add(id(v))
         _check_finite(dict(vars(v)), where, seen)
+
+
+def check_cached_summary(value: dict, segmenter) -> None:
+    """The summary a cache entry stores (K, D', the fit counts: copied into the run's records) is
+    the one its stored fit gives (:func:`_summary` of ``segmenter`` with the stored learned
+    attributes, on a copy); raises ``ValueError`` otherwise."""
+    import copy
+
+    probe = copy.copy(segmenter)
+    vars(probe).update(value["fitted"])
+    try:
+        theirs = _summary(probe)
+    except Exception as exc:  # the stored fit cannot even summarise itself
+        raise ValueError(f"the stored fit gives no summary ({type(exc).__name__}: {exc})") from None
+
+    def same(a, b) -> bool:
+        return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+    stored = value["summary"]
+    differ = sorted(k for k in set(stored) | set(theirs) if not same(stored.get(k), theirs.get(k)))
+    if differ:
+        raise ValueError(f"the stored summary is not that of the stored fit ({', '.join(differ)})")
 
 
 def record_from_cache(value: dict, segmenter, oracle: bool) -> SegmentationRecord:
