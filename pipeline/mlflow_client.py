@@ -329,17 +329,36 @@ class Tracker:
             _retry(self.client.log_batch, run_id, metrics=bm, params=bp, tags=bt)
 
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
-        """Log a file, or a folder's files under ``artifact_path``; a folder's hidden entries
-        (tumbench's ``.tumbench-written`` marker, Hydra's ``.hydra/``) are not artifacts."""
+        """Log a regular file, or a folder's regular files under ``artifact_path``. A folder's
+        hidden entries (tumbench's ``.tumbench-written`` marker, Hydra's ``.hydra/``) are not
+        artifacts, and no link is followed (a file or folder linked into a run folder is not the
+        run's: it would be copied into the store); a link is skipped with a warning."""
+        import stat
+
+        def regular(p: str) -> bool:
+            try:
+                mode = os.lstat(p).st_mode
+            except OSError:
+                return False
+            if stat.S_ISLNK(mode):
+                log.warning("%s is a symbolic link: not logged to MLflow (a run's artifacts are its own files)", p)
+            return stat.S_ISREG(mode)
+
         path = Path(path)
-        if path.is_dir():
-            for root, dirs, files in os.walk(path):
-                dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+        if path.is_symlink():
+            regular(str(path))
+        elif path.is_dir():
+            for root, dirs, files in os.walk(path):  # followlinks=False: a linked folder is not entered
+                for d in dirs:
+                    if not d.startswith(".") and os.path.islink(os.path.join(root, d)):
+                        regular(os.path.join(root, d))
+                dirs[:] = sorted(d for d in dirs if not d.startswith(".") and not os.path.islink(os.path.join(root, d)))
                 sub = Path(root).relative_to(path)
                 dest = "/".join(p for p in (artifact_path, *sub.parts) if p) or None
                 for name in sorted(f for f in files if not f.startswith(".")):
-                    _retry(self.client.log_artifact, run_id, os.path.join(root, name), dest)
-        elif path.exists():
+                    if regular(os.path.join(root, name)):
+                        _retry(self.client.log_artifact, run_id, os.path.join(root, name), dest)
+        elif regular(str(path)):
             _retry(self.client.log_artifact, run_id, str(path), artifact_path)
 
     # -- housekeeping ---------------------------------------------------------------------------

@@ -156,6 +156,22 @@ def test_one_log_call_sends_everything_in_as_few_batches_as_mlflow_allows(tmp_pa
     tracker.log(big)  # nothing to log: no request
     assert len(calls) == 2
 
+    # Artifacts: a run folder's own regular files; no hidden marker, no link followed (a file or
+    # folder linked into the run folder is not the run's, and was copied into the store).
+    outside = tmp_path / "outside"
+    (outside / "deep").mkdir(parents=True)
+    (outside / "secret.txt").write_text("not the run's\n")
+    (outside / "deep" / "key.txt").write_text("not the run's\n")
+    ep = tmp_path / "episode"
+    ep.mkdir()
+    (ep / "timeline.png").write_bytes(PNG)
+    (ep / ".tumbench-written").write_text("timeline.png\n")
+    (ep / "notes.txt").symlink_to(outside / "secret.txt")
+    (ep / "more").symlink_to(outside / "deep", target_is_directory=True)
+    tracker.log_artifact(small, ep, "episode")
+    tracker.log_artifact(small, ep / "notes.txt", "episode")
+    assert [a.path for a in tracker.client.list_artifacts(small, "episode")] == ["episode/timeline.png"]
+
 
 
 @pytest.mark.parametrize("mlflow_level,shown", [(logging.INFO, False), (logging.DEBUG, True)])
