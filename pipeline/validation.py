@@ -274,6 +274,7 @@ def _check_report(cfg) -> None:
     check_text(cfg, "report.study_results", what="the path of a reproduction study's study.csv", path=True)
     _check_study_results(cfg)
     check_text(cfg, "report.tuning_results", what="the path of a tuning sweep's sweep_results.csv", path=True)
+    _check_tuning_results(cfg)
     check_text(cfg, "report.dir", what="the path of a folder for the run's report (default: the run's own folder)", path=True)
     out = Path(str(_value(cfg, "report.dir"))).expanduser().resolve()
     committed = (PROJECT_ROOT / "reports").resolve()
@@ -305,6 +306,17 @@ def _check_regular_file(key: str, value, what: str) -> None:
         kind = "a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else \
             "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "a socket"
         raise ConfigError(key, f"{path} is not a regular file but {kind}; give {what}")
+
+
+def _check_tuning_results(cfg) -> None:
+    """``report.tuning_results`` is a tuning sweep's table (read as the report reads it, with its
+    bound), or absent (the report then says there is none): found before any work, not after it."""
+    from pipeline.stages.upper_bound import read_tuning_results
+
+    try:
+        read_tuning_results(Path(str(_value(cfg, "report.tuning_results"))).expanduser())
+    except DataFormatError as exc:
+        raise ConfigError("report.tuning_results", str(exc)) from None
 
 
 def _check_study_results(cfg) -> None:

@@ -470,6 +470,19 @@ def test_a_store_another_run_is_making_is_waited_for_not_refused(tmp_path):
         maker.join()
 
 
+@pytest.mark.parametrize("case", ["zero", "fifo", "folder", "passwd"])
+def test_a_tuning_results_that_is_not_a_tuning_table_is_refused_before_any_work(tmp_path, case):
+    """report.tuning_results=/dev/zero was read to the end (21 GB, then the kernel's OOM kill),
+    in the report stage after the work; a FIFO hung it."""
+    import os
+
+    path = {"zero": lambda: Path("/dev/zero"), "passwd": lambda: Path("/etc/passwd"), "folder": lambda: tmp_path,
+            "fifo": lambda: os.mkfifo(tmp_path / "t.csv") or tmp_path / "t.csv"}[case]()
+    with pytest.raises(ConfigError) as err:
+        validate_config(_config(tmp_path / "cwd", f"report.tuning_results={path}"))
+    assert err.value.key == "report.tuning_results", str(err.value)
+
+
 # -- report.study_results: the study table it must be, read with a bound ----------------------
 @pytest.mark.parametrize("case, words", [
     ("missing", "no such file"),

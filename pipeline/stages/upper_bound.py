@@ -34,15 +34,27 @@ def _metrics() -> list[str]:
     return ["similarity", *(similarity_metric(r) for r in READINGS)]
 
 
+#: The largest tuning table read (a tuning sweep over every segmenter and data set writes a few MB).
+MAX_TUNING_BYTES = 256 * 1024 * 1024
+
+
 def read_tuning_results(path: Path) -> pd.DataFrame | None:
     """The tuning sweep's table at ``path`` (``sweep_results.csv``), or None when there is none.
     A file that is there but is not such a table is a :class:`~pipeline.errors.DataFormatError`
     naming the file and the missing columns."""
+    from pipeline.safe_read import UnsafeFileError, read_regular_file
+
     path = Path(path)
     try:
-        raw = path.read_bytes()
-    except OSError:
+        raw = read_regular_file(path, MAX_TUNING_BYTES)  # no FIFO, device or /dev/zero read for ever
+    except FileNotFoundError:
         return None
+    except UnsafeFileError as exc:
+        raise DataFormatError(path, f"is not a tuning sweep's sweep_results.csv ({exc}); set report.tuning_results "
+                              f"to one (a regular file of at most {MAX_TUNING_BYTES:,} bytes)") from None
+    except OSError as exc:
+        raise DataFormatError(path, f"cannot be read ({exc.strerror or exc}); set report.tuning_results to a tuning "
+                              "sweep's sweep_results.csv") from None
     try:
         frame = pd.read_csv(io.BytesIO(raw), dtype={"episode": str, "setting_id": str})
     except (ValueError, pd.errors.ParserError) as exc:
