@@ -163,6 +163,10 @@ class Manifest:
             ) from None
 
 
+#: The largest manifest read (TSSB's, 75 series with their checksums, is about 40 kB).
+MAX_MANIFEST_BYTES = 4 * 1024 * 1024
+
+
 def load_manifest(name_or_path: str | Path) -> Manifest:
     """Read a manifest by dataset name (``datasets/<name>.yaml``) or by path."""
     path = Path(name_or_path)
@@ -171,8 +175,15 @@ def load_manifest(name_or_path: str | Path) -> Manifest:
     if not path.is_file():
         known = sorted(p.stem for p in MANIFEST_DIR.glob("*.yaml"))
         raise FileNotFoundError(f"no dataset manifest {path}; known datasets: {', '.join(known)}")
+    from pipeline.safe_read import UnsafeFileError, read_regular_file
+
     try:
-        raw = yaml.load(path.read_text(), Loader=_YAML_LOADER)
+        text = read_regular_file(path, MAX_MANIFEST_BYTES).decode("utf-8")
+    except (UnsafeFileError, UnicodeDecodeError) as exc:
+        raise DataFormatError(path, f"is not a manifest tumbench reads ({exc}): a manifest is a UTF-8 YAML file "
+                              f"of at most {MAX_MANIFEST_BYTES:,} bytes") from None
+    try:
+        raw = yaml.load(text, Loader=_YAML_LOADER)
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         raise DataFormatError(path, f"not valid YAML: {exc}", line=None if line is None else line + 1) from exc

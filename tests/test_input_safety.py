@@ -253,3 +253,23 @@ def test_huge_value_in_a_numeric_table_is_refused():
     table = parse_float_table("t.csv", ["1,2", "3,1e149"], first_line=2, n_fields=2, delimiter=",")
     assert np.isfinite((table ** 2).sum())  # the bound keeps sums of squares finite
 
+
+
+@pytest.mark.parametrize("case", ["huge", "fifo", "not utf-8"])
+def test_a_manifest_is_read_as_a_bounded_regular_file(tmp_path, case):
+    """A 600 MB manifest took 1.4 GB of memory to be refused; a FIFO named *.yaml blocked."""
+    import os
+
+    from pipeline.errors import DataFormatError
+    from pipeline.manifest import MAX_MANIFEST_BYTES, load_manifest
+
+    path = tmp_path / "m.yaml"
+    if case == "huge":
+        with open(path, "wb") as fh:
+            fh.truncate(MAX_MANIFEST_BYTES + 1)  # sparse: no disk used
+    elif case == "fifo":
+        os.mkfifo(path)
+    else:
+        path.write_bytes(b"name: \xff\xfe\n")
+    with pytest.raises((DataFormatError, FileNotFoundError), match="is not a manifest tumbench reads|no dataset manifest"):
+        load_manifest(path)  # a FIFO is no manifest file: never opened
