@@ -938,6 +938,10 @@ def publish(folder: Path, *, allow_failures: bool = False, allow_overrides: bool
     target = reports_root / exp
     if target.parent != reports_root or exp in ("", ".", ".."):  # the names' own check, kept beside the write
         raise PublishRefused(f"the experiment {exp!r} names no folder of {reports_root}")
+    if target.is_symlink() or (target.exists() and not target.is_dir()) or reports_root.is_symlink():
+        raise PublishRefused(f"{target} is {'a symbolic link' if target.is_symlink() or reports_root.is_symlink() else 'not a folder'}: "
+                             "a published report replaces the folder reports/<experiment>/ of the checkout, never "
+                             "what a link names. Restore it (git checkout -- reports), then publish")
     reports_root.mkdir(parents=True, exist_ok=True)
     with file_lock(reports_root / ".publish.lock"):
         staging = Path(tempfile.mkdtemp(prefix=f".{exp}.publish-", dir=reports_root))

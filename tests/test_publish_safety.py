@@ -403,3 +403,17 @@ def test_what_a_run_ran_is_compared_with_its_experiment_composed_afresh(tmp_path
         assert changes == [], changes  # the published Fig. 13 run is the experiment
     else:
         assert [c.split("=", 1)[0] for c in changes] == [named], changes
+
+
+def test_a_report_folder_that_is_a_link_is_refused_and_left_alone(pub, tmp_path):
+    """reports/fig13 as a link to a folder elsewhere: publish swapped the link out, died with a
+    traceback and left a hidden link behind; now it is refused before anything is made."""
+    run, reports = pub
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "mine.txt").write_text("mine\n")
+    reports.mkdir()
+    (reports / "fig13").symlink_to(elsewhere, target_is_directory=True)
+    _refused(run, _copy(RUN, tmp_path / "run"), "symbolic link")
+    assert sorted(p.name for p in reports.iterdir()) == ["fig13"] and (reports / "fig13").is_symlink()
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["mine.txt"]
