@@ -226,7 +226,7 @@ RUN_FIELDS = {"dataset": _STR, "episodes": _COUNTS, "exit_code": _INT, "experime
 SWEEP_FIELDS = {"episodes": _COUNTS, "exit_code": _INT, "experiment": _STR, "finished_utc": _STR, "git_commit": _STR,
                 "jobs": _INT, "kind": _STR, "status": _STR, "experiment_datasets": _STRS, "sweep_experiment": _BOOL}
 #: Fields checked when present.
-OPTIONAL_FIELDS = {"variant": _OPT_STR, "jobs_unfinished": _INT, "kind": _STR, "strict": _BOOL,
+OPTIONAL_FIELDS = {"variant": _OPT_STR, "jobs_unfinished": _INT, "kind": _STR, "strict": _BOOL, "sweep_id": _STR,
                    "hydra_overrides": _STRS}
 
 

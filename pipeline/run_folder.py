@@ -567,10 +567,11 @@ def unfinished_ending() -> tuple[str, int, str]:
 def run_identity(cfg, dataset_name: str) -> dict:
     """What a run is, for its run.json: what publishing checks before it copies a report."""
     from pipeline import __version__
-    from pipeline.hydra_context import hydra_overrides, in_multirun, task_overrides
+    from pipeline.hydra_context import SWEEP_ENV, hydra_overrides, in_multirun, task_overrides
 
     exp = cfg.experiment
-    return {"experiment": str(exp.name), "dataset": dataset_name,
+    sweep = {"sweep_id": os.environ[SWEEP_ENV]} if in_multirun() and os.environ.get(SWEEP_ENV) else {}
+    return {"experiment": str(exp.name), "dataset": dataset_name, **sweep,
             "experiment_datasets": sorted((exp.get("episodes") or {}).keys()),
             "sweep_experiment": bool(exp.get("aggregate")), "variant": exp.get("variant"),
             "in_sweep": in_multirun(), "overrides": task_overrides(), "hydra_overrides": hydra_overrides(),

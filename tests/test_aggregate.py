@@ -131,6 +131,19 @@ def test_sweep_settings_come_from_the_variant_or_the_differing_overrides(tmp_pat
     assert frame["job"].tolist() == ["0", "1", "2"]
 
 
+def test_a_job_folder_another_sweep_made_is_left_out_of_the_aggregate(tmp_path, caplog):
+    """A runs/<n> copied in from another sweep became a row of this sweep's tables."""
+    import json
+
+    for job, (sweep, sim) in enumerate([("s1", 0.5), ("s1", 0.4), ("other", 0.99)]):
+        (tmp_path / str(job)).mkdir()
+        write_records(tmp_path / str(job) / "records.jsonl", [_rec("e1", "a", sim, overrides=[f"seed={job}"])])
+        (tmp_path / str(job) / "run.json").write_text(json.dumps({"sweep_id": sweep}))
+    frame = aggregate.load_sweep_records(tmp_path, "s1")
+    assert frame["job"].tolist() == ["0", "1"] and "were not made by this sweep" in caplog.text
+    assert aggregate.load_sweep_records(tmp_path)["job"].tolist() == ["0", "1", "2"]  # no id: every job
+
+
 def _config(kind=None):
     exp = {"name": "x", "description": ""}
     if kind is not None:

@@ -27,6 +27,7 @@ and what ran (:func:`ran_description`).
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -41,6 +42,8 @@ from pipeline.mlflow_client import finite_float
 from pipeline.stages.figures import plot_ablation, save_figure
 from pipeline.records import flag_column, job_records_paths, read_records, results_frame
 
+log = logging.getLogger("tumbench")
+
 def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
     """(aggregate folder, folder of the jobs' reports) of one sweep: the sweep's own folder
     (``multirun/<experiment>/<sweep id>/``) and its ``runs/`` (one ``runs/<job number>/`` per job,
@@ -49,9 +52,29 @@ def sweep_dirs(sweep_dir: Path) -> tuple[Path, Path]:
     return sweep_dir, sweep_dir / "runs"
 
 
-def load_sweep_records(jobs_dir: Path) -> pd.DataFrame:
+def sweep_job_paths(jobs_dir: Path, sweep_id: str = "") -> list[Path]:
+    """The ``records.jsonl`` of the jobs this sweep ran (its ``run.json`` names ``sweep_id``): a
+    job folder copied in from another sweep is left out, with a warning. Without ``sweep_id``, or
+    when no job recorded one (a launcher whose workers do not see the sweep's environment), every
+    job folder's."""
+    from pipeline.run_folder import read_status
+
+    paths = job_records_paths(jobs_dir)
+    if not sweep_id:
+        return paths
+    ids = {p: (read_status(p.parent) or {}).get("sweep_id") for p in paths}
+    if not any(ids.values()):
+        return paths
+    foreign = [p.parent.name for p, i in ids.items() if i != sweep_id]
+    if foreign:
+        log.warning("sweep %s: job folder(s) %s under %s were not made by this sweep (their run.json names another "
+                    "sweep or none): left out of its aggregate", sweep_id, ", ".join(foreign), jobs_dir)
+    return [p for p, i in ids.items() if i == sweep_id]
+
+
+def load_sweep_records(jobs_dir: Path, sweep_id: str = "") -> pd.DataFrame:
     rows = []
-    for path in job_records_paths(jobs_dir):
+    for path in sweep_job_paths(jobs_dir, sweep_id):
         rows += [{**rec, "job": path.parent.name} for rec in read_records(path)]
     if not rows:
         return pd.DataFrame()
@@ -250,7 +273,7 @@ def _sweep_table(section):
 
     def aggregate(root: Path, jobs_dir: Path, config: DictConfig, *, sweep_id: str = "",
                   wall_time_s: float = 0.0) -> Path | None:
-        frame = load_sweep_records(jobs_dir)
+        frame = load_sweep_records(jobs_dir, sweep_id)
         if frame.empty:
             return None
         runs_link = f"{jobs_dir.relative_to(root)}/"
