@@ -104,6 +104,10 @@ def test_gram_ar_cost_is_ruptures_ar_cost_and_pelt_takes_the_same_path():
         found = [cls(window_size=6, ar_solver=solver, **kw).fit(x[:, None], 1.0).boundaries_.tolist()
                  for solver in ("lstsq", "gram")]
         assert found[0] == found[1] and len(found[0]) >= 1, (cls.__name__, kw, found)
+    # Another cost ignores ar_solver (a search space varying model keeps one ar_solver for all).
+    l2 = [BinsegSegmenter(model="l2", window_size=6, ar_solver=solver, signal="all").fit(x[:, None], 1.0).boundaries_
+          .tolist() for solver in ("lstsq", "gram")]
+    assert l2[0] == l2[1]
 
 
 def test_binseg_given_number_of_segments_and_the_oracle_mark():
@@ -125,7 +129,6 @@ def test_binseg_given_number_of_segments_and_the_oracle_mark():
     (lambda: BinsegSegmenter(n_segments=0).check_params(), r"n_segments must be null"),
     (lambda: PeltArSegmenter(n_segments=3).check_params(), r"PELT's penalty decides"),
     (lambda: PeltArSegmenter(ar_solver="qr").check_params(), r"ar_solver must be one of \['gram', 'lstsq'\]"),
-    (lambda: BinsegSegmenter(model="l2", ar_solver="gram").check_params(), r"ar_solver='gram' computes the ar cost"),
     (lambda: ClaspSegmenter(window_size="mwf").check_params(), r"window_size must be one of \['acf', 'fft', 'suss'\]"),
     (lambda: ClaspSegmenter(excl_radius=3, k_neighbours=3).check_params(), r"excl_radius \(3\) must exceed"),
     (lambda: ClaspSegmenter(validation="none").check_params(), r"validation must be one of"),

@@ -148,9 +148,6 @@ class _WindowedRuptures(Segmenter):
         check_int(self, "jump", self.jump, 1, MAX_FRAMES, "frames")
         check_choice(self, "signal", self.signal, SIGNALS)
         check_choice(self, "ar_solver", self.ar_solver, AR_SOLVERS)
-        if self.ar_solver != "lstsq" and self.model != "ar":
-            raise ValueError(f"{type(self).__name__}: ar_solver={self.ar_solver!r} computes the ar cost, but "
-                             f"model is {self.model!r}: set model=ar, or ar_solver=lstsq")
 
     def _fit(self, X, fps, *, reference=None):
         self.check_params()
@@ -163,7 +160,9 @@ class _WindowedRuptures(Segmenter):
         self.n_dims_ = d
         self.min_size_ = (int(self.min_size_windows * self.window_size) if self.window_size is not None
                           else int(self.min_size))
-        cost = GramCostAR() if self.ar_solver == "gram" else None
+        # ar_solver says how the ar cost is computed; the other costs are ruptures' own (a search
+        # space that varies model keeps one ar_solver for all).
+        cost = GramCostAR() if self.ar_solver == "gram" and self.model == "ar" else None
         detector = self._search(model=self.model, custom_cost=cost, min_size=self.min_size_, jump=self.jump)
         self.min_size_ = int(detector.min_size)  # ruptures raises it to the cost's own minimum
         detector.fit(Z[:, 0] if d == 1 else Z)
@@ -208,7 +207,7 @@ class BinsegSegmenter(_WindowedRuptures):
         The signal of a multivariate X (module docstring); a one-column X is used as it is.
     ar_solver : {"lstsq", "gram"}
         How the ``ar`` cost is computed: ruptures' ``CostAR`` or :class:`GramCostAR` (the same
-        cost from prefix sums; module docstring, item 6).
+        cost from prefix sums; module docstring, item 6). Another ``model`` ignores it.
 
     Attributes
     ----------
