@@ -5,6 +5,7 @@ a miss with a warning, never a crash and never code that runs."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import json
 import math
@@ -160,17 +161,32 @@ def test_a_cached_record_gives_back_the_fitted_segmenter(tmp_path):
     np.testing.assert_array_equal(again.inverse_transform(seg.psi_[:4, 1:]), seg.inverse_transform(seg.psi_[:4, 1:]))
 
 
+@functools.lru_cache(maxsize=1)
+def _paper_fit():
+    X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
+    return PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
+
+
+def _cached_paper_fit() -> dict:
+    """What the stage cache stores of a fit of the paper's segmenter on 240 frames (a fresh copy:
+    the tests forge its members)."""
+    import copy
+
+    from pipeline.stages.segment import SegmentationRecord
+
+    seg = copy.deepcopy(_paper_fit())
+    rec = SegmentationRecord("k", seg.name, {}, "success", boundaries=seg.boundaries_, n_frames=240,
+                             segmenter=seg, summary=seg.run_summary())
+    return cached_record(rec)
+
+
 @pytest.mark.parametrize("how", ["NaN weights", "NaN BIC", "inf psi", "absurd components", "inf scale"])
 def test_a_segment_entry_with_non_finite_or_absurd_fitted_numbers_is_a_miss(tmp_path, caplog, how):
     """Every float the restored segmenter holds is finite and of a sane magnitude, or the entry
     is a miss with a warning (figures of NaN weights or inf data fail late, or lie)."""
-    from pipeline.stages.segment import SegmentationRecord, check_cached_record
+    from pipeline.stages.segment import check_cached_record
 
-    X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
-    seg = PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
-    rec = SegmentationRecord("k", seg.name, {}, "success", boundaries=seg.boundaries_, n_frames=240,
-                             segmenter=seg, summary=seg.run_summary())
-    value = cached_record(rec)
+    value = _cached_paper_fit()
     fitted = value["fitted"]
     # a failed K's row (BIC inf, no log-likelihood) is what a real sweep table holds: it passes
     failed = fitted["sweep_"].iloc[[0]].assign(K=99, bic=math.inf, log_likelihood=math.nan, error="singular")
@@ -206,13 +222,9 @@ def test_a_segment_entry_whose_finite_fit_no_fit_could_make_is_a_miss(tmp_path, 
     the stored weights, means and covariances and compares what it gives (check_fitted_state):
     before, each was a hit, and the figures failed late or drew impossible Gaussians."""
     from pipeline.gmm.gmr import TimeGMM
-    from pipeline.stages.segment import SegmentationRecord, check_cached_record, check_cached_summary
+    from pipeline.stages.segment import check_cached_record, check_cached_summary
 
-    X = np.cumsum(np.random.default_rng(0).normal(size=(240, 5)), axis=0)
-    seg = PcaBicGmmSegmenter(n_dims=[2], k_max=6).fit(X, 25.0)
-    rec = SegmentationRecord("k", seg.name, {}, "success", boundaries=seg.boundaries_, n_frames=240,
-                             segmenter=seg, summary=seg.run_summary())
-    value = cached_record(rec)
+    value = _cached_paper_fit()
     fitted = value["fitted"]
     cache = StageCache(tmp_path, "segment")
 
