@@ -22,7 +22,7 @@ hydra:
     max_batch_size: null
     params:
       dataset: tssb
-      segmenter: clasp,clasp_known,binseg_tssb,binseg_known,zero
+      segmenter: clasp,clasp_known,binseg_tssb,binseg_known,pelt_tssb,zero
   help:
     app_name: tumbench
     header: 'tumbench: segment motion-capture episodes and score the segments against
@@ -132,10 +132,12 @@ hydra:
     - hydra.launcher.n_jobs=2
     task:
     - experiment=tssb
+    - tracking=none
+    - progress=false
   job:
     name: app
     chdir: false
-    override_dirname: ''
+    override_dirname: tracking=none
     id: ???
     num: ???
     config_name: config
@@ -161,12 +163,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/tssbrun
+    cwd: /work/pub
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/tssbrun/conf
+    - path: /work/pub/conf
       schema: file
       provider: main
     - path: ''
@@ -176,7 +178,7 @@ hydra:
     choices:
       experiment: tssb
       report: default
-      tracking: mlflow
+      tracking: none
       matching: paper
       segmenter: pca_bic_gmm
       dataset: tum_kitchen
@@ -192,7 +194,7 @@ hydra:
   verbose: false
 stage: all
 seed: 0
-progress: true
+progress: false
 segment_timeout_s: 900
 imports: []
 cache_dir: ${hydra:runtime.cwd}/.cache/tumbench
@@ -298,9 +300,9 @@ matching:
     level: 0.95
     seed: ${seed}
 tracking:
-  enabled: true
-  uri: sqlite:///${hydra:runtime.cwd}/mlflow.db
-  experiment_name: tumbench/${experiment.name}
+  enabled: false
+  uri: null
+  experiment_name: null
 report:
   dir: ${hydra:runtime.output_dir}
   figures: false

@@ -1,9 +1,9 @@
 stage: all
 seed: 0
-progress: true
+progress: false
 segment_timeout_s: 900
 imports: []
-cache_dir: /work/tssbrun/.cache/tumbench
+cache_dir: /work/pub/.cache/tumbench
 strict: false
 dataset:
   _target_: pipeline.datasets.load_dataset
@@ -66,15 +66,15 @@ matching:
     level: 0.95
     seed: 0
 tracking:
-  enabled: true
-  uri: sqlite:////work/tssbrun/mlflow.db
-  experiment_name: tumbench/tssb
+  enabled: false
+  uri: null
+  experiment_name: null
 report:
-  dir: /work/tssbrun/multirun/tssb/20261218-163423-25240/runs/0
+  dir: /work/pub/multirun/tssb/20261218-193651-27355/runs/0
   figures: false
   dpi: 120
-  study_results: /work/tssbrun/reports/reproduction_study/study.csv
-  tuning_results: /work/tssbrun/reports/tuning/sweep_results.csv
+  study_results: /work/pub/reports/reproduction_study/study.csv
+  tuning_results: /work/pub/reports/tuning/sweep_results.csv
 experiment:
   name: tssb
   description: 'TSSB: the 75 series with ClaSP (learned and given number of segments),
