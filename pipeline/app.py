@@ -118,15 +118,9 @@ def _close_logs_in(folder: Path) -> None:
 
 
 def _task(cfg: DictConfig):
-    from pipeline.run_folder import check_own_folder_kept
-
     EXIT["started"] = True
-    try:
-        # Hydra wrote .hydra/ and the job's log by path into the folder the run made: still it?
-        check_own_folder_kept(", before the job started")
-    except ConfigError as exc:  # moved or replaced: nothing more is written, nothing removed
-        print(f"tumbench: {exc}", file=sys.stderr)
-        EXIT["code"] = EXIT_BAD_CONFIG
+    # Hydra wrote .hydra/ and the job's log by path into the folder the run made: still it?
+    if not _own_folder_kept(", before the job started"):  # nothing more is written, nothing removed
         return None
     try:
         result = run(cfg)
@@ -152,19 +146,27 @@ def _task(cfg: DictConfig):
     return result
 
 
+def _own_folder_kept(when: str) -> bool:
+    """The run's (or sweep's) folder is still the one it made (``check_own_folder_kept``); if not,
+    say so, set the exit code to a bad setting's and return False."""
+    from pipeline.run_folder import check_own_folder_kept
+
+    try:
+        check_own_folder_kept(when)
+    except ConfigError as exc:
+        print(f"tumbench: {exc}", file=sys.stderr)
+        EXIT["code"] = EXIT_BAD_CONFIG
+        return False
+    return True
+
+
 def _stop_sweep_if_moved() -> None:
     """After a job of a sweep: the sweep's folder is still the one the sweep made, or the sweep
     stops here, before Hydra writes the next job's ``.hydra/`` and log by path into whatever the
     path names now (Hydra runs the jobs of its basic launcher one after the other in this
     process and catches a job's ``Exception``; ``SystemExit`` ends the launcher)."""
-    from pipeline.run_folder import check_own_folder_kept
-
-    try:
-        check_own_folder_kept(", while a job of the sweep ran")
-    except ConfigError as exc:
-        print(f"tumbench: {exc}", file=sys.stderr)
-        EXIT["code"] = EXIT_BAD_CONFIG
-        raise SystemExit(EXIT_BAD_CONFIG) from None
+    if not _own_folder_kept(", while a job of the sweep ran"):
+        raise SystemExit(EXIT_BAD_CONFIG)
 
 
 # An absolute path: the console script imports this module from the editable checkout, and

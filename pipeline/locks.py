@@ -20,14 +20,8 @@ def file_lock(path: Path):
     """Hold an exclusive lock on ``path`` (created if missing) while the block runs."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+b") as fh:
-        if fcntl is not None:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            if fcntl is not None:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+    with open(path, "a+b") as fh, _flocked(fh, "LOCK_EX"):
+        yield
 
 
 @contextlib.contextmanager
@@ -42,11 +36,17 @@ def shared_lock_if_present(path: Path):
     except (FileNotFoundError, NotADirectoryError):
         yield
         return
-    with fh:
+    with fh, _flocked(fh, "LOCK_SH"):
+        yield
+
+
+@contextlib.contextmanager
+def _flocked(fh, mode: str):
+    """Hold ``flock`` of ``mode`` (``LOCK_EX`` or ``LOCK_SH``) on the open file ``fh`` while the block runs."""
+    if fcntl is not None:
+        fcntl.flock(fh.fileno(), getattr(fcntl, mode))
+    try:
+        yield
+    finally:
         if fcntl is not None:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_SH)
-        try:
-            yield
-        finally:
-            if fcntl is not None:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)

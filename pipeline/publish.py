@@ -70,7 +70,7 @@ from pathlib import Path
 
 from pipeline import PROJECT_ROOT
 from pipeline.locks import file_lock
-from pipeline.run_folder import BAD_STATUSES, RUN_STATUS, status_counts
+from pipeline.run_folder import BAD_STATUSES, RUN_STATUS, is_machine_path, status_counts
 
 
 class PublishRefused(Exception):
@@ -431,10 +431,6 @@ def _composed_experiment(exp: str) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def _is_path(value) -> bool:
-    return isinstance(value, str) and value.startswith(("/", "~"))
-
-
 def config_changes(status: dict, folder: Path) -> list[str]:
     """What the run's own ``config.yaml`` (the config it ran, resolved) sets differently from its
     experiment composed afresh from the committed conf/, on the keys that decide its numbers
@@ -469,7 +465,7 @@ def config_changes(status: dict, folder: Path) -> list[str]:
         if (key in exempt or any(key.startswith(e + ".") for e in exempt) or _output_only(key + "=", invariant)
                 or key.startswith(UNCOMPARED_PREFIXES)):
             continue
-        if _is_path(theirs) or _is_path(ours) or (key in committed and theirs is None):
+        if is_machine_path(theirs) or is_machine_path(ours) or (key in committed and theirs is None):
             continue  # a path of this machine, or a value that resolves only inside a run
         if ours != theirs:
             changes.append(f"{key}={ours!r} (experiment: {theirs!r})")

@@ -292,6 +292,12 @@ def check_log_handler(key: str, handler: dict) -> None:
 CACHE_ROOT = ".cache"
 
 
+def is_machine_path(value) -> bool:
+    """``value`` names a file or folder of this machine (an absolute path, or one under ``~``): it
+    differs between machines for the same setting, so it is provenance, not a setting to compare."""
+    return isinstance(value, str) and value.startswith(("/", "~"))
+
+
 def run_folder_above(folder: Path) -> Path | None:
     """The run or sweep folder (one holding a regular ``run.json``) that ``folder`` is, or lies
     below; None when there is none. Looked up by path, no link followed at the last step."""

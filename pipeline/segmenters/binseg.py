@@ -117,8 +117,9 @@ class _WindowedRuptures(Segmenter):
 
     _search = None  # the ruptures class, set by each subclass
 
-    def __init__(self, model="ar", pen=10.0, n_segments=None, window_size=None, min_size_windows=5,
-                 min_size=5, jump=5, signal="first_pc", ar_solver="lstsq"):
+    def __init__(self, model: str = "ar", pen: float = 10.0, n_segments=None, window_size: int | None = None,
+                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc",
+                 ar_solver: str = "lstsq"):
         self.model = model
         self.pen = pen
         self.n_segments = n_segments
@@ -221,11 +222,6 @@ class BinsegSegmenter(_WindowedRuptures):
     name = "binseg"
     _search = rpt.Binseg
 
-    def __init__(self, model: str = "ar", pen: float = 10.0, n_segments=None, window_size: int | None = None,
-                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc",
-                 ar_solver: str = "lstsq"):
-        super().__init__(model, pen, n_segments, window_size, min_size_windows, min_size, jump, signal, ar_solver)
-
 
 class PeltArSegmenter(_WindowedRuptures):
     """PELT (ruptures.Pelt) with the ClaSP authors' TSSB settings; parameters as :class:`BinsegSegmenter`
@@ -233,11 +229,6 @@ class PeltArSegmenter(_WindowedRuptures):
 
     name = "pelt_ar"
     _search = rpt.Pelt
-
-    def __init__(self, model: str = "ar", pen: float = 10.0, n_segments=None, window_size: int | None = None,
-                 min_size_windows: int = 5, min_size: int = 5, jump: int = 5, signal: str = "first_pc",
-                 ar_solver: str = "lstsq"):
-        super().__init__(model, pen, n_segments, window_size, min_size_windows, min_size, jump, signal, ar_solver)
 
     def check_params(self) -> None:
         super().check_params()

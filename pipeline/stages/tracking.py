@@ -17,7 +17,7 @@ from pipeline.mlflow_client import (GIT_COMMIT_TAG, NOTE_TAG, PARENT_ENV, SOURCE
                                     Tracker, flatten)
 from pipeline.renamed import RENAMED
 from pipeline.stages.report import episode_dir
-from pipeline.run_folder import git_commit
+from pipeline.run_folder import git_commit, is_machine_path
 
 log = logging.getLogger("tumbench")
 
@@ -203,7 +203,7 @@ def split_machine_params(params: dict) -> tuple[dict, dict]:
     view's axes."""
     keep, tags = {}, {}
     for key, value in params.items():
-        if isinstance(value, str) and value.startswith(("/", "~")):
+        if is_machine_path(value):
             tags[PATH_TAG_PREFIX + key] = value
         else:
             keep[key] = value
